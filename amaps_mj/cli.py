@@ -1,0 +1,54 @@
+"""The ``amaps-mj`` command line: one sub-command per module in :mod:`amaps_mj.commands`.
+
+User errors (:class:`analytic.errors.AmapsError`) print one line on stderr and
+exit with status 2; no traceback reaches the user.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from amaps_mj.commands import cases, simulate
+from analytic.errors import AmapsError
+
+app = typer.Typer(
+    name="amaps-mj",
+    help="AMAPS testbed: MuJoCo held against analytic spacecraft attitude dynamics.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+for _module in (cases, simulate):
+    _module.register(app)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit status."""
+    try:
+        app(args=argv, standalone_mode=False)
+    except AmapsError as exc:
+        print(f"amaps-mj: error: {exc}", file=sys.stderr)
+        return 2
+    except typer.Abort:
+        print("amaps-mj: aborted", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print("amaps-mj: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # click usage errors carry their own exit code
+        import click
+
+        if isinstance(exc, click.exceptions.ClickException):
+            exc.show()
+            return exc.exit_code
+        if isinstance(exc, click.exceptions.Exit):
+            return exc.exit_code
+        raise
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

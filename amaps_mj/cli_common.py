@@ -1,0 +1,64 @@
+"""Options and helpers shared by the ``amaps-mj`` sub-commands."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+
+from analytic.config import AmapsConfig, ConfigError, case_config, load_toml
+
+# Human-readable output goes to stderr whenever stdout carries JSON.
+console = Console(stderr=False, highlight=False)
+err_console = Console(stderr=True, highlight=False)
+
+CaseOption = Annotated[str | None, typer.Option(
+    "--case", help="A Table 1 case, A..K.", show_default=False)]
+ConfigOption = Annotated[Path | None, typer.Option(
+    "--config", help="A TOML configuration file of SI keys (see `amaps-mj cases --case X --toml`).",
+    show_default=False)]
+JsonOption = Annotated[bool, typer.Option(
+    "--json", help="Print one JSON object on stdout (progress and notes go to stderr).")]
+
+
+def resolve_config(case: str | None, config: Path | None, theta0_deg: float | None = None,
+                   default_case: str | None = None) -> AmapsConfig:
+    """The configuration named by exactly one of --case / --config, with an optional tilt."""
+    if case is not None and config is not None:
+        raise ConfigError("give either --case or --config, not both")
+    if case is None and config is None:
+        if default_case is None:
+            raise ConfigError("give --case A..K or --config FILE")
+        case = default_case
+    cfg = case_config(case) if case is not None else load_toml(config)
+    if theta0_deg is not None:
+        cfg = cfg.replace(theta0_rad=math.radians(theta0_deg))
+    return cfg
+
+
+def out_console(as_json: bool) -> Console:
+    """Where human-readable lines go: stderr when stdout carries JSON."""
+    return err_console if as_json else console
+
+
+def emit_json(obj) -> None:
+    """Write one JSON object to stdout (NaN/inf become null)."""
+
+    def clean(x):
+        if isinstance(x, float) and not math.isfinite(x):
+            return None
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [clean(v) for v in x]
+        if hasattr(x, "item") and callable(x.item):  # numpy scalar
+            return clean(x.item())
+        return x
+
+    sys.stdout.write(json.dumps(clean(obj), indent=2) + "\n")
+    sys.stdout.flush()

@@ -1,0 +1,1 @@
+"""One module per ``amaps-mj`` sub-command; each exposes ``register(app)``."""

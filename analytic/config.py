@@ -1,0 +1,256 @@
+"""The frozen, validated configuration of one AMAPS run, in SI units.
+
+Construct it from a Table 1 case (:func:`case_config`), from a TOML file
+(:func:`load_toml`), or directly. Invalid values raise :class:`ConfigError`
+with a one-line message; nothing downstream re-checks them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import tomli_w
+
+from analytic import paper, slug, units
+from analytic.errors import AmapsError
+
+
+class ConfigError(AmapsError):
+    """A configuration that cannot describe a physical AMAPS run (one-line message)."""
+
+
+@dataclass(frozen=True)
+class AmapsConfig:
+    """One AMAPS assembly and its initial state, SI units (names carry the unit).
+
+    Body axes as in the paper: A (major) about z, B (intermediate) about x,
+    C (minor) about y; the ring damper lies in the body x-y plane about z.
+    The initial angular momentum is H = C w0 along inertial Z (spec 4).
+    """
+
+    A_kg_m2: float
+    """Major principal moment of the rigid assembly without fluid (body z)."""
+    B_kg_m2: float
+    """Intermediate principal moment (body x)."""
+    C_kg_m2: float
+    """Minor principal moment (body y)."""
+    ring_radius_m: float
+    """Mean radius R of the ring damper tube."""
+    slug_angle_rad: float
+    """Angular span beta of the mercury slug, in (0, 2 pi)."""
+    spin_rate_rad_s: float
+    """Initial spin rate w0 about the minor axis; |h| = C w0."""
+    density_kg_m3: float = paper.RHO_LB_S2_PER_IN4 * units.LB_S2_PER_IN4_KG_M3
+    """Damper fluid density rho (mercury by default)."""
+    viscosity_m2_s: float = paper.NU_IN2_PER_S * units.IN2_PER_S_M2_PER_S
+    """Damper fluid kinematic viscosity nu (mercury by default)."""
+    tube_diameter_ratio: float = paper.TUBE_DIAMETER_RATIO
+    """Tube diameter D over ring radius R."""
+    theta0_rad: float = math.radians(paper.DEFAULT_THETA0_DEG)
+    """Initial angle between body z and H, in [0, pi]; 90 deg is pure minor-axis spin."""
+    tilt_direction_rad: float = 0.0
+    """Direction of the initial tilt of body y from H, measured in the body z-x plane
+    from body z toward body x; 0 (the default, spec 4) tilts about body x."""
+    alpha0_rad: float = 0.0
+    """Initial angle of the slug's trailing edge from body x."""
+    alpha_dot0_rad_s: float = 0.0
+    """Initial slug rate relative to the ring."""
+    name: str = field(default="custom", compare=False)
+    """A label: the Table 1 case letter, or 'custom'."""
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            if f.name == "name":
+                if not isinstance(self.name, str):
+                    raise ConfigError("name must be a string")
+                continue
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ConfigError(f"{f.name} must be a number, got {value!r}")
+            if not math.isfinite(value):
+                raise ConfigError(f"{f.name} must be finite, got {value!r}")
+            object.__setattr__(self, f.name, float(value))
+        for key in ("A_kg_m2", "B_kg_m2", "C_kg_m2", "ring_radius_m", "spin_rate_rad_s",
+                    "density_kg_m3", "viscosity_m2_s", "tube_diameter_ratio"):
+            if getattr(self, key) <= 0.0:
+                raise ConfigError(f"{key} must be positive, got {getattr(self, key)!r}")
+        if not 0.0 < self.slug_angle_rad < 2.0 * math.pi:
+            raise ConfigError(
+                f"slug_angle_rad (beta) must lie in (0, 2 pi), got {self.slug_angle_rad!r}")
+        if not self.A_kg_m2 > self.B_kg_m2 > self.C_kg_m2:
+            raise ConfigError(
+                "principal moments must satisfy A > B > C (A major on z, B on x, C minor on y), "
+                f"got A={self.A_kg_m2:g}, B={self.B_kg_m2:g}, C={self.C_kg_m2:g} kg m^2")
+        if self.A_kg_m2 > self.B_kg_m2 + self.C_kg_m2:
+            raise ConfigError(
+                f"A={self.A_kg_m2:g} > B + C={self.B_kg_m2 + self.C_kg_m2:g} kg m^2: "
+                "no rigid body has these principal moments (triangle inequality)")
+        if self.tube_diameter_ratio >= 1.0:
+            raise ConfigError(
+                f"tube_diameter_ratio must be below 1, got {self.tube_diameter_ratio!r}")
+        if not 0.0 <= self.theta0_rad <= math.pi:
+            raise ConfigError(
+                f"theta0 must lie in [0, 180] deg, got {math.degrees(self.theta0_rad):g} deg")
+
+    # ----------------------------------------------------------------- derived
+    @property
+    def beta_rad(self) -> float:
+        """Alias of slug_angle_rad (the paper's beta)."""
+        return self.slug_angle_rad
+
+    @property
+    def tube_diameter_m(self) -> float:
+        """D = ratio * R, m."""
+        return self.tube_diameter_ratio * self.ring_radius_m
+
+    @property
+    def cross_section_area_m2(self) -> float:
+        """S = pi D^2 / 4, m^2."""
+        return slug.cross_section_area_m2(self.ring_radius_m, self.tube_diameter_ratio)
+
+    @property
+    def wetted_perimeter_m(self) -> float:
+        """P = pi D, m."""
+        return slug.wetted_perimeter_m(self.ring_radius_m, self.tube_diameter_ratio)
+
+    @property
+    def ring_inertia_scale_kg_m2(self) -> float:
+        """rho S R^3 / 4, the factor of the thin-ring moments, kg m^2."""
+        return slug.ring_inertia_scale(self.density_kg_m3, self.ring_radius_m,
+                                       self.tube_diameter_ratio)
+
+    @property
+    def slug_mass_kg(self) -> float:
+        """m_s = rho S beta R, kg."""
+        return slug.slug_mass_kg(self.density_kg_m3, self.ring_radius_m, self.slug_angle_rad,
+                                 self.tube_diameter_ratio)
+
+    @property
+    def slug_Iz_kg_m2(self) -> float:
+        """Iz = rho S beta R^3, kg m^2 (independent of alpha)."""
+        return self.slug_mass_kg * self.ring_radius_m**2
+
+    @property
+    def blasius_K(self) -> float:
+        """K of Q = -K sign(a')|a'|^(7/4), N m s^(7/4)."""
+        return slug.blasius_coefficient(self.density_kg_m3, self.viscosity_m2_s,
+                                        self.ring_radius_m, self.slug_angle_rad,
+                                        self.tube_diameter_ratio)
+
+    @property
+    def slug_centroid_offset_m(self) -> float:
+        """Distance of the slug's centre of mass from the ring centre, m."""
+        return slug.slug_centroid_offset_m(self.ring_radius_m, self.slug_angle_rad)
+
+    def reynolds(self, alpha_dot_rad_s):
+        """Rn = R D |a'| / nu at a slug rate (rad/s); arrays accepted."""
+        return slug.reynolds_number(alpha_dot_rad_s, self.ring_radius_m,
+                                    self.tube_diameter_ratio, self.viscosity_m2_s)
+
+    def slug_moments(self, alpha_rad):
+        """(Ix, Iy, Iz, Pxy) of the slug about the ring centre at alpha, kg m^2."""
+        return slug.thin_ring_moments(alpha_rad, self.slug_angle_rad,
+                                      self.ring_inertia_scale_kg_m2)
+
+    @property
+    def h_mag(self) -> float:
+        """|h| = C w0, the conserved angular momentum magnitude, kg m^2/s (N m s)."""
+        return self.C_kg_m2 * self.spin_rate_rad_s
+
+    @property
+    def energy_final_J(self) -> float:
+        """T_final = |h|^2 / (2 (A + Iz)): pure spin about the major axis, slug riding along."""
+        return self.h_mag**2 / (2.0 * (self.A_kg_m2 + self.slug_Iz_kg_m2))
+
+    def h0_body(self) -> np.ndarray:
+        """Initial angular momentum in body axes, kg m^2/s (spec 4).
+
+        Body y leans from H by delta = 90 deg - theta0, in the direction
+        tilt_direction (chi) of the body z-x plane:
+            h(0) = |h| (sin(d) sin(chi), cos(d), sin(d) cos(chi))
+        For chi = 0 this is |h| (0, sin theta0, cos theta0).
+        """
+        d = 0.5 * math.pi - self.theta0_rad
+        chi = self.tilt_direction_rad
+        return self.h_mag * np.array([math.sin(d) * math.sin(chi), math.cos(d),
+                                      math.sin(d) * math.cos(chi)])
+
+    def replace(self, **changes) -> AmapsConfig:
+        """A copy with some fields changed, validated again."""
+        return dataclasses.replace(self, **changes)
+
+    # ------------------------------------------------------------------- TOML
+    def to_toml(self) -> str:
+        """This configuration as a TOML document of SI keys (round-trips with load_toml)."""
+        body = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        header = (
+            "# AMAPS configuration, SI units (the unit is in each key's name).\n"
+            "# Body axes: A major on z, B intermediate on x, C minor on y; |h| = C w0.\n"
+            "# Load with: amaps-mj simulate --config FILE ...\n"
+        )
+        return header + tomli_w.dumps(body)
+
+
+def _field_names() -> list[str]:
+    return [f.name for f in dataclasses.fields(AmapsConfig)]
+
+
+def from_mapping(data: dict, source: str = "configuration") -> AmapsConfig:
+    """Build a configuration from a mapping of SI keys; unknown keys are an error."""
+    known = set(_field_names())
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ConfigError(f"{source}: unknown key(s) {', '.join(unknown)}; "
+                          f"known keys: {', '.join(_field_names())}")
+    required = [f.name for f in dataclasses.fields(AmapsConfig)
+                if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+    missing = [k for k in required if k not in data]
+    if missing:
+        raise ConfigError(f"{source}: missing key(s) {', '.join(missing)}")
+    return AmapsConfig(**data)
+
+
+def load_toml(path: str | Path) -> AmapsConfig:
+    """Read a configuration from a TOML file of SI keys (see AmapsConfig.to_toml)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"cannot read config file {p}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"config file {p} is not UTF-8 text") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"config file {p} is not valid TOML: {exc}") from None
+    data.setdefault("name", p.stem)
+    return from_mapping(data, source=str(p))
+
+
+def case_config(case: str, **overrides) -> AmapsConfig:
+    """The Table 1 case (A..K) converted to SI, with optional field overrides."""
+    key = str(case).strip().upper()
+    if key not in paper.CASES:
+        raise ConfigError(f"unknown case {case!r}; Table 1 has cases {', '.join(paper.CASES)}")
+    w0_rad_min, r_ft, beta_rad = paper.CASES[key]
+    values = dict(
+        A_kg_m2=paper.A_SLUG_FT2 * units.SLUG_FT2_KG_M2,
+        B_kg_m2=paper.B_SLUG_FT2 * units.SLUG_FT2_KG_M2,
+        C_kg_m2=paper.C_SLUG_FT2 * units.SLUG_FT2_KG_M2,
+        ring_radius_m=r_ft * units.FT_M,
+        slug_angle_rad=beta_rad,
+        spin_rate_rad_s=w0_rad_min * units.RAD_PER_MIN_RAD_PER_S,
+        name=key,
+    )
+    values.update(overrides)
+    return AmapsConfig(**values)
+
+
+def all_cases() -> list[AmapsConfig]:
+    """Every Table 1 case, in order."""
+    return [case_config(k) for k in paper.CASES]
