@@ -6,11 +6,13 @@ exit with status 2; no traceback reaches the user.
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
 import sys
 
 import typer
 
-from amaps_mj.commands import cases, simulate
+import amaps_mj.commands
 from analytic.errors import AmapsError
 
 app = typer.Typer(
@@ -21,8 +23,10 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-for _module in (cases, simulate):
-    _module.register(app)
+# Every module of amaps_mj.commands registers its own sub-command; modules keep
+# heavy imports (mujoco, numba, rerun) inside their functions so that start-up stays fast.
+for _info in sorted(pkgutil.iter_modules(amaps_mj.commands.__path__), key=lambda i: i.name):
+    importlib.import_module(f"amaps_mj.commands.{_info.name}").register(app)
 
 
 def main(argv: list[str] | None = None) -> int:
