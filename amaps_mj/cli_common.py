@@ -14,8 +14,8 @@ from rich.console import Console
 from analytic.config import AmapsConfig, ConfigError, case_config, load_toml
 
 # Human-readable output goes to stderr whenever stdout carries JSON.
-console = Console(stderr=False, highlight=False)
-err_console = Console(stderr=True, highlight=False)
+console = Console(stderr=False, highlight=False, soft_wrap=True)
+err_console = Console(stderr=True, highlight=False, soft_wrap=True)
 
 CaseOption = Annotated[str | None, typer.Option(
     "--case", help="A Table 1 case, A..K.", show_default=False)]

@@ -1,0 +1,163 @@
+"""Diagnostics of a sampled run, shared by the analytic and the MuJoCo engines.
+
+Inputs are sampled time series in SI (body-frame angular momentum, kinetic
+energy, dissipated energy, slug rate); outputs are the quantities the paper and
+the testbed talk about: nutation theta, energy fractions, conservation errors,
+Reynolds-number range, the first separatrix crossing and the final sense.
+
+Definitions (stated once, used everywhere):
+
+- theta = arccos(hz / |h|): the angle between body z (major axis) and H.
+- Separatrix crossing: before it, h circles the minor axis (body y) in body
+  axes, so hy keeps its sign while hz changes sign every cycle; after it, h
+  circles +z or -z, so hz keeps its sign and hy changes sign. The first
+  crossing time ``t_sep`` is the first zero of hy (linear interpolation between
+  samples).
+- Final sense: the sign of hz at the end ("+z" if body z, the major axis, ends
+  along +H, the intended orientation; "-z" reversed), decided only when hz has
+  kept that sign through at least two zeros of hy since its own last zero,
+  i.e. the run has spent at least one cycle on the major-axis side; otherwise
+  undecided (None).
+- Cycle-mean nutation: the mean of theta over each nutation cycle, the cycles
+  delimited by successive local minima of theta (prominence above
+  ``min_prominence_rad``), assigned to the cycle's mid time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from analytic import paper
+
+
+def nutation_angle(h_body: np.ndarray) -> np.ndarray:
+    """theta = arccos(hz/|h|), rad, for an (N, 3) array of body-frame momenta."""
+    mag = np.linalg.norm(h_body, axis=-1)
+    return np.arccos(np.clip(h_body[..., 2] / mag, -1.0, 1.0))
+
+
+def zero_crossings(t: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Times where the sampled x changes sign, linearly interpolated, s."""
+    s = np.signbit(x)
+    idx = np.nonzero(s[1:] != s[:-1])[0]
+    if idx.size == 0:
+        return np.empty(0)
+    x0, x1 = x[idx], x[idx + 1]
+    frac = x0 / (x0 - x1)
+    return t[idx] + frac * (t[idx + 1] - t[idx])
+
+
+def separatrix_time(t: np.ndarray, h_body: np.ndarray) -> float | None:
+    """First zero of hy (the run's first passage to the major-axis side), s, or None."""
+    z = zero_crossings(t, h_body[:, 1])
+    return float(z[0]) if z.size else None
+
+
+def final_sense(t: np.ndarray, h_body: np.ndarray) -> str | None:
+    """'+z', '-z' or None (undecided): see the module docstring for the rule."""
+    hy_zeros = zero_crossings(t, h_body[:, 1])
+    if hy_zeros.size < 2:
+        return None
+    hz_zeros = zero_crossings(t, h_body[:, 2])
+    last_hz_zero = hz_zeros[-1] if hz_zeros.size else -math.inf
+    if np.count_nonzero(hy_zeros > last_hz_zero) < 2:
+        return None
+    return "+z" if h_body[-1, 2] > 0 else "-z"
+
+
+def cycle_mean_nutation(t: np.ndarray, theta: np.ndarray,
+                        min_prominence_rad: float = math.radians(0.01)):
+    """(t_mid, mean theta) per nutation cycle, cycles between local minima of theta.
+
+    The mean is the trapezoidal time average of theta over the cycle, rad.
+    Returns two empty arrays if fewer than two minima are found.
+    """
+    from scipy.signal import find_peaks
+
+    minima, _ = find_peaks(-theta, prominence=min_prominence_rad)
+    if minima.size < 2:
+        return np.empty(0), np.empty(0)
+    # Cumulative trapezoid integral of theta, then differences between minima.
+    cum = np.concatenate(([0.0], np.cumsum(0.5 * (theta[1:] + theta[:-1]) * np.diff(t))))
+    t0, t1 = t[minima[:-1]], t[minima[1:]]
+    means = (cum[minima[1:]] - cum[minima[:-1]]) / (t1 - t0)
+    return 0.5 * (t0 + t1), means
+
+
+def blasius_outside_time(t: np.ndarray, reynolds: np.ndarray,
+                         band=paper.BLASIUS_RN_RANGE) -> dict:
+    """Time spent below, inside and above the Blasius band 2000 < Rn < 1e5, s."""
+    dt = np.diff(t)
+    mid = 0.5 * (reynolds[1:] + reynolds[:-1])
+    lo, hi = band
+    return {
+        "below_s": float(dt[mid <= lo].sum()),
+        "inside_s": float(dt[(mid > lo) & (mid < hi)].sum()),
+        "above_s": float(dt[mid >= hi].sum()),
+    }
+
+
+def summarize(t, h_body, energy_J, e_diss_J, alpha_dot, reynolds, energy_final_J) -> dict:
+    """The run summary common to both engines (keys of ``simulate --json``).
+
+    energy_drop_fraction = (T0 - T)/T0 at the end; energy_lost_fraction =
+    (T0 - T)/(T0 - T_final); h_drift_rel = max ||h(t)| - |h(0)|| / |h(0)|;
+    energy_balance_rel = max |T + E_dissipated - T0| / T0.
+    """
+    t = np.asarray(t)
+    h_body = np.asarray(h_body)
+    energy_J = np.asarray(energy_J)
+    e_diss_J = np.asarray(e_diss_J)
+    theta = nutation_angle(h_body)
+    hmag = np.linalg.norm(h_body, axis=1)
+    t0_energy = float(energy_J[0])
+    tm, means = cycle_mean_nutation(t, theta)
+    outside = blasius_outside_time(t, np.asarray(reynolds))
+    return {
+        "t_end_s": float(t[-1]),
+        "samples": int(t.size),
+        "T0_J": t0_energy,
+        "T_end_J": float(energy_J[-1]),
+        "T_final_J": float(energy_final_J),
+        "energy_drop_fraction": (t0_energy - float(energy_J[-1])) / t0_energy,
+        "energy_lost_fraction": (t0_energy - float(energy_J[-1]))
+        / (t0_energy - float(energy_final_J)),
+        "theta_end_deg": math.degrees(float(theta[-1])),
+        "theta_mean_end_deg": math.degrees(float(means[-1])) if means.size else None,
+        "separatrix_time_s": separatrix_time(t, h_body),
+        "final_sense": final_sense(t, h_body),
+        "h_drift_rel": float(np.max(np.abs(hmag - hmag[0])) / hmag[0]),
+        "energy_balance_rel": float(np.max(np.abs(energy_J + e_diss_J - t0_energy)) / t0_energy),
+        "alpha_dot_max_rad_s": float(np.max(np.abs(alpha_dot))),
+        "reynolds_min": float(np.min(reynolds)),
+        "reynolds_max": float(np.max(reynolds)),
+        "blasius_band_time_s": outside,
+    }
+
+
+class CycleMeanMonitor:
+    """Follows the cycle-mean nutation of a run as blocks of samples arrive.
+
+    ``update(t, theta)`` appends samples and returns the latest complete cycle
+    mean (rad) or None; only the last few cycles are kept, so memory stays
+    bounded on long runs.
+    """
+
+    def __init__(self, keep_s: float):
+        self.keep_s = keep_s
+        self._t = np.empty(0)
+        self._theta = np.empty(0)
+        self.latest: float | None = None
+
+    def update(self, t: np.ndarray, theta: np.ndarray) -> float | None:
+        self._t = np.concatenate((self._t, t))
+        self._theta = np.concatenate((self._theta, theta))
+        if self._t.size and self._t[-1] - self._t[0] > 2 * self.keep_s:
+            keep = self._t >= self._t[-1] - self.keep_s
+            self._t, self._theta = self._t[keep], self._theta[keep]
+        _, means = cycle_mean_nutation(self._t, self._theta)
+        if means.size:
+            self.latest = float(means[-1])
+        return self.latest

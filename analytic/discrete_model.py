@@ -1,0 +1,231 @@
+"""The paper's discrete-parameter model, in a singularity-free state.
+
+State vector y (10 entries, SI):
+
+    y[0:3]  h = (hx, hy, hz)   total angular momentum in body axes, kg m^2/s
+    y[3]    alpha              slug trailing-edge angle from body x, rad
+    y[4]    p_alpha            slug generalized momentum dT/d(alpha-dot) = Iz (wz + alpha-dot)
+    y[5]    e_diss             energy dissipated by the Blasius friction so far, J
+    y[6:10] q = (w, x, y, z)   attitude quaternion, body to inertial (MuJoCo's order)
+
+Equations (AMAPS-MODEL.md section 2, with the fidelities of section 3):
+
+    rates   [hx, hy] = [[B + Ix, -f Pxy], [-f Pxy, C + Iy]] [wx, wy]
+            wz = (hz - p_alpha) / A,  alpha-dot = p_alpha / Iz - wz
+    Euler   dh/dt = h x w                               (body axes, no external torque)
+    slug    dp_alpha/dt = dT/dalpha + Q
+                       = Pxy (wx^2 - wy^2) - f (Iy - Ix) wx wy + Q
+            (dIx/dalpha = 2 Pxy, dIy/dalpha = -2 Pxy, dPxy/dalpha = Iy - Ix)
+    Blasius Q = -K sign(alpha-dot) |alpha-dot|^(7/4),  de_diss/dt = K |alpha-dot|^(11/4)
+    attitude dq/dt = q (x) (0, w) / 2
+
+with f = 0 for the ``paper`` fidelity (Pxy neglected in h and T, as published)
+and f = 1 for ``full`` (a rigid slug). Both are exact Lagrangian systems, so
+|h| is constant and dT/dt = Q alpha-dot hold as identities.
+
+The right-hand side is written once, as scalar Python, and compiled with numba
+for the integrator; the un-compiled function is the readable reference.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from analytic.config import AmapsConfig, ConfigError
+
+FIDELITIES = ("paper", "full")
+N_STATE = 10
+IDX_H = slice(0, 3)
+IDX_ALPHA = 3
+IDX_P = 4
+IDX_E = 5
+IDX_Q = slice(6, 10)
+
+# Parameter vector layout passed to the compiled right-hand side.
+P_A, P_B, P_C, P_SCALE, P_BETA, P_K, P_FULL = range(7)
+N_PARAMS = 7
+
+
+def params_vector(cfg: AmapsConfig, fidelity: str) -> np.ndarray:
+    """Pack (A, B, C, rho S R^3/4, beta, K, full flag) for the right-hand side, SI."""
+    if fidelity not in FIDELITIES:
+        raise ConfigError(f"unknown model fidelity {fidelity!r}; choose one of "
+                          f"{', '.join(FIDELITIES)}")
+    return np.array([cfg.A_kg_m2, cfg.B_kg_m2, cfg.C_kg_m2, cfg.ring_inertia_scale_kg_m2,
+                     cfg.slug_angle_rad, cfg.blasius_K, 1.0 if fidelity == "full" else 0.0])
+
+
+def _slug_terms(alpha, scale, beta):
+    """(Ix, Iy, Iz, Pxy) of the thin-ring slug (spec section 1), scalar form for numba."""
+    s2a = math.sin(2.0 * alpha)
+    s2ab = math.sin(2.0 * (alpha + beta))
+    ix = scale * (2.0 * beta - s2ab + s2a)
+    iy = scale * (2.0 * beta + s2ab - s2a)
+    iz = 4.0 * scale * beta
+    pxy = scale * (math.cos(2.0 * alpha) - math.cos(2.0 * (alpha + beta)))
+    return ix, iy, iz, pxy
+
+
+def _rates(y, p):
+    """Body rates (wx, wy, wz) and alpha-dot from the state (see module docstring)."""
+    ix, iy, iz, pxy = _slug_terms(y[3], p[P_SCALE], p[P_BETA])
+    f = p[P_FULL]
+    jxx = p[P_B] + ix
+    jyy = p[P_C] + iy
+    jxy = -f * pxy
+    det = jxx * jyy - jxy * jxy
+    wx = (jyy * y[0] - jxy * y[1]) / det
+    wy = (jxx * y[1] - jxy * y[0]) / det
+    wz = (y[2] - y[4]) / p[P_A]
+    adot = y[4] / iz - wz
+    return wx, wy, wz, adot, ix, iy, iz, pxy
+
+
+def derivative_into(dy, t, y, p):
+    """Write dy/dt of the discrete-parameter model into ``dy`` (module docstring equations)."""
+    wx, wy, wz, adot, ix, iy, iz, pxy = _rates(y, p)
+    hx, hy, hz = y[0], y[1], y[2]
+    dy[0] = hy * wz - hz * wy
+    dy[1] = hz * wx - hx * wz
+    dy[2] = hx * wy - hy * wx
+    dy[3] = adot
+    mag = abs(adot)
+    q_blasius = 0.0
+    if mag > 0.0:
+        q_blasius = -p[P_K] * math.copysign(mag**1.75, adot)
+    dy[4] = pxy * (wx * wx - wy * wy) - p[P_FULL] * (iy - ix) * wx * wy + q_blasius
+    dy[5] = p[P_K] * mag**2.75
+    qw, qx, qy, qz = y[6], y[7], y[8], y[9]
+    dy[6] = 0.5 * (-qx * wx - qy * wy - qz * wz)
+    dy[7] = 0.5 * (qw * wx + qy * wz - qz * wy)
+    dy[8] = 0.5 * (qw * wy + qz * wx - qx * wz)
+    dy[9] = 0.5 * (qw * wz + qx * wy - qy * wx)
+
+
+def derivative_numpy(t: float, y: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """dy/dt as a new array (plain Python reference; the same code numba compiles)."""
+    dy = np.empty(N_STATE)
+    derivative_into(dy, t, y, p)
+    return dy
+
+
+def body_rates(y: np.ndarray, p: np.ndarray):
+    """(w (3,) rad/s, alpha-dot rad/s) for one state."""
+    wx, wy, wz, adot, *_ = _rates(y, p)
+    return np.array([wx, wy, wz]), adot
+
+
+def inertia_matrix(alpha: float, p: np.ndarray) -> np.ndarray:
+    """The whole system's inertia about the ring centre with the slug locked, body axes."""
+    ix, iy, iz, pxy = _slug_terms(alpha, p[P_SCALE], p[P_BETA])
+    jxy = -p[P_FULL] * pxy
+    return np.array([[p[P_B] + ix, jxy, 0.0], [jxy, p[P_C] + iy, 0.0],
+                     [0.0, 0.0, p[P_A] + iz]])
+
+
+def kinetic_energy(y: np.ndarray, p: np.ndarray) -> float:
+    """T = h.w/2 + p_alpha alpha-dot/2 (equals the spec's sum of squares), J."""
+    w, adot = body_rates(y, p)
+    return 0.5 * float(np.dot(y[IDX_H], w)) + 0.5 * y[IDX_P] * adot
+
+
+def quat_from_313(phi: float, theta: float, psi: float) -> np.ndarray:
+    """Quaternion (w, x, y, z), body to inertial, of 3-1-3 angles Rz(phi) Rx(theta) Rz(psi)."""
+    def qmul(a, b):
+        return np.array([
+            a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+            a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+            a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+            a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]])
+
+    qz1 = np.array([math.cos(phi / 2), 0.0, 0.0, math.sin(phi / 2)])
+    qx = np.array([math.cos(theta / 2), math.sin(theta / 2), 0.0, 0.0])
+    qz2 = np.array([math.cos(psi / 2), 0.0, 0.0, math.sin(psi / 2)])
+    return qmul(qmul(qz1, qx), qz2)
+
+
+def initial_state(cfg: AmapsConfig, fidelity: str) -> np.ndarray:
+    """y(0) of spec section 4: H = C w0 along inertial Z, tilt theta0, slug at alpha0.
+
+    The body rates follow from h(0) = J(alpha0) w(0) with the slug rate alpha-dot0
+    (0 by default): hz = A wz + Iz (wz + alpha-dot0). The attitude is the 3-1-3
+    rotation (phi = 0, theta, psi) that takes h(0) onto inertial Z.
+    """
+    p = params_vector(cfg, fidelity)
+    h = cfg.h0_body()
+    iz = 4.0 * p[P_SCALE] * p[P_BETA]
+    wz = (h[2] - iz * cfg.alpha_dot0_rad_s) / (cfg.A_kg_m2 + iz)
+    y = np.zeros(N_STATE)
+    y[IDX_H] = h
+    y[IDX_ALPHA] = cfg.alpha0_rad
+    y[IDX_P] = iz * (wz + cfg.alpha_dot0_rad_s)
+    theta = math.acos(max(-1.0, min(1.0, h[2] / cfg.h_mag)))
+    psi = math.atan2(h[0], h[1])
+    y[IDX_Q] = quat_from_313(0.0, theta, psi)
+    return y
+
+
+def rates_batch_into(w_out, adot_out, energy_out, ys, p):
+    """Body rates, alpha-dot and T (J) for each row of an (N, 10) state array."""
+    for i in range(ys.shape[0]):
+        y = ys[i]
+        wx, wy, wz, adot, ix, iy, iz, pxy = _rates(y, p)
+        w_out[i, 0] = wx
+        w_out[i, 1] = wy
+        w_out[i, 2] = wz
+        adot_out[i] = adot
+        energy_out[i] = 0.5 * (y[0] * wx + y[1] * wy + y[2] * wz + y[4] * adot)
+
+
+@dataclass(frozen=True)
+class CompiledModel:
+    """numba-compiled pieces: the right-hand side as a C callback (the address CyRK's
+    C++ solver calls) and a batch evaluator of body rates and energy."""
+
+    address: int
+    rates_batch_into: object
+
+
+_COMPILED: CompiledModel | None = None
+_KEEP_ALIVE: list = []
+
+
+def compiled() -> CompiledModel:
+    """Compile (once per process; numba caches to disk) the right-hand side for CyRK."""
+    global _COMPILED
+    if _COMPILED is None:
+        import numba as nb
+
+        jit = nb.njit(cache=True)
+        slug_terms = jit(_slug_terms)
+        rates = jit(_copy_with_globals(_rates, {"_slug_terms": slug_terms}))
+        deriv = jit(_copy_with_globals(derivative_into, {"_rates": rates}))
+        batch = jit(_copy_with_globals(rates_batch_into, {"_rates": rates}))
+
+        sig = nb.types.void(nb.types.CPointer(nb.types.float64), nb.types.float64,
+                            nb.types.CPointer(nb.types.float64),
+                            nb.types.CPointer(nb.types.float64))
+
+        @nb.cfunc(sig, cache=True)
+        def rhs(dy_ptr, t, y_ptr, p_ptr):  # pragma: no cover - runs in C
+            dy = nb.carray(dy_ptr, (N_STATE,))
+            y = nb.carray(y_ptr, (N_STATE,))
+            p = nb.carray(p_ptr, (N_PARAMS,))
+            deriv(dy, t, y, p)
+
+        _KEEP_ALIVE.append(rhs)
+        _COMPILED = CompiledModel(address=rhs.address, rates_batch_into=batch)
+    return _COMPILED
+
+
+def _copy_with_globals(fn, extra):
+    """The same function with some globals swapped for their compiled versions (numba
+    resolves a callee through the caller's globals)."""
+    import types
+
+    g = dict(fn.__globals__)
+    g.update(extra)
+    return types.FunctionType(fn.__code__, g, fn.__name__, fn.__defaults__, fn.__closure__)

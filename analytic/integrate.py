@@ -1,0 +1,173 @@
+"""Integration of the discrete-parameter model with a compiled DOP853.
+
+The right-hand side of :mod:`analytic.discrete_model` is compiled by numba to a
+C callback and integrated by CyRK's C++ DOP853 (Hairer's 8(5,3) pair with
+7th-order dense output, as in scipy's DOP853), so no Python runs per step.
+Samples come from the dense output at a fixed rate. The run is done in chunks
+of ``chunk_s`` seconds of motion (the integrator restarts from the chunk's last
+state), so that long runs stream, show progress and can stop early.
+
+Error control: relative tolerance ``rtol`` on every state component, absolute
+tolerance ``rtol`` times a physical scale per component: |h| for h, 1 rad for
+alpha, Iz w0 for p_alpha, T0 for the dissipated energy, 1 for the quaternion.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from analytic import diagnostics, discrete_model
+from analytic.config import AmapsConfig, ConfigError
+from analytic.discrete_model import IDX_ALPHA, IDX_E, IDX_H, IDX_Q, N_STATE
+
+DEFAULT_RTOL = 1e-10
+DEFAULT_CHUNK_S = 600.0
+
+
+def default_sample_dt(cfg: AmapsConfig, per_spin_period: int = 20) -> float:
+    """A sampling interval of 1/20 of the initial spin period 2 pi / w0, s."""
+    return 2.0 * math.pi / cfg.spin_rate_rad_s / per_spin_period
+
+
+@dataclass
+class SampleBlock:
+    """Sampled columns of one stretch of a run, SI units (both engines fill the same keys)."""
+
+    columns: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __len__(self):
+        return len(self.columns["t_s"]) if self.columns else 0
+
+
+def sample_columns(cfg: AmapsConfig, t: np.ndarray, y: np.ndarray,
+                   p: np.ndarray) -> dict[str, np.ndarray]:
+    """The output columns for states y (N, 10) at times t (N,), SI units."""
+    comp = discrete_model.compiled()
+    n = t.size
+    w = np.empty((n, 3))
+    adot = np.empty(n)
+    energy = np.empty(n)
+    comp.rates_batch_into(w, adot, energy, np.ascontiguousarray(y), p)
+    h = y[:, IDX_H]
+    return {
+        "t_s": t,
+        "theta_rad": diagnostics.nutation_angle(h),
+        "T_J": energy,
+        "e_diss_J": y[:, IDX_E].copy(),
+        "alpha_rad": y[:, IDX_ALPHA].copy(),
+        "alpha_dot_rad_s": adot,
+        "wx_rad_s": w[:, 0].copy(), "wy_rad_s": w[:, 1].copy(), "wz_rad_s": w[:, 2].copy(),
+        "hx_kg_m2_s": h[:, 0].copy(), "hy_kg_m2_s": h[:, 1].copy(),
+        "hz_kg_m2_s": h[:, 2].copy(),
+        "h_mag_kg_m2_s": np.linalg.norm(h, axis=1),
+        "reynolds": cfg.reynolds(adot),
+        "qw": y[:, 6].copy(), "qx": y[:, 7].copy(), "qy": y[:, 8].copy(),
+        "qz": y[:, 9].copy(),
+    }
+
+
+@dataclass
+class Trajectory:
+    """A finished run: configuration, fidelity, the sampled columns and the raw states."""
+
+    cfg: AmapsConfig
+    fidelity: str
+    rtol: float
+    columns: dict[str, np.ndarray]
+    y: np.ndarray
+    steps: int
+    wall_s: float
+    interrupted: bool = False
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.columns["t_s"]
+
+    def h_body(self) -> np.ndarray:
+        return self.y[:, IDX_H]
+
+    def summary(self) -> dict:
+        c = self.columns
+        return diagnostics.summarize(c["t_s"], self.y[:, IDX_H], c["T_J"], c["e_diss_J"],
+                                     c["alpha_dot_rad_s"], c["reynolds"],
+                                     self.cfg.energy_final_J)
+
+
+def _tolerances(cfg: AmapsConfig, y0: np.ndarray, p: np.ndarray, rtol: float):
+    t0 = discrete_model.kinetic_energy(y0, p)
+    iz = cfg.slug_Iz_kg_m2
+    scale = np.array([cfg.h_mag] * 3 + [1.0, iz * cfg.spin_rate_rad_s, t0, 1.0, 1.0, 1.0, 1.0])
+    return np.full(N_STATE, rtol), rtol * scale
+
+
+def integrate(cfg: AmapsConfig, fidelity: str = "full", t_end_s: float = 1800.0,
+              sample_dt_s: float | None = None, rtol: float = DEFAULT_RTOL,
+              chunk_s: float = DEFAULT_CHUNK_S, y0: np.ndarray | None = None,
+              on_chunk: Callable[[dict[str, np.ndarray]], bool | None] | None = None,
+              ) -> Trajectory:
+    """Integrate the model from t = 0 to t_end_s (s), sampling every sample_dt_s (s).
+
+    ``on_chunk(columns)`` is called with each new block of samples; returning True
+    stops the run there (early stop). KeyboardInterrupt also stops it, keeping the
+    samples computed so far (``Trajectory.interrupted``).
+    """
+    if not (t_end_s > 0.0 and math.isfinite(t_end_s)):
+        raise ConfigError(f"run length must be positive, got {t_end_s!r} s")
+    if not 0.0 < rtol < 1e-2:
+        raise ConfigError(f"rtol must lie in (0, 1e-2), got {rtol!r}")
+    dt = default_sample_dt(cfg) if sample_dt_s is None else float(sample_dt_s)
+    if not dt > 0.0:
+        raise ConfigError(f"sample interval must be positive, got {dt!r} s")
+    from analytic._cyrk import solve_segment
+
+    p = discrete_model.params_vector(cfg, fidelity)
+    comp = discrete_model.compiled()
+    y = discrete_model.initial_state(cfg, fidelity) if y0 is None else np.array(y0, float)
+    rtols, atols = _tolerances(cfg, y, p, rtol)
+    n_total = math.floor(t_end_s / dt + 1e-9) + 1
+    t_all = dt * np.arange(n_total)
+    if t_all[-1] < t_end_s - 1e-9 * t_end_s:
+        t_all = np.append(t_all, t_end_s)
+    blocks_t = [t_all[:1]]
+    blocks_y = [y[None, :].copy()]
+    first = sample_columns(cfg, blocks_t[0], blocks_y[0], p)
+    if on_chunk is not None:
+        on_chunk(first)
+    steps = 0
+    interrupted = False
+    wall0 = time.perf_counter()
+    i0 = 0
+    t_a = 0.0
+    k = 0
+    try:
+        while i0 < t_all.size - 1:
+            k += 1
+            t_b = min(k * chunk_s, t_end_s)  # chunk boundaries on multiples of chunk_s
+            i1 = int(np.searchsorted(t_all, t_b + 1e-9 * max(1.0, t_b), side="right"))
+            t_eval = t_all[i0 + 1:i1]
+            if t_eval.size == 0:
+                continue  # no sample in this chunk (sampling coarser than chunks): extend it
+            t_b = float(t_eval[-1])
+            ys, n_steps = solve_segment(comp.address, t_a, t_b, y, t_eval, p, rtols, atols)
+            steps += n_steps
+            y = ys[-1].copy()
+            # The quaternion is integrated freely; renormalize at chunk boundaries only
+            # (the drift within a chunk is at the tolerance level).
+            y[IDX_Q] /= np.linalg.norm(y[IDX_Q])
+            blocks_t.append(t_eval)
+            blocks_y.append(ys)
+            i0, t_a = i1 - 1, t_b
+            if on_chunk is not None and on_chunk(sample_columns(cfg, t_eval, ys, p)):
+                break
+    except KeyboardInterrupt:
+        interrupted = True
+    t = np.concatenate(blocks_t)
+    ys = np.concatenate(blocks_y)
+    return Trajectory(cfg=cfg, fidelity=fidelity, rtol=rtol,
+                      columns=sample_columns(cfg, t, ys, p), y=ys, steps=steps,
+                      wall_s=time.perf_counter() - wall0, interrupted=interrupted)

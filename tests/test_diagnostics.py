@@ -1,0 +1,84 @@
+"""Diagnostics on synthetic series whose answers are known in closed form."""
+
+import math
+
+import numpy as np
+import pytest
+
+from analytic import diagnostics as dg
+
+
+def test_zero_crossings_of_a_sine_are_its_roots():
+    t = np.linspace(0, 10, 2001)
+    z = dg.zero_crossings(t, np.sin(t))
+    # Linear interpolation of sin near a root: error O(dt^2 * curvature) ~ 0 at the root
+    # itself (sin'' = 0 there), so 1e-6 of dt is generous.
+    np.testing.assert_allclose(z, [math.pi, 2 * math.pi, 3 * math.pi], atol=1e-6)
+
+
+def polhode_like(t, t_sep, sense):
+    """hy keeps its sign before t_sep, hz after; a crude but exact-sign model."""
+    h = np.zeros((t.size, 3))
+    before = t < t_sep
+    h[before, 1] = 1.0
+    h[before, 2] = np.sin(t[before])
+    h[~before, 1] = np.sin(t[~before] - t_sep)
+    h[~before, 2] = sense * 1.0
+    h[:, 0] = 0.1
+    return h
+
+
+@pytest.mark.parametrize("sense", [1.0, -1.0])
+def test_separatrix_and_final_sense(sense):
+    t = np.linspace(0, 60, 6001)
+    h = polhode_like(t, 30.0 + 0.5, sense)
+    t_sep = dg.separatrix_time(t, h)
+    assert t_sep == pytest.approx(30.5 + math.pi, abs=1e-3)  # first hy zero after t_sep
+    assert dg.final_sense(t, h) == ("+z" if sense > 0 else "-z")
+
+
+def test_final_sense_undecided_with_less_than_a_cycle_past_the_crossing():
+    t = np.linspace(0, 40, 4001)
+    h = polhode_like(t, 35.0, 1.0)  # one hy zero only (at 35 + pi)
+    assert dg.separatrix_time(t, h) is not None
+    assert dg.final_sense(t, h) is None
+
+
+def test_no_crossing():
+    t = np.linspace(0, 20, 2001)
+    h = polhode_like(t, 100.0, 1.0)
+    assert dg.separatrix_time(t, h) is None
+    assert dg.final_sense(t, h) is None
+
+
+def test_cycle_mean_of_an_offset_sine_is_its_offset():
+    t = np.linspace(0, 100, 100001)
+    theta = 1.0 + 0.2 * np.sin(2 * np.pi * t / 7.0)
+    tm, means = dg.cycle_mean_nutation(t, theta)
+    assert means.size >= 12
+    # Trapezoidal mean over one sampled period of a sine: error O(dt^2) ~ 1e-8.
+    np.testing.assert_allclose(means, 1.0, atol=1e-6)
+    np.testing.assert_allclose(np.diff(tm), 7.0, atol=2e-3)  # minima located to one sample
+
+
+def test_monitor_follows_a_decaying_mean():
+    t = np.linspace(0, 200, 20001)
+    theta = (1.0 - 0.004 * t) + 0.1 * np.sin(2 * np.pi * t / 5.0)
+    mon = dg.CycleMeanMonitor(keep_s=30.0)
+    for a in range(0, t.size - 1, 1000):
+        latest = mon.update(t[a:a + 1000], theta[a:a + 1000])
+    # The last complete cycle ends within one period of t = 200: mean = 1 - 0.004 t_mid.
+    assert latest == pytest.approx(1.0 - 0.004 * 195.0, abs=0.004 * 5.0)
+
+
+def test_summary_fractions_and_blasius_band():
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    h = np.tile([0.0, 1.0, 0.0], (4, 1))
+    energy = np.array([10.0, 8.0, 6.0, 4.0])
+    e_diss = 10.0 - energy
+    rn = np.array([1000.0, 5000.0, 5e4, 2e5])
+    s = dg.summarize(t, h, energy, e_diss, np.zeros(4), rn, energy_final_J=2.0)
+    assert s["energy_drop_fraction"] == pytest.approx(0.6)
+    assert s["energy_lost_fraction"] == pytest.approx(0.75)
+    assert s["energy_balance_rel"] == 0.0
+    assert s["blasius_band_time_s"] == {"below_s": 0.0, "inside_s": 2.0, "above_s": 1.0}
