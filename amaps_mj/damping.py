@@ -1,0 +1,370 @@
+"""Blasius wall friction on the mercury slug, as a MuJoCo passive-force callback.
+
+The law (AMAPS-MODEL.md section 2), on the slug hinge with rate a' = qvel[dof] (rad/s):
+
+    Q = -K sign(a') |a'|^(7/4)          generalized torque, N m, ADDED to qfrc_passive[dof]
+    P = -Q a' = K |a'|^(11/4) >= 0      dissipated power, W
+
+with K in N m s^(7/4) (:attr:`analytic.config.AmapsConfig.blasius_K`). The powers are
+evaluated as |a'|^(3/4) = sqrt(|a'|) sqrt(sqrt(|a'|)): square roots are correctly rounded
+in IEEE 754, so the native and the Python implementations give bitwise equal results
+(a ``pow`` from two different maths libraries need not), and it is faster than ``pow``.
+
+Mechanism: a numba ``cfunc``
+----------------------------
+``mujoco.set_mjcb_passive`` accepts a ``ctypes`` function pointer and then stores the raw
+pointer in ``mjcb_passive``: MuJoCo calls it with no Python and no GIL (MuJoCo Python
+docs, "Callbacks"). The callback here is a numba ``cfunc`` of C type
+``void (const mjModel*, mjData*)``, compiled at first use (0.3 to 0.5 s). Chosen over
+
+* a C library compiled at install or first use: needs a C compiler on every machine,
+  and a build step in packaging; numba is already a dependency (analytic engine);
+* a MuJoCo passive-force engine plugin: must be compiled against the headers and linked
+  to libmujoco of the exact MuJoCo version, per platform; the same compiler problem,
+  plus a plugin instance declared in every MJCF.
+
+The cfunc reads mjData by raw pointer, so it needs the byte offsets of ``d->qvel``,
+``d->qfrc_passive`` and ``d->ctrl``. They come from :mod:`amaps_mj._mjstruct`: the
+struct layout is rebuilt from ``mujoco.introspect`` (the wheel's own header in machine
+form) with ``ctypes``, then checked against the live pointers of a probe ``MjData``
+(each pointer value found where the headers put it, nowhere else except empty-array
+aliases). Any disagreement raises before a native callback is ever installed. mjModel is
+not read at all: the model pointer is only the key of the registry.
+
+Registry (the callback is process-global)
+-----------------------------------------
+``mjcb_passive`` is one global pointer for all models. The callback therefore looks the
+model pointer up in a fixed-capacity registry (a numpy buffer whose address is baked into
+the cfunc): ``model address -> (slug dof address, energy ctrl index, K)``. A model that is
+not registered gets nothing added: a rigid model, and any model being compiled (MuJoCo
+4.0.1 evaluates one step on the new mjModel inside the compiler, calling mjcb_passive once,
+four times with RK4, before Python holds the model; registration comes after compiling).
+Registration, K and removal are managed by the context manager :func:`blasius_damping`,
+which also restores the callback that was installed before (or None) on exit, exceptions
+included. The registry must not be changed while another thread is stepping a model.
+
+Energy state, integrated inside the integrator
+----------------------------------------------
+:func:`add_energy_state` adds an actuator with ``dyntype="integrator"`` and zero gain and
+bias (it applies no force). The callback writes the power P into its ``ctrl``; since
+``mj_passive`` (inside ``mj_fwdVelocity``) runs before ``mj_fwdActuation`` computes
+``act_dot = ctrl``, the activation E = act[actuator_actadr] obeys dE/dt = P(t) and is
+integrated by MuJoCo's own integrator, at every RK4 stage, with the integrator's own
+order (tests/test_damping.py checks 4th order for RK4). Consequences: the energy
+actuator's ``ctrl`` is owned by the callback (anything written there is overwritten at
+the next step; after a step it holds the power of the last RK4 stage, not of the new
+state); disabling actuation (``mjDSBL_ACTUATION``) freezes E.
+
+Integrators: the callback force is explicit in all of them (MuJoCo issue 2433: custom
+passive forces from ``mjcb_passive`` or plugins do not enter ``qDeriv``, so implicit and
+implicitfast do not treat them implicitly).
+
+The pure-Python implementation :func:`python_passive` of the same law, installed with
+``blasius_damping(..., native=False)``, is kept as a reference; it costs about 2 us per
+call (benchmarks/bench_callback.py) and, unlike the native one, makes any model compile
+fail while it is installed (the bindings cannot wrap the model still being compiled).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from amaps_mj import _mjstruct
+
+__all__ = [
+    "ENERGY_ACTUATOR",
+    "BlasiusDamping",
+    "add_energy_state",
+    "blasius_damping",
+    "blasius_law",
+    "native_callback",
+    "python_passive",
+    "registered_models",
+]
+
+ENERGY_ACTUATOR = "blasius_energy"
+"""Default name of the energy-state actuator added by :func:`add_energy_state`."""
+
+_CAPACITY = 64
+"""Models that can be registered at the same time."""
+
+# Registry, read by the native callback through its address (never reallocated):
+#   word 0: number n of entries; entry i (0 <= i < n) at words 1+4i .. 4+4i:
+#   model address, slug dof address, energy ctrl index (-1: none), K as float64 bits.
+_ENTRY = 4
+_REG = np.zeros(1 + _ENTRY * _CAPACITY, dtype=np.int64)
+_REG_F = _REG.view(np.float64)
+# Mirror for the Python implementation: model address -> (dof, ctrl index, K).
+_PY_REG: dict[int, tuple[int, int, float]] = {}
+
+
+def blasius_law(alpha_dot: float, K: float) -> tuple[float, float]:
+    """(Q, P) for a slug rate ``alpha_dot`` (rad/s) and K (N m s^(7/4)), scalar floats.
+
+    Q = -K sign(a')|a'|^(7/4) (N m), P = K|a'|^(11/4) (W), in exactly the arithmetic of the
+    native callback (bitwise equal results). NaN rates give NaN.
+    """
+    a = abs(alpha_dot)
+    r = math.sqrt(a)
+    q = K * (a * (r * math.sqrt(r)))
+    return (q if alpha_dot < 0.0 else -q), q * a
+
+
+def python_passive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
+    """The Blasius law as a Python ``mjcb_passive`` callable (reference implementation).
+
+    Adds Q to ``d.qfrc_passive[dof]`` and writes P to ``d.ctrl[energy]`` for a registered
+    model; does nothing for any other model.
+    """
+    entry = _PY_REG.get(m._address)
+    if entry is None:
+        return
+    dof, ctrl, K = entry
+    v = d.qvel[dof]
+    a = abs(v)
+    r = math.sqrt(a)
+    q = K * (a * (r * math.sqrt(r)))
+    d.qfrc_passive[dof] += q if v < 0.0 else -q
+    if ctrl >= 0:
+        d.ctrl[ctrl] = q * a
+
+
+@functools.cache
+def native_callback():
+    """The compiled callback (a numba ``cfunc``; pass ``.ctypes`` to set_mjcb_passive).
+
+    Compiled once per process, with the registry address and the verified mjData offsets
+    as constants (hence not cached on disk: both change between processes).
+    """
+    from llvmlite import ir
+    from numba import cfunc, types
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def addr(typingctx, p):
+        def codegen(context, builder, signature, args):
+            return builder.ptrtoint(args[0], ir.IntType(64))
+        return types.int64(p), codegen
+
+    @intrinsic
+    def load_i64(typingctx, a):
+        def codegen(context, builder, signature, args):
+            return builder.load(builder.inttoptr(args[0], ir.IntType(64).as_pointer()))
+        return types.int64(types.int64), codegen
+
+    @intrinsic
+    def load_f64(typingctx, a):
+        def codegen(context, builder, signature, args):
+            return builder.load(builder.inttoptr(args[0], ir.DoubleType().as_pointer()))
+        return types.float64(types.int64), codegen
+
+    @intrinsic
+    def store_f64(typingctx, a, x):
+        def codegen(context, builder, signature, args):
+            builder.store(args[1], builder.inttoptr(args[0], ir.DoubleType().as_pointer()))
+            return context.get_dummy_value()
+        return types.void(types.int64, types.float64), codegen
+
+    off = _mjstruct.data_offsets()
+    reg = _REG.ctypes.data
+    off_qvel = off["qvel"]
+    off_qfrc = off["qfrc_passive"]
+    off_ctrl = off["ctrl"]
+
+    @cfunc(types.void(types.voidptr, types.voidptr), nopython=True, cache=False)
+    def blasius_passive(m, d):
+        key = addr(m)
+        n = load_i64(reg)
+        for i in range(n):
+            entry = reg + 8 * (1 + _ENTRY * i)
+            if load_i64(entry) != key:
+                continue
+            dof = load_i64(entry + 8)
+            ctrl = load_i64(entry + 16)
+            K = load_f64(entry + 24)
+            dp = addr(d)
+            v = load_f64(load_i64(dp + off_qvel) + 8 * dof)
+            a = abs(v)
+            r = math.sqrt(a)
+            q = K * (a * (r * math.sqrt(r)))
+            slot = load_i64(dp + off_qfrc) + 8 * dof
+            store_f64(slot, load_f64(slot) + (q if v < 0.0 else -q))
+            if ctrl >= 0:
+                store_f64(load_i64(dp + off_ctrl) + 8 * ctrl, q * a)
+            return
+
+    return blasius_passive
+
+
+def registered_models() -> list[int]:
+    """Addresses of the models currently registered (for diagnostics and tests)."""
+    n = int(_REG[0])
+    return [int(_REG[1 + _ENTRY * i]) for i in range(n)]
+
+
+def _register(model_address: int, dof: int, ctrl: int, K: float) -> None:
+    if model_address in _PY_REG:
+        raise ValueError("Blasius damping is already installed for this model")
+    n = int(_REG[0])
+    if n >= _CAPACITY:
+        raise RuntimeError(f"more than {_CAPACITY} models with Blasius damping at once")
+    base = 1 + _ENTRY * n
+    _REG[base:base + 3] = (model_address, dof, ctrl)
+    _REG_F[base + 3] = K
+    _REG[0] = n + 1  # publish the entry after it is complete
+    _PY_REG[model_address] = (dof, ctrl, K)
+
+
+def _unregister(model_address: int) -> None:
+    _PY_REG.pop(model_address, None)
+    n = int(_REG[0])
+    for i in range(n):
+        base = 1 + _ENTRY * i
+        if int(_REG[base]) == model_address:
+            last = 1 + _ENTRY * (n - 1)
+            _REG[base:base + _ENTRY] = _REG[last:last + _ENTRY]
+            _REG[0] = n - 1
+            _REG[last:last + _ENTRY] = 0
+            return
+
+
+def _resolve_dof(model: mujoco.MjModel, dof: int | str) -> int:
+    if isinstance(dof, str):
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, dof)
+        if jid < 0:
+            raise ValueError(f"model has no joint named {dof!r}")
+        if int(model.jnt_type[jid]) not in (int(mujoco.mjtJoint.mjJNT_HINGE),
+                                             int(mujoco.mjtJoint.mjJNT_SLIDE)):
+            raise ValueError(f"joint {dof!r} is not a hinge (one dof)")
+        return int(model.jnt_dofadr[jid])
+    dof = int(dof)
+    if not 0 <= dof < model.nv:
+        raise ValueError(f"dof {dof} out of range: model has nv={model.nv}")
+    return dof
+
+
+def _resolve_energy(model: mujoco.MjModel, act: int | str | None) -> int:
+    if act is None:
+        return -1
+    if isinstance(act, str):
+        uid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, act)
+        if uid < 0:
+            raise ValueError(f"model has no actuator named {act!r}")
+    else:
+        uid = int(act)
+        if not 0 <= uid < model.nu:
+            raise ValueError(f"actuator {uid} out of range: model has nu={model.nu}")
+    problems = []
+    if int(model.actuator_dyntype[uid]) != int(mujoco.mjtDyn.mjDYN_INTEGRATOR):
+        problems.append("dyntype is not integrator")
+    if model.actuator_actnum[uid] != 1:
+        problems.append("it has not exactly one activation")
+    if int(model.actuator_gaintype[uid]) != int(mujoco.mjtGain.mjGAIN_FIXED) or np.any(
+            model.actuator_gainprm[uid] != 0.0):
+        problems.append("its gain is not fixed zero (it would apply a force)")
+    if int(model.actuator_biastype[uid]) != int(mujoco.mjtBias.mjBIAS_NONE):
+        problems.append("it has a bias force")
+    if model.actuator_ctrllimited[uid] or model.actuator_actlimited[uid]:
+        problems.append("ctrl or act is clamped")
+    if problems:
+        raise ValueError(f"actuator {uid} cannot hold the dissipated energy: "
+                         + "; ".join(problems) + " (use add_energy_state)")
+    return uid
+
+
+@dataclass(frozen=True)
+class BlasiusDamping:
+    """What :func:`blasius_damping` installed for one model."""
+
+    K: float
+    """Blasius coefficient, N m s^(7/4)."""
+    dof: int
+    """Address of the slug hinge dof in qvel / qfrc_passive."""
+    actuator: int
+    """Id of the energy-state actuator (its ctrl carries P), or -1."""
+    act_adr: int
+    """Index in ``data.act`` of the dissipated energy E (J), or -1."""
+    native: bool
+    """True: numba cfunc; False: the Python callable."""
+
+    def energy(self, data: mujoco.MjData) -> float:
+        """Energy dissipated since act was last set (J): E = integral of K|a'|^(11/4) dt."""
+        if self.act_adr < 0:
+            raise ValueError("no energy state: pass energy_act to blasius_damping")
+        return float(data.act[self.act_adr])
+
+    def torque(self, alpha_dot: float) -> float:
+        """Q = -K sign(a')|a'|^(7/4), N m, for a slug rate in rad/s."""
+        return blasius_law(alpha_dot, self.K)[0]
+
+
+@contextlib.contextmanager
+def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
+                    energy_act: int | str | None = None,
+                    native: bool = True) -> Iterator[BlasiusDamping]:
+    """Install the Blasius slug friction for ``model`` for the duration of a ``with`` block.
+
+    Adds Q = -K sign(a')|a'|^(7/4) (N m) to ``qfrc_passive[dof]``, a' = ``qvel[dof]``
+    (rad/s), and, if ``energy_act`` is given, writes P = K|a'|^(11/4) (W) into that
+    actuator's ctrl so its activation integrates the dissipated energy (J).
+
+    Args:
+        model: the compiled model; keep it alive inside the block.
+        K: Blasius coefficient, N m s^(7/4), finite and >= 0.
+        dof: the slug hinge, as a dof address or a joint name.
+        energy_act: the energy-state actuator (id or name, see :func:`add_energy_state`),
+            or None for no energy state.
+        native: True for the numba cfunc, False for the Python reference callable.
+
+    Other registered models keep their damping; unregistered models get none. On exit
+    the model is unregistered and the previously installed ``mjcb_passive`` (or None)
+    is restored, also on exceptions.
+    """
+    K = float(K)
+    if not (math.isfinite(K) and K >= 0.0):
+        raise ValueError(f"K must be finite and >= 0, got {K!r}")
+    dof_adr = _resolve_dof(model, dof)
+    uid = _resolve_energy(model, energy_act)
+    handle = BlasiusDamping(K=K, dof=dof_adr, actuator=uid,
+                            act_adr=int(model.actuator_actadr[uid]) if uid >= 0 else -1,
+                            native=bool(native))
+    callback = native_callback().ctypes if native else python_passive
+    previous = mujoco.get_mjcb_passive()
+    _register(model._address, dof_adr, uid, K)
+    try:
+        mujoco.set_mjcb_passive(callback)
+        yield handle
+    finally:
+        _unregister(model._address)
+        mujoco.set_mjcb_passive(previous)
+
+
+def add_energy_state(spec: mujoco.MjSpec, name: str = ENERGY_ACTUATOR, *,
+                     joint: str = "slug") -> mujoco.MjsActuator:
+    """Add the dissipated-energy state to a spec: a zero-force integrator actuator ``name``.
+
+    ``joint`` names the slug hinge (any existing joint would do: the actuator's gain and
+    bias are zero, so it applies no force; the compiler only requires a transmission
+    target). Pass ``energy_act=name`` to :func:`blasius_damping`. Its activation E (J)
+    obeys dE/dt = ctrl, and the Blasius callback sets
+    ctrl = K|a'|^(11/4) (W). Unclamped ctrl and act, no actuator damping or armature.
+    """
+    gain = np.zeros(10)
+    return spec.add_actuator(
+        name=name,
+        trntype=mujoco.mjtTrn.mjTRN_JOINT,
+        target=joint,
+        dyntype=mujoco.mjtDyn.mjDYN_INTEGRATOR,
+        gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+        gainprm=gain,
+        biastype=mujoco.mjtBias.mjBIAS_NONE,
+        ctrllimited=mujoco.mjtLimited.mjLIMITED_FALSE,
+        actlimited=mujoco.mjtLimited.mjLIMITED_FALSE,
+    )
