@@ -1,0 +1,577 @@
+"""The AMAPS assembly as a MuJoCo model, built with ``mujoco.MjSpec``.
+
+Model (SI units: m, kg, s, rad; inertia kg m^2)
+-----------------------------------------------
+* Body ``bus`` (:data:`BUS_BODY`), child of the world, origin at the ring centre, which
+  is the mass centre of the rigid bus. Body axes as in the paper: A (major) on z, B on x,
+  C (minor) on y. Its joint ``bus_joint`` (:data:`BUS_JOINT`) is
+
+  - ``ball``: the bus is held at the ring centre (world origin). This model obeys the
+    analytic ``full`` fidelity exactly (spec 3);
+  - ``free``: free flight; the slug's offset mass moves the system mass centre relative
+    to the bus, so the bus translates slightly.
+
+* Body ``slug`` (:data:`SLUG_BODY`), child of the bus at the bus origin, on the hinge
+  ``slug_hinge`` (:data:`SLUG_JOINT`) about bus z through the ring centre. **The hinge
+  angle is alpha itself**: the slug's body frame is the bus frame turned by alpha about
+  z, and in its own frame the slug occupies the arc 0 <= s <= beta, so its trailing edge
+  lies at angle alpha from bus x (qpos0 = 0 is alpha = 0; set qpos to alpha0).
+
+State layout (also from :func:`state_layout`)::
+
+    ball: qpos = [qw, qx, qy, qz, alpha]            nq = 5
+          qvel = [wx, wy, wz, alpha_dot]            nv = 4
+    free: qpos = [x, y, z, qw, qx, qy, qz, alpha]   nq = 8
+          qvel = [vx, vy, vz, wx, wy, wz, alpha_dot] nv = 7
+
+The quaternion (w, x, y, z) rotates bus to world; w = (wx, wy, wz) is the bus angular
+velocity in bus axes (for ball: relative to the world, which is the parent); (vx, vy, vz)
+is the world-frame velocity of the bus origin (MuJoCo's conventions, ENGINE-NOTES).
+
+Slug inertial (explicit, so that MuJoCo's slug equals the thin-ring formulas exactly)
+------------------------------------------------------------------------------------
+With lambda = rho S (kg/m), m_s = lambda beta R, centroid at distance
+r_c = R sin(beta/2)/(beta/2) on the arc bisector (angle beta/2 in the slug frame). In the
+frame (u, v, z) turned by beta/2 about z (u along the bisector) the thin arc is symmetric
+about u, so its inertia about the centroid is diagonal::
+
+    about the ring centre:  I_uu = lambda R^3 (beta - sin beta) / 2
+                            I_vv = lambda R^3 (beta + sin beta) / 2,  I_zz = lambda R^3 beta
+    about the centroid:     I_u = I_uu
+                            I_v = I_vv - m_s r_c^2 = lambda R^3 f(beta),
+                                  f = (beta + sin beta)/2 - 2 (1 - cos beta)/beta
+                            I_z = I_u + I_v   (a flat body; = I_zz - m_s r_c^2)
+
+f is summed as its series sum_{j>=2} (-1)^j (j-1) beta^(2j+1) / (2j+2)! for beta <= 1,
+where the closed form cancels. The body gets ``ipos`` (centroid), ``iquat`` =
+(cos beta/4, 0, 0, sin beta/4) and ``diaginertia`` (I_u, I_v, I_z). Rotated by alpha and
+shifted back to the ring centre this gives Ix, Iy, Iz and the off-diagonal -Pxy of the
+spec (tests/test_model_builder.py checks it to 1e-12).
+
+Bus inertia
+-----------
+* ``paper``: the paper's B, C, A set explicitly as ``diaginertia`` on x, y, z at the
+  origin; the bus mass (which the paper does not give; it matters in free flight only)
+  is the total mass of the geometry; the satellites and motor are display geoms
+  (mass 0, group 1).
+* ``geometry``: no inertial; MuJoCo computes mass, centre and inertia from the solid
+  geoms (satellites as cylinders, motor as an ellipsoid, each with its mass) of
+  :mod:`amaps_mj.geometry` (group 0).
+
+In both modes the ring housing (torus) and the slug arc are meshes for display only:
+mass 0, contype 0, conaffinity 0, group 2. Options: gravity 0, contacts disabled, the
+energy flag on, integrator RK4, timestep :data:`DEFAULT_TIMESTEP_S` (callers set their own).
+
+MjSpec traps handled here (and tested): a body whose ``ipos`` is unset lets its geoms
+override an explicit mass and inertia without warning, so every explicit inertial sets
+``ipos`` and ``explicitinertial``; :meth:`mujoco.MjSpec.to_xml` writes 6 significant
+digits, so :func:`to_xml` rewrites every number from the spec with ``repr`` (shortest
+exact round trip) and mesh vertices are rounded to 6 digits before they enter the spec.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+
+import numpy as np
+
+from amaps_mj import geometry as geo
+from analytic import paper, units
+from analytic.config import AmapsConfig, case_config
+from analytic.errors import AmapsError
+
+BUS_BODY = "bus"
+SLUG_BODY = "slug"
+BUS_JOINT = "bus_joint"
+SLUG_JOINT = "slug_hinge"
+RING_HOUSING_GEOM = "ring_housing"
+SLUG_GEOM = "slug_arc"
+RING_HOUSING_MESH = "ring_housing_mesh"
+SLUG_MESH = "slug_arc_mesh"
+RESERVED_NAMES = (BUS_BODY, SLUG_BODY, RING_HOUSING_GEOM, SLUG_GEOM)
+
+JOINTS = ("ball", "free")
+INERTIA_MODES = ("paper", "geometry")
+DEFAULT_TIMESTEP_S = 0.005
+"""Timestep written into the model, s (the simulator sets its own)."""
+
+GROUP_SOLID = 0
+"""Geom group of mass-carrying parts (geometry mode)."""
+GROUP_DISPLAY = 1
+"""Geom group of massless display parts (paper mode)."""
+GROUP_DAMPER = 2
+"""Geom group of the ring housing and the slug (always massless)."""
+
+SLUG_VISUAL_RADIUS_FRACTION = 1.5
+"""Slug arc tube radius over the housing tube radius: drawn thicker than the tube so it
+shows through the translucent housing (display only; its inertia is the thin ring)."""
+RING_SEGMENTS = 48
+TUBE_SEGMENTS = 6
+
+RGBA_SATELLITE = (0.85, 0.70, 0.35, 1.0)
+RGBA_MOTOR = (0.45, 0.45, 0.50, 1.0)
+RGBA_HOUSING = (0.55, 0.65, 0.80, 0.30)
+RGBA_SLUG = (0.95, 0.45, 0.15, 1.0)
+
+
+class ModelBuildError(AmapsError):
+    """An option the builder cannot honour (one-line message)."""
+
+
+# ----------------------------------------------------------------------- slug inertial
+def _flat_arc_f(beta: float) -> float:
+    """f(beta) = (beta + sin beta)/2 - 2 (1 - cos beta)/beta, without cancellation.
+
+    For beta <= 1 the series sum_{j>=2} (-1)^j (j - 1) beta^(2j+1) / (2j+2)! (terms fall
+    by beta^2 / ((2j+3)(2j+4)) or faster; 12 terms reach 1e-30 relative); else the closed form.
+    """
+    if beta > 1.0:
+        return 0.5 * (beta + math.sin(beta)) - 4.0 * math.sin(0.5 * beta) ** 2 / beta
+    total = 0.0
+    for j in range(13, 1, -1):  # smallest terms first
+        total += (-1) ** j * (j - 1) * beta ** (2 * j + 1) / math.factorial(2 * j + 2)
+    return total
+
+
+@dataclass(frozen=True)
+class SlugInertial:
+    """The slug's explicit inertial in its own body frame (alpha = 0)."""
+
+    mass_kg: float
+    ipos_m: tuple[float, float, float]
+    iquat: tuple[float, float, float, float]
+    diaginertia_kg_m2: tuple[float, float, float]
+
+
+def slug_inertial(cfg: AmapsConfig) -> SlugInertial:
+    """Mass, centroid, principal frame and principal moments of the thin-ring slug."""
+    beta = cfg.slug_angle_rad
+    lam_r3 = 4.0 * cfg.ring_inertia_scale_kg_m2  # rho S R^3
+    rc = cfg.slug_centroid_offset_m
+    i_u = 0.5 * lam_r3 * (beta - math.sin(beta))
+    i_v = lam_r3 * _flat_arc_f(beta)
+    i_z = i_u + i_v
+    half = 0.5 * beta
+    return SlugInertial(
+        mass_kg=cfg.slug_mass_kg,
+        ipos_m=(rc * math.cos(half), rc * math.sin(half), 0.0),
+        iquat=(math.cos(0.5 * half), 0.0, 0.0, math.sin(0.5 * half)),
+        diaginertia_kg_m2=(i_u, i_v, i_z),
+    )
+
+
+# ----------------------------------------------------------------------------- meshes
+def _round6(a: np.ndarray) -> np.ndarray:
+    """Each number rounded to 6 significant digits: what to_xml prints, so it round-trips."""
+    return np.array([float(f"{x:.6g}") for x in np.asarray(a, float).ravel()]).reshape(a.shape)
+
+
+def tube_mesh(ring_radius_m: float, tube_radius_m: float, span_rad: float,
+              n_ring: int, n_tube: int = TUBE_SEGMENTS) -> tuple[np.ndarray, np.ndarray]:
+    """A closed triangle mesh of a circular tube bent along the arc 0 <= s <= span about z.
+
+    Vertices ((R + rho cos phi) cos s, (R + rho cos phi) sin s, rho sin phi), outward
+    faces; span = 2 pi gives a torus, a smaller span an arc tube with flat end caps.
+    Returns (vertices N x 3 in m, faces M x 3 vertex indices).
+    """
+    closed = span_rad >= 2.0 * math.pi
+    n_sec = n_ring if closed else n_ring + 1
+    s = np.linspace(0.0, span_rad, n_sec, endpoint=not closed)
+    phi = np.linspace(0.0, 2.0 * math.pi, n_tube, endpoint=False)
+    rr = ring_radius_m + tube_radius_m * np.cos(phi)
+    verts = np.stack([np.outer(np.cos(s), rr), np.outer(np.sin(s), rr),
+                      np.broadcast_to(tube_radius_m * np.sin(phi), (n_sec, n_tube))], axis=-1)
+    verts = verts.reshape(-1, 3)
+
+    def vid(i, j):
+        return (i % n_sec) * n_tube + (j % n_tube)
+
+    faces = []
+    for i in range(n_ring):
+        for j in range(n_tube):
+            a, b, c, d = vid(i, j), vid(i + 1, j), vid(i + 1, j + 1), vid(i, j + 1)
+            faces += [(a, b, c), (a, c, d)]
+    if not closed:
+        c0 = len(verts)
+        c1 = c0 + 1
+        ends = np.array([[ring_radius_m, 0.0, 0.0],
+                         [ring_radius_m * math.cos(span_rad),
+                          ring_radius_m * math.sin(span_rad), 0.0]])
+        verts = np.vstack([verts, ends])
+        last = n_sec - 1
+        for j in range(n_tube):
+            faces.append((c0, vid(0, j), vid(0, j + 1)))
+            faces.append((c1, vid(last, j + 1), vid(last, j)))
+    return verts, np.array(faces, dtype=int)
+
+
+def mesh_signed_volume(verts: np.ndarray, faces: np.ndarray) -> float:
+    """sum over faces of v0 . (v1 x v2) / 6: the enclosed volume, > 0 for outward faces."""
+    v = verts[faces]
+    return float(np.sum(np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])))) / 6.0
+
+
+def _add_mesh(spec, name: str, verts: np.ndarray, faces: np.ndarray):
+    import mujoco
+
+    mesh = spec.add_mesh(name=name)
+    mesh.uservert = _round6(verts).ravel().tolist()
+    mesh.userface = faces.ravel().tolist()
+    mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_EXACT
+    return mesh
+
+
+# ---------------------------------------------------------------------------- builder
+def _quat_z_to(axis: np.ndarray) -> list[float]:
+    """Unit quaternion (w, x, y, z) of the rotation taking +z onto the unit vector ``axis``."""
+    a = np.asarray(axis, float)
+    if a[2] >= 1.0:
+        return [1.0, 0.0, 0.0, 0.0]
+    if a[2] <= -1.0:
+        return [0.0, 1.0, 0.0, 0.0]
+    if a[2] == 0.0 and (a[0] == 0.0 or a[1] == 0.0):
+        # quarter turn: exact components sqrt(1/2)
+        h = math.sqrt(0.5)
+        k = np.cross([0.0, 0.0, 1.0], a)
+        return [h, h * float(k[0]), h * float(k[1]), 0.0]
+    k = np.cross([0.0, 0.0, 1.0], a)
+    k /= np.linalg.norm(k)
+    ang = math.acos(max(-1.0, min(1.0, float(a[2]))))
+    return [math.cos(0.5 * ang), *(math.sin(0.5 * ang) * k)]
+
+
+def _check_options(joint: str, inertia: str) -> None:
+    if joint not in JOINTS:
+        raise ModelBuildError(f"joint must be one of {', '.join(JOINTS)}, got {joint!r}")
+    if inertia not in INERTIA_MODES:
+        raise ModelBuildError(
+            f"inertia must be one of {', '.join(INERTIA_MODES)}, got {inertia!r}")
+
+
+def build_spec(cfg: AmapsConfig, joint: str = "ball", inertia: str = "paper",
+               slug: bool = True, geometry: geo.BusGeometry | None = None):
+    """The AMAPS assembly as a ``mujoco.MjSpec`` (see the module docstring).
+
+    ``joint``: "ball" (bus held at the ring centre) or "free"; ``inertia``: "paper" (A, B, C
+    of cfg) or "geometry" (from the parts of ``geometry``, default
+    :func:`amaps_mj.geometry.default_geometry`); ``slug=False`` leaves out the slug (the
+    rigid bus alone). Raises :class:`ModelBuildError` or
+    :class:`amaps_mj.geometry.GeometryError` (one line) for options or geometry it refuses.
+    """
+    import mujoco
+
+    _check_options(joint, inertia)
+    geometry = (geometry or geo.default_geometry())
+    clash = sorted({p.name for p in geometry.parts} & set(RESERVED_NAMES))
+    if clash:
+        raise geo.GeometryError(f"part name(s) {', '.join(clash)} are reserved by the model")
+    solid = inertia == "geometry"
+    geo.check_geometry(geometry, cfg, need_ordering=solid, need_ring_clearance=solid)
+    parts = geometry.centred().parts
+
+    spec = mujoco.MjSpec()
+    spec.modelname = f"amaps_{cfg.name}_{joint}_{inertia}" + ("" if slug else "_rigid")
+    spec.compiler.degree = False
+    opt = spec.option
+    opt.gravity = [0.0, 0.0, 0.0]
+    opt.timestep = DEFAULT_TIMESTEP_S
+    opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+
+    light = spec.worldbody.add_light(name="sun")
+    light.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+    light.pos = [0.0, 0.0, 10.0]
+    light.dir = [0.0, 0.0, -1.0]
+
+    bus = spec.worldbody.add_body(name=BUS_BODY)
+    bus.pos = [0.0, 0.0, 0.0]
+    if joint == "free":
+        bus.add_freejoint(name=BUS_JOINT)
+    else:
+        bus.add_joint(name=BUS_JOINT, type=mujoco.mjtJoint.mjJNT_BALL, pos=[0.0, 0.0, 0.0])
+
+    if inertia == "paper":
+        # Explicit inertial: ipos MUST be set, or the geoms silently override it.
+        bus.explicitinertial = True
+        bus.mass = geometry.total_mass_kg
+        bus.ipos = [0.0, 0.0, 0.0]
+        bus.iquat = [1.0, 0.0, 0.0, 0.0]
+        bus.inertia = [cfg.B_kg_m2, cfg.C_kg_m2, cfg.A_kg_m2]  # on x, y, z
+    else:
+        bus.explicitinertial = False
+
+    carries_mass = inertia == "geometry"
+    for p in parts:
+        g = bus.add_geom(name=p.name)
+        g.pos = [float(v) for v in p.centre_m]
+        if isinstance(p, geo.Cylinder):
+            g.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+            g.size = [p.radius_m, 0.5 * p.length_m, 0.0]
+            g.quat = _quat_z_to(p.axis)
+            g.rgba = list(RGBA_SATELLITE)
+        else:
+            g.type = mujoco.mjtGeom.mjGEOM_ELLIPSOID
+            g.size = [float(v) for v in p.semi_axes_m]
+            g.rgba = list(RGBA_MOTOR)
+        g.mass = p.mass_kg if carries_mass else 0.0
+        g.group = GROUP_SOLID if carries_mass else GROUP_DISPLAY
+        g.contype = 0
+        g.conaffinity = 0
+
+    tube = geo.ring_tube_radius_m(cfg)
+    v, f = tube_mesh(cfg.ring_radius_m, tube, 2.0 * math.pi, RING_SEGMENTS)
+    _add_mesh(spec, RING_HOUSING_MESH, v, f)
+    housing = bus.add_geom(name=RING_HOUSING_GEOM, type=mujoco.mjtGeom.mjGEOM_MESH,
+                           meshname=RING_HOUSING_MESH)
+    housing.mass = 0.0
+    housing.contype = 0
+    housing.conaffinity = 0
+    housing.group = GROUP_DAMPER
+    housing.rgba = list(RGBA_HOUSING)
+
+    if slug:
+        si = slug_inertial(cfg)
+        body = bus.add_body(name=SLUG_BODY)
+        body.pos = [0.0, 0.0, 0.0]
+        body.add_joint(name=SLUG_JOINT, type=mujoco.mjtJoint.mjJNT_HINGE,
+                       pos=[0.0, 0.0, 0.0], axis=[0.0, 0.0, 1.0])
+        body.explicitinertial = True
+        body.mass = si.mass_kg
+        body.ipos = list(si.ipos_m)  # set, or the arc mesh would override the inertial
+        body.iquat = list(si.iquat)
+        body.inertia = list(si.diaginertia_kg_m2)
+        n = max(4, math.ceil(RING_SEGMENTS * cfg.slug_angle_rad / (2.0 * math.pi)))
+        v, f = tube_mesh(cfg.ring_radius_m, SLUG_VISUAL_RADIUS_FRACTION * tube,
+                         cfg.slug_angle_rad, n)
+        _add_mesh(spec, SLUG_MESH, v, f)
+        arc = body.add_geom(name=SLUG_GEOM, type=mujoco.mjtGeom.mjGEOM_MESH,
+                            meshname=SLUG_MESH)
+        arc.mass = 0.0
+        arc.contype = 0
+        arc.conaffinity = 0
+        arc.group = GROUP_DAMPER
+        arc.rgba = list(RGBA_SLUG)
+    return spec
+
+
+def build_model(cfg: AmapsConfig, joint: str = "ball", inertia: str = "paper",
+                slug: bool = True, geometry: geo.BusGeometry | None = None):
+    """:func:`build_spec`, compiled to a ``mujoco.MjModel``."""
+    return build_spec(cfg, joint, inertia, slug, geometry).compile()
+
+
+# ----------------------------------------------------------------------- state layout
+@dataclass(frozen=True)
+class StateLayout:
+    """Where the bus and slug coordinates live in qpos / qvel (indices, slices)."""
+
+    joint: str
+    nq: int
+    nv: int
+    bus_quat: slice
+    """qpos: bus orientation (w, x, y, z), bus to world."""
+    bus_omega: slice
+    """qvel: bus angular velocity in bus axes, rad/s."""
+    bus_pos: slice | None
+    """qpos: bus origin in world, m (free only)."""
+    bus_vel: slice | None
+    """qvel: velocity of the bus origin in world axes, m/s (free only)."""
+    alpha: int | None
+    """qpos: the slug hinge angle = alpha, rad (None without a slug)."""
+    alpha_dot: int | None
+    """qvel: alpha-dot, rad/s (None without a slug)."""
+
+
+def state_layout(model) -> StateLayout:
+    """The qpos/qvel layout of a model from :func:`build_model`, read from the model."""
+    import mujoco
+
+    j = model.joint(BUS_JOINT)
+    qa, da = int(j.qposadr[0]), int(j.dofadr[0])
+    free = int(j.type[0]) == mujoco.mjtJoint.mjJNT_FREE
+    if free:
+        pos, quat, vel, omega = slice(qa, qa + 3), slice(qa + 3, qa + 7), \
+            slice(da, da + 3), slice(da + 3, da + 6)
+    else:
+        pos, vel, quat, omega = None, None, slice(qa, qa + 4), slice(da, da + 3)
+    try:
+        h = model.joint(SLUG_JOINT)
+        alpha, alpha_dot = int(h.qposadr[0]), int(h.dofadr[0])
+    except KeyError:
+        alpha = alpha_dot = None
+    return StateLayout("free" if free else "ball", int(model.nq), int(model.nv),
+                       quat, omega, pos, vel, alpha, alpha_dot)
+
+
+# ------------------------------------------------------------------- precise XML writer
+def _num(x) -> str:
+    x = float(x)
+    if x == 0.0:
+        return "0"
+    if x.is_integer() and abs(x) < 1e15:
+        return str(int(x))
+    return repr(x)
+
+
+def _set_attr(elem, attr: str, values) -> None:
+    """Rewrite ``attr`` (if to_xml wrote it) with as many spec values as it had, exactly."""
+    if attr not in elem.attrib:
+        return
+    n = len(elem.attrib[attr].split())
+    vals = np.atleast_1d(np.asarray(values, dtype=float)).ravel()
+    elem.set(attr, " ".join(_num(v) for v in vals[:n]))
+
+
+_BODY_ATTRS = {"pos": "pos", "quat": "quat"}
+_INERTIAL_ATTRS = {"pos": "ipos", "quat": "iquat", "mass": "mass",
+                   "diaginertia": "inertia", "fullinertia": "fullinertia"}
+_JOINT_ATTRS = {"pos": "pos", "axis": "axis", "ref": "ref", "springref": "springref",
+                "damping": "damping", "armature": "armature", "stiffness": "stiffness",
+                "frictionloss": "frictionloss"}
+_GEOM_ATTRS = {"pos": "pos", "quat": "quat", "size": "size", "mass": "mass",
+               "density": "density"}
+_OPTION_ATTRS = {"timestep": "timestep", "gravity": "gravity"}
+_MESH_ATTRS = {"scale": "scale"}
+
+
+def to_xml(spec, header: str | None = None) -> str:
+    """MJCF text of ``spec`` with every number exact (``repr``), and an optional comment.
+
+    ``spec.to_xml()`` prints 6 significant digits; the numbers of the option, bodies,
+    inertials, joints, geoms and mesh scales are rewritten from the spec's own doubles
+    (named elements only; everything the builder makes is named; other elements, e.g.
+    actuators added later, keep to_xml's digits). The spec is compiled first (to_xml needs
+    it), so no Python passive callback may be installed at the time (ENGINE-NOTES).
+    Mesh vertices (float32 in MuJoCo) are already rounded to 6 digits by the builder and
+    print exactly. ``header`` becomes an XML comment before the root element.
+    """
+    spec.compile()  # to_xml needs a compiled spec; also validates
+    root = ET.fromstring(spec.to_xml())
+    for elem in root.iter():
+        name = elem.get("name")
+        if name is None and elem.tag in ("body", "joint", "freejoint", "geom", "mesh"):
+            continue  # unnamed elements cannot be found in the spec: left at 6 digits
+        if elem.tag == "option":
+            for a, f in _OPTION_ATTRS.items():
+                _set_attr(elem, a, getattr(spec.option, f))
+        elif elem.tag == "body":
+            body = spec.body(name)
+            for a, f in _BODY_ATTRS.items():
+                _set_attr(elem, a, getattr(body, f))
+            for child in elem.findall("inertial"):
+                for a, f in _INERTIAL_ATTRS.items():
+                    _set_attr(child, a, getattr(body, f))
+        elif elem.tag in ("joint", "freejoint"):
+            j = spec.joint(name)
+            for a, f in _JOINT_ATTRS.items():
+                _set_attr(elem, a, getattr(j, f))
+        elif elem.tag == "geom":
+            g = spec.geom(name)
+            for a, f in _GEOM_ATTRS.items():
+                _set_attr(elem, a, getattr(g, f))
+        elif elem.tag == "mesh":
+            m = spec.mesh(name)
+            for a, f in _MESH_ATTRS.items():
+                _set_attr(elem, a, getattr(m, f))
+    ET.indent(root, space="  ")
+    text = ET.tostring(root, encoding="unicode") + "\n"
+    if header:
+        if "--" in header:
+            raise ValueError("an XML comment cannot contain '--'")
+        text = "<!--\n" + header.rstrip() + "\n-->\n" + text
+    return text
+
+
+# ------------------------------------------------------------------------ MJCF files
+def mjcf_header(cfg: AmapsConfig, joint: str, inertia: str, title: str,
+                geometry: geo.BusGeometry | None = None) -> str:
+    """The comment block at the top of a generated MJCF file."""
+    lay = ("qpos = [bus quat w x y z, alpha], qvel = [bus angular velocity in bus axes, "
+           "alpha_dot]" if joint == "ball" else
+           "qpos = [bus position x y z, bus quat w x y z, alpha], qvel = [bus origin "
+           "velocity in world axes, bus angular velocity in bus axes, alpha_dot]")
+    si = slug_inertial(cfg)
+    bus = ("the paper's A, B, C set explicitly (satellites and motor are massless display "
+           "geoms)" if inertia == "paper" else
+           "computed by MuJoCo from the solid geoms (two Intelsat-IV-like drums and an "
+           "ellipsoidal kick motor, with their masses)")
+    lines = [
+        f"AMAPS testbed model: {title}.",
+        "Generated by amaps_mj.model_builder (the 'amaps-mj mjcf' command); do not edit,",
+        "regenerate. Units: SI (m, kg, s, rad; inertia in kg m^2).",
+        "",
+        f"Ring radius R = {cfg.ring_radius_m!r} m ({cfg.ring_radius_m / units.FT_M:g} ft), "
+        f"slug span beta = {cfg.slug_angle_rad!r} rad,",
+        f"tube diameter D = {cfg.tube_diameter_m!r} m, fluid density rho = {cfg.density_kg_m3!r} "
+        "kg/m^3;",
+        f"slug mass m_s = rho S beta R = {si.mass_kg!r} kg, Iz = {cfg.slug_Iz_kg_m2!r} kg m^2.",
+        f"Paper moments: A = {cfg.A_kg_m2!r} (z), B = {cfg.B_kg_m2!r} (x), "
+        f"C = {cfg.C_kg_m2!r} (y) kg m^2.",
+        f"Bus inertia ({inertia}): {bus}.",
+        *_geometry_moments_line(inertia, geometry),
+        "",
+        "Body axes as in the paper: A (major) on z, B on x, C (minor) on y. The ring damper",
+        "lies about bus z, centred at the bus origin (the ring centre = the mass centre of",
+        "the rigid bus). Joint bus_joint: "
+        + ("ball, the bus held at the ring centre (the analytic 'full' fidelity)."
+           if joint == "ball" else "free flight (the bus translates as the slug moves)."),
+        "The slug is the body 'slug' on the hinge slug_hinge about bus z through the ring",
+        "centre; the hinge angle IS alpha, the angle of the slug's trailing edge from bus x.",
+        lay + ".",
+        "Its explicit inertial makes its inertia about the ring centre equal the thin-ring",
+        "Ix, Iy, Iz, Pxy (the tensor's xy element is -Pxy).",
+        "",
+        "Damping: the Blasius wall friction Q = -K sign(a')|a'|^(7/4), "
+        f"K = {cfg.blasius_K!r} N m s^(7/4),",
+        "is NOT in this file: the amaps_mj package adds it through MuJoCo's passive-force",
+        "callback. This file alone simulates an UNDAMPED slug (energy is conserved).",
+        "Initial state: none stored (qpos0 = identity, alpha = 0, at rest); the simulator",
+        "sets it. Meshes (ring housing, slug arc) are for display: mass 0, no contacts.",
+        "Gravity 0, contacts disabled, energy flag on, RK4.",
+    ]
+    return "\n".join("  " + ln if ln else "" for ln in lines)
+
+
+def _geometry_moments_line(inertia: str, geometry: geo.BusGeometry | None) -> list[str]:
+    if inertia != "geometry":
+        return []
+    g = (geometry or geo.default_geometry()).centred()
+    mass, _, tensor = geo.composite(g.rigid_parts())
+    A, B, C = geo.principal(tensor).as_ABC()
+    return [f"Geometry moments (parallel-axis sum): A = {A!r} (z), B = {B!r} (x), "
+            f"C = {C!r} (y) kg m^2, mass {mass!r} kg."]
+
+
+GEOMETRY_MODEL_CASE = "K"
+"""Table 1 case whose ring and slug the geometry-inertia models use."""
+
+
+def mjcf_files(geometry: geo.BusGeometry | None = None) -> dict[str, str]:
+    """Every committed MJCF file, name -> text (built in memory; nothing is written).
+
+    ``amaps_case_<X>_<joint>.xml`` for the 11 Table 1 cases x {ball, free} (paper
+    inertia) and ``amaps_geometry_<joint>.xml`` (geometry inertia, case K's ring).
+    """
+    out = {}
+    for key in paper.CASES:
+        cfg = case_config(key)
+        w0, r_ft, beta = paper.CASES[key]
+        for joint in JOINTS:
+            spec = build_spec(cfg, joint=joint, inertia="paper", geometry=geometry)
+            spec.modelname = f"amaps_case_{key}_{joint}"
+            title = (f"Table 1 case {key} (w0 = {w0:g} rad/min, R = {r_ft:g} ft, "
+                     f"beta = {beta:g} rad), joint {joint}, paper inertia")
+            out[f"amaps_case_{key}_{joint}.xml"] = to_xml(
+                spec, mjcf_header(cfg, joint, "paper", title))
+    cfg = case_config(GEOMETRY_MODEL_CASE)
+    for joint in JOINTS:
+        spec = build_spec(cfg, joint=joint, inertia="geometry", geometry=geometry)
+        spec.modelname = f"amaps_geometry_{joint}"
+        title = (f"geometry inertia with the ring and slug of Table 1 case "
+                 f"{GEOMETRY_MODEL_CASE}, joint {joint}")
+        out[f"amaps_geometry_{joint}.xml"] = to_xml(
+            spec, mjcf_header(cfg, joint, "geometry", title, geometry))
+    return out

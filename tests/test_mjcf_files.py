@@ -1,0 +1,78 @@
+"""The committed mjcf/ files: fresh, loadable alone, documented, and exact in their numbers."""
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from amaps_mj import model_builder as mb
+from amaps_mj.cli import main
+from analytic import paper
+from analytic.config import case_config
+
+MJCF_DIR = Path(__file__).resolve().parents[1] / "mjcf"
+
+
+@pytest.fixture(scope="module")
+def fresh():
+    return mb.mjcf_files()
+
+
+def test_committed_files_equal_fresh_generation(fresh):
+    expected = {f"amaps_case_{c}_{j}.xml" for c in paper.CASES for j in mb.JOINTS}
+    expected |= {f"amaps_geometry_{j}.xml" for j in mb.JOINTS}
+    assert set(fresh) == expected and len(expected) == 24
+    committed = {p.name for p in MJCF_DIR.glob("amaps_*.xml")}
+    assert committed == expected, "mjcf/ is out of date: run `amaps-mj mjcf` and commit mjcf/"
+    stale = [n for n in sorted(expected)
+             if (MJCF_DIR / n).read_text(encoding="utf-8") != fresh[n]]
+    assert not stale, f"mjcf/ differs from a fresh generation in {stale}: run `amaps-mj mjcf`"
+
+
+def test_every_file_loads_alone_and_keeps_its_numbers():
+    for path in sorted(MJCF_DIR.glob("amaps_*.xml")):
+        m = mujoco.MjModel.from_xml_path(str(path))
+        name = path.stem
+        if name.startswith("amaps_geometry_"):
+            cfg, inertia = case_config(mb.GEOMETRY_MODEL_CASE), "geometry"
+        else:
+            cfg, inertia = case_config(name.split("_")[2]), "paper"
+        joint = name.rsplit("_", 1)[1]
+        ref = mb.build_model(cfg, joint=joint, inertia=inertia)
+        # the numbers are written with repr: exact, well beyond 10 significant digits
+        for attr in ("body_mass", "body_inertia", "body_ipos", "body_iquat", "jnt_axis"):
+            np.testing.assert_array_equal(getattr(m, attr), getattr(ref, attr),
+                                          err_msg=f"{path.name}: {attr}")
+        slug = m.body(mb.SLUG_BODY).id
+        assert m.body_mass[slug] == cfg.slug_mass_kg
+        if inertia == "paper":
+            assert list(m.body_inertia[1]) == [cfg.B_kg_m2, cfg.C_kg_m2, cfg.A_kg_m2]
+        assert mb.state_layout(m).joint == joint
+
+
+def test_header_comment_block():
+    for path in sorted(MJCF_DIR.glob("amaps_*.xml")):
+        text = path.read_text(encoding="utf-8")
+        assert text.startswith("<!--\n")
+        head = text[: text.index("-->")]
+        for phrase in ("AMAPS testbed model", "Units: SI", "Blasius", "UNDAMPED",
+                       "passive-force", "callback", "hinge angle IS alpha"):
+            assert phrase in head, f"{path.name}: header lacks {phrase!r}"
+        if "_case_" in path.name:
+            assert f"case {path.stem.split('_')[2]} " in head
+
+
+def test_cli_writes_then_reports_unchanged(tmp_path, capsys):
+    out = tmp_path / "models"
+    assert main(["mjcf", "--out", str(out)]) == 0
+    first = capsys.readouterr().out
+    assert len(list(out.glob("amaps_*.xml"))) == 24
+    assert "wrote 24 of 24" in first and str(out.resolve()) in first
+    assert main(["mjcf", "--out", str(out)]) == 0
+    assert "wrote 0 of 24" in capsys.readouterr().out
+    bad = tmp_path / "a_file"
+    bad.write_text("x", encoding="utf-8")
+    assert main(["mjcf", "--out", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not a directory" in err[0]
