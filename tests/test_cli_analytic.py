@@ -82,3 +82,17 @@ def test_console_script_runs_and_fails_cleanly():
     assert "Traceback" not in proc.stderr
     assert proc.stderr.strip() == ("amaps-mj: error: unknown case 'Z'; Table 1 has cases "
                                    "A, B, C, D, E, F, G, H, I, J, K")
+
+
+def test_stability_json_intermediate_axis_unstable_for_every_model(capsys):
+    """Spin about the intermediate axis (x, B) is unstable whatever the damper: the rigid
+    body's real eigenvalue pair survives the slug (Landau-Lifshitz sec. 37)."""
+    res = run_json(capsys, ["stability", "--case", "K", "--json"])
+    verdicts = {(r["model"], r["axis"]) for r in res["axes"] if r["verdict"] ==
+                "linearly unstable"}
+    for model in ("rigid", "frictionless", "blasius", "viscous"):
+        assert (model, "x") in verdicts
+    # The Blasius slug linearizes exactly like the frictionless one (zero slope at a' = 0).
+    fr = [r["eigenvalues"] for r in res["axes"] if r["model"] == "frictionless"]
+    bl = [r["eigenvalues"] for r in res["axes"] if r["model"] == "blasius"]
+    assert fr == bl
