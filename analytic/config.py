@@ -60,6 +60,10 @@ class AmapsConfig:
     """Initial angle of the slug's trailing edge from body x."""
     alpha_dot0_rad_s: float = 0.0
     """Initial slug rate relative to the ring."""
+    rotor_momentum_kg_m2_s: float = 0.0
+    """Axial angular momentum h_r of an optional gyrostat rotor on a frictionless hinge
+    about body +z (constant; 0 = no rotor). It adds to hz; its transverse inertia is
+    counted in A, B, C. |h| stays C w0 for the whole assembly."""
     name: str = field(default="custom", compare=False)
     """A label: the Table 1 case letter, or 'custom'."""
 
@@ -164,8 +168,15 @@ class AmapsConfig:
 
     @property
     def energy_final_J(self) -> float:
-        """T_final = |h|^2 / (2 (A + Iz)): pure spin about the major axis, slug riding along."""
-        return self.h_mag**2 / (2.0 * (self.A_kg_m2 + self.slug_Iz_kg_m2))
+        """T_final = (|h| - h_r)^2 / (2 (A + Iz)): pure spin about +z (the major axis along
+        +H), slug riding along; = |h|^2 / (2 (A + Iz)) without a rotor."""
+        return self.energy_final_sense_J(+1)
+
+    def energy_final_sense_J(self, sense: int) -> float:
+        """Energy of pure spin about body z along sense * H (+1 or -1), slug riding along:
+        (|h| - sense h_r)^2 / (2 (A + Iz)), J (the rotor's own axial energy excluded)."""
+        return ((self.h_mag - sense * self.rotor_momentum_kg_m2_s) ** 2
+                / (2.0 * (self.A_kg_m2 + self.slug_Iz_kg_m2)))
 
     def h0_body(self) -> np.ndarray:
         """Initial angular momentum in body axes, kg m^2/s (spec 4).

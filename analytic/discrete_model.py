@@ -11,7 +11,7 @@ State vector y (10 entries, SI):
 Equations (AMAPS-MODEL.md section 2, with the fidelities of section 3):
 
     rates   [hx, hy] = [[B + Ix, -f Pxy], [-f Pxy, C + Iy]] [wx, wy]
-            wz = (hz - p_alpha) / A,  alpha-dot = p_alpha / Iz - wz
+            wz = (hz - p_alpha - h_r) / A,  alpha-dot = p_alpha / Iz - wz
     Euler   dh/dt = h x w                               (body axes, no external torque)
     slug    dp_alpha/dt = dT/dalpha + Q
                        = Pxy (wx^2 - wy^2) - f (Iy - Ix) wx wy + Q
@@ -22,6 +22,13 @@ Equations (AMAPS-MODEL.md section 2, with the fidelities of section 3):
 with f = 0 for the ``paper`` fidelity (Pxy neglected in h and T, as published)
 and f = 1 for ``full`` (a rigid slug). Both are exact Lagrangian systems, so
 |h| is constant and dT/dt = Q alpha-dot hold as identities.
+
+Optional gyrostat rotor (the design measure against the final-spin ambiguity):
+an axisymmetric rotor on a frictionless hinge about body z carries a constant
+axial angular momentum h_r (``AmapsConfig.rotor_momentum_kg_m2_s``), which adds
+to hz; its transverse inertia is taken as part of A, B, C. T excludes the
+rotor's own axial energy h_r^2 / (2 J_r), a constant: T = ((h - h_r e_z).w +
+p_alpha alpha-dot) / 2. With h_r = 0 the equations are exactly the plain model.
 
 The right-hand side is written once, as scalar Python, and compiled with numba
 for the integrator; the un-compiled function is the readable reference.
@@ -45,17 +52,18 @@ IDX_E = 5
 IDX_Q = slice(6, 10)
 
 # Parameter vector layout passed to the compiled right-hand side.
-P_A, P_B, P_C, P_SCALE, P_BETA, P_K, P_FULL = range(7)
-N_PARAMS = 7
+P_A, P_B, P_C, P_SCALE, P_BETA, P_K, P_FULL, P_HR = range(8)
+N_PARAMS = 8
 
 
 def params_vector(cfg: AmapsConfig, fidelity: str) -> np.ndarray:
-    """Pack (A, B, C, rho S R^3/4, beta, K, full flag) for the right-hand side, SI."""
+    """Pack (A, B, C, rho S R^3/4, beta, K, full flag, h_r) for the right-hand side, SI."""
     if fidelity not in FIDELITIES:
         raise ConfigError(f"unknown model fidelity {fidelity!r}; choose one of "
                           f"{', '.join(FIDELITIES)}")
     return np.array([cfg.A_kg_m2, cfg.B_kg_m2, cfg.C_kg_m2, cfg.ring_inertia_scale_kg_m2,
-                     cfg.slug_angle_rad, cfg.blasius_K, 1.0 if fidelity == "full" else 0.0])
+                     cfg.slug_angle_rad, cfg.blasius_K, 1.0 if fidelity == "full" else 0.0,
+                     cfg.rotor_momentum_kg_m2_s])
 
 
 def _slug_terms(alpha, scale, beta):
@@ -79,7 +87,7 @@ def _rates(y, p):
     det = jxx * jyy - jxy * jxy
     wx = (jyy * y[0] - jxy * y[1]) / det
     wy = (jxx * y[1] - jxy * y[0]) / det
-    wz = (y[2] - y[4]) / p[P_A]
+    wz = (y[2] - y[4] - p[P_HR]) / p[P_A]
     adot = y[4] / iz - wz
     return wx, wy, wz, adot, ix, iy, iz, pxy
 
@@ -127,9 +135,10 @@ def inertia_matrix(alpha: float, p: np.ndarray) -> np.ndarray:
 
 
 def kinetic_energy(y: np.ndarray, p: np.ndarray) -> float:
-    """T = h.w/2 + p_alpha alpha-dot/2 (equals the spec's sum of squares), J."""
+    """T = (h - h_r e_z).w/2 + p_alpha alpha-dot/2 (the spec's sum of squares), J."""
     w, adot = body_rates(y, p)
-    return 0.5 * float(np.dot(y[IDX_H], w)) + 0.5 * y[IDX_P] * adot
+    h = y[IDX_H] - np.array([0.0, 0.0, p[P_HR]])
+    return 0.5 * float(np.dot(h, w)) + 0.5 * y[IDX_P] * adot
 
 
 def quat_from_313(phi: float, theta: float, psi: float) -> np.ndarray:
@@ -157,7 +166,7 @@ def initial_state(cfg: AmapsConfig, fidelity: str) -> np.ndarray:
     p = params_vector(cfg, fidelity)
     h = cfg.h0_body()
     iz = 4.0 * p[P_SCALE] * p[P_BETA]
-    wz = (h[2] - iz * cfg.alpha_dot0_rad_s) / (cfg.A_kg_m2 + iz)
+    wz = (h[2] - cfg.rotor_momentum_kg_m2_s - iz * cfg.alpha_dot0_rad_s) / (cfg.A_kg_m2 + iz)
     y = np.zeros(N_STATE)
     y[IDX_H] = h
     y[IDX_ALPHA] = cfg.alpha0_rad
@@ -177,7 +186,7 @@ def rates_batch_into(w_out, adot_out, energy_out, ys, p):
         w_out[i, 1] = wy
         w_out[i, 2] = wz
         adot_out[i] = adot
-        energy_out[i] = 0.5 * (y[0] * wx + y[1] * wy + y[2] * wz + y[4] * adot)
+        energy_out[i] = 0.5 * (y[0] * wx + y[1] * wy + (y[2] - p[P_HR]) * wz + y[4] * adot)
 
 
 @dataclass(frozen=True)

@@ -202,3 +202,42 @@ def test_sampling_coarser_than_chunks_still_integrates_to_the_end():
     # error of rtol 1e-10, which after 300 s of case K is of order 1e-7 |h| (the flow
     # amplifies errors strongly; it is far larger past the separatrix, so stay before it).
     np.testing.assert_allclose(coarse.y[-1, :3], fine.y[-1, :3], atol=1e-6 * cfg.h_mag)
+
+
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+def test_gyrostat_rotor_keeps_the_identities(fidelity, rng):
+    """With a rotor of constant axial momentum h_r: hz = A wz + Iz (wz + a') + h_r, and
+    dT/dt = Q a' still holds with T excluding the rotor's constant axial energy
+    (central differences as in the test above)."""
+    cfg = case_config("K", rotor_momentum_kg_m2_s=0.2 * case_config("K").h_mag)
+    p = dm.params_vector(cfg, fidelity)
+    for _ in range(10):
+        y = random_state(rng, cfg)
+        w, adot = dm.body_rates(y, p)
+        iz = cfg.slug_Iz_kg_m2
+        assert cfg.A_kg_m2 * w[2] + iz * (w[2] + adot) + cfg.rotor_momentum_kg_m2_s == (
+            pytest.approx(y[2], abs=1e-12 * cfg.h_mag))
+        dy = dm.derivative_numpy(0.0, y, p)
+        eps = 1e-4 / np.max(np.abs(dy[:5]) / np.r_[[cfg.h_mag] * 3, 1.0, cfg.h_mag])
+
+        def energy_at(s, y=y, dy=dy):
+            return dm.kinetic_energy(y + s * dy, p)
+
+        dtdt = (8 * (energy_at(eps) - energy_at(-eps))
+                - (energy_at(2 * eps) - energy_at(-2 * eps))) / (12 * eps)
+        q_torque = -cfg.blasius_K * math.copysign(abs(adot) ** 1.75, adot)
+        scale = dm.kinetic_energy(y, p) / eps * 1e-4
+        assert dtdt == pytest.approx(q_torque * adot, abs=1e-8 * scale)
+
+
+def test_rotor_of_zero_size_reproduces_the_plain_model_exactly():
+    plain = integrate(case_config("K"), "full", t_end_s=300.0)
+    rotor0 = integrate(case_config("K", rotor_momentum_kg_m2_s=0.0), "full", t_end_s=300.0)
+    assert np.array_equal(plain.y, rotor0.y)
+
+
+def test_rotor_makes_the_plus_z_final_state_the_lower_energy_one():
+    """(|h| - h_r)^2 < (|h| + h_r)^2 for h_r > 0: dissipation prefers body z along +H."""
+    cfg = case_config("K", rotor_momentum_kg_m2_s=0.1 * case_config("K").h_mag)
+    assert cfg.energy_final_sense_J(+1) < cfg.energy_final_sense_J(-1)
+    assert cfg.energy_final_J == cfg.energy_final_sense_J(+1)
