@@ -25,7 +25,9 @@ from analytic import diagnostics, discrete_model
 from analytic.config import AmapsConfig, ConfigError
 from analytic.discrete_model import IDX_ALPHA, IDX_E, IDX_H, IDX_Q, N_STATE
 
-DEFAULT_RTOL = 1e-10
+DEFAULT_RTOL = 1e-12
+"""Default relative tolerance: 24 h of case K cost about 0.2 s at this level, so the
+reference is run well below the error of the engine it is compared with."""
 DEFAULT_CHUNK_S = 600.0
 
 

@@ -1,9 +1,9 @@
 """``amaps-mj demo``: the main job, end to end in well under a minute.
 
 Runs case K for 30 min of motion with the analytic engine in both fidelities
-(paper: Pxy neglected; full: rigid slug) and, when the MuJoCo engine is
-available, the ball-jointed MuJoCo model; prints them side by side and says
-where the files are.
+(paper: Pxy neglected; full: rigid slug) and the ball-jointed MuJoCo model with
+the native Blasius callback (RK4), writes a Rerun recording of the MuJoCo run,
+prints the runs side by side and says where the files are.
 """
 
 from __future__ import annotations
@@ -30,18 +30,14 @@ def register(app: typer.Typer) -> None:
         from analytic.config import case_config
 
         cfg = case_config(case)
-        runs = [("analytic", "paper"), ("analytic", "full")]
-        try:
-            from amaps_mj import mujoco_engine  # noqa: F401
-
-            runs.append(("mujoco", "full"))
-        except ImportError:
-            pass
+        runs = [("analytic", "paper"), ("analytic", "full"), ("mujoco", "full")]
+        rrd = out / f"mujoco_full_{cfg.name}.rrd"
         results = []
         for engine, model in runs:
             results.append(run_simulation(
-                cfg, engine, model, minutes, None, 1e-10, "RK4", None, "paper", None,
-                out / f"{engine}_{model}_{cfg.name}.parquet", True, console))
+                cfg, engine, model, minutes, None, 1e-12, "RK4", None, "paper", None,
+                out / f"{engine}_{model}_{cfg.name}.parquet", True, console,
+                rrd=rrd if engine == "mujoco" else None))
         console.print(f"Case {cfg.name}, theta0 = {math.degrees(cfg.theta0_rad):g} deg, "
                       f"{minutes:g} min of motion:", markup=False)
         header = (f"  {'engine/model':18} {'(T0-T)/T0':>10} {'lost':>8} {'theta end':>10} "
@@ -56,5 +52,13 @@ def register(app: typer.Typer) -> None:
                 f"{(f'{sep:.0f}' if sep is not None else '-'):>9} "
                 f"{r['final_sense'] or '-':>6} {r['h_drift_rel']:10.1e} "
                 f"{r['energy_balance_rel']:10.1e} {r['wall_s']:7.2f}", markup=False)
+        mj, an = results[2], results[1]
+        drop_mj, drop_an = 100 * mj["energy_drop_fraction"], 100 * an["energy_drop_fraction"]
+        console.print(
+            f"MuJoCo (ball joint, RK4, dt {mj['dt']:.4g} s) vs analytic full: energy drop "
+            f"{drop_mj:.3f} % vs {drop_an:.3f} %, first crossing "
+            f"{mj['separatrix_time_s']:.2f} s vs {an['separatrix_time_s']:.2f} s "
+            "(past the crossing the two agree in statistics, not in phase).", markup=False)
         console.print(f"Time series written to {out}/ (Parquet; one file per run).",
                       markup=False)
+        console.print(f"Rerun recording: {rrd}  (replay: amaps-mj replay {rrd})", markup=False)

@@ -171,7 +171,7 @@ def register(app: typer.Typer) -> None:
         theta0: Annotated[float | None, typer.Option(
             "--theta0", help="Initial tilt of body z from H, deg (default 89).",
             show_default=False)] = None,
-        rtol: Annotated[float, typer.Option(help="Relative tolerance (analytic engine).")] = 1e-10,
+        rtol: Annotated[float, typer.Option(help="Relative tolerance (analytic engine).")] = 1e-12,
         integrator: Annotated[str, typer.Option(
             help="MuJoCo integrator: RK4, Euler, implicit, implicitfast.")] = "RK4",
         dt: Annotated[float | None, typer.Option(
