@@ -53,11 +53,16 @@ def register(app: typer.Typer) -> None:
                 f"{r['final_sense'] or '-':>6} {r['h_drift_rel']:10.1e} "
                 f"{r['energy_balance_rel']:10.1e} {r['wall_s']:7.2f}", markup=False)
         mj, an = results[2], results[1]
+
+        def when(r):
+            return "not reached" if r["separatrix_time_s"] is None else (
+                f"{r['separatrix_time_s']:.2f} s")
+
         drop_mj, drop_an = 100 * mj["energy_drop_fraction"], 100 * an["energy_drop_fraction"]
         console.print(
             f"MuJoCo (ball joint, RK4, dt {mj['dt']:.4g} s) vs analytic full: energy drop "
             f"{drop_mj:.3f} % vs {drop_an:.3f} %, first crossing "
-            f"{mj['separatrix_time_s']:.2f} s vs {an['separatrix_time_s']:.2f} s "
+            f"{when(mj)} vs {when(an)} "
             "(past the crossing the two agree in statistics, not in phase).", markup=False)
         console.print(f"Time series written to {out}/ (Parquet; one file per run).",
                       markup=False)
