@@ -28,17 +28,7 @@ from amaps_mj import geometry as geo
 from amaps_mj import model_builder as mb
 from analytic import units
 from analytic.config import AmapsConfig
-
-
-def _quat_to_mat(q) -> np.ndarray:
-    w, x, y, z = (float(v) for v in q)
-    n = w * w + x * x + y * y + z * z
-    s = 2.0 / n
-    return np.array([
-        [1 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)],
-        [s * (x * y + z * w), 1 - s * (x * x + z * z), s * (y * z - x * w)],
-        [s * (x * z - y * w), s * (y * z + x * w), 1 - s * (x * x + y * y)],
-    ])
+from analytic.quaternion import quat_to_matrix
 
 
 def _principal_dict(pr: geo.Principal) -> dict:
@@ -80,7 +70,8 @@ def mujoco_mass_properties(model, alpha_rad: float = 0.0) -> dict:
         d.qpos[lay.alpha] = alpha_rad
     mujoco.mj_forward(model, d)
     bus = model.body(mb.BUS_BODY).id
-    rot = _quat_to_mat(model.body_iquat[bus])
+    iquat = np.asarray(model.body_iquat[bus], float)
+    rot = quat_to_matrix(iquat / np.linalg.norm(iquat))
     tensor = rot @ np.diag(model.body_inertia[bus]) @ rot.T
     com = d.subtree_com[bus].copy()
     sub = np.zeros((3, 3))

@@ -243,13 +243,13 @@ def free_momentum_energy(mp: MassProperties, w, alpha, alpha_dot, v_p_body):
 
 def _rotate_to_body(q: np.ndarray, v_world: np.ndarray) -> np.ndarray:
     """R(q)^T v for quaternions (N, 4) (w, x, y, z, body to world) and vectors (N, 3)."""
-    from analytic.rigid_exact import quat_to_matrix
+    from analytic.quaternion import quat_to_matrix
 
     return np.einsum("nji,nj->ni", quat_to_matrix(q), v_world)
 
 
 def _rotate_to_world(q: np.ndarray, v_body: np.ndarray) -> np.ndarray:
-    from analytic.rigid_exact import quat_to_matrix
+    from analytic.quaternion import quat_to_matrix
 
     return np.einsum("nij,nj->ni", quat_to_matrix(q), v_body)
 

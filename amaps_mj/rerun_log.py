@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from analytic.errors import AmapsError
+from analytic.quaternion import rotate
 
 APP_ID = "amaps-mj"
 TIMELINE = "sim_time"
@@ -136,10 +137,7 @@ def quat_wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
 
 def rotate_wxyz(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate body vectors v (N, 3) by unit quaternions q (N, 4, w first): world vectors."""
-    w = q[:, :1]
-    u = q[:, 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    return rotate(q, v)
 
 
 def _quat_z_to(axis) -> list[float]:

@@ -42,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from analytic.config import AmapsConfig, ConfigError
+from analytic.quaternion import quat_313
 
 FIDELITIES = ("paper", "full")
 N_STATE = 10
@@ -143,17 +144,7 @@ def kinetic_energy(y: np.ndarray, p: np.ndarray) -> float:
 
 def quat_from_313(phi: float, theta: float, psi: float) -> np.ndarray:
     """Quaternion (w, x, y, z), body to inertial, of 3-1-3 angles Rz(phi) Rx(theta) Rz(psi)."""
-    def qmul(a, b):
-        return np.array([
-            a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-            a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-            a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-            a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]])
-
-    qz1 = np.array([math.cos(phi / 2), 0.0, 0.0, math.sin(phi / 2)])
-    qx = np.array([math.cos(theta / 2), math.sin(theta / 2), 0.0, 0.0])
-    qz2 = np.array([math.cos(psi / 2), 0.0, 0.0, math.sin(psi / 2)])
-    return qmul(qmul(qz1, qx), qz2)
+    return quat_313(phi, theta, psi)
 
 
 def initial_state(cfg: AmapsConfig, fidelity: str) -> np.ndarray:
