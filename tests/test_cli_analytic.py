@@ -96,3 +96,19 @@ def test_stability_json_intermediate_axis_unstable_for_every_model(capsys):
     fr = [r["eigenvalues"] for r in res["axes"] if r["model"] == "frictionless"]
     bl = [r["eigenvalues"] for r in res["axes"] if r["model"] == "blasius"]
     assert fr == bl
+
+
+def test_until_nutation_stops_once_the_cycle_mean_is_under_the_threshold(capsys, tmp_path):
+    """Case K crosses the separatrix near 19 min; the cycle-mean nutation then falls
+    below 60 deg well within the 60 min cap. The stop is checked against the samples."""
+    from analytic.diagnostics import cycle_mean_nutation
+
+    out = tmp_path / "k.parquet"
+    res = run_json(capsys, ["simulate", "--case", "K", "--minutes", "60", "--until-nutation",
+                            "60", "--out", str(out), "--json", "--no-progress"])
+    assert res["stopped_at_nutation"] is True
+    assert res["minutes_run"] < 60.0
+    s = read_series(out)
+    _, means = cycle_mean_nutation(s["t_s"], s["theta_rad"])
+    assert math.degrees(means[-1]) < 60.0
+    assert res["separatrix_time_s"] is not None
