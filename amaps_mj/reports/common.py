@@ -1,0 +1,269 @@
+"""Shared helpers of the two public reports (``amaps-mj reproduce``, ``amaps-mj validate``).
+
+Principle: a report is computed once into a JSON-serialisable ``results`` dict, and the
+Markdown is *rendered from that dict only* (:func:`render` of each report module). Every
+number printed goes through :func:`fmt`, so a test can re-render the Markdown from the
+JSON file and check that each number in it is a formatted JSON value
+(:func:`numbers_in_markdown`, :func:`json_numbers`).
+
+Parallel runs: :func:`run_tasks` maps picklable top-level functions over keyword sets on a
+``ProcessPoolExecutor`` (both cores by default), with one rich progress bar weighted by
+each task's estimated cost.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import re
+import sys
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass
+class Task:
+    """One unit of work: ``fn(**kwargs)`` in a worker process, keyed by ``key``.
+
+    ``cost`` is a rough estimate in seconds (used for ordering and the progress bar).
+    """
+
+    key: str
+    fn: Callable
+    kwargs: dict = field(default_factory=dict)
+    cost: float = 1.0
+
+
+def default_workers() -> int:
+    """Both cores (the brief's budget): min(2, os.cpu_count())."""
+    return max(1, min(2, os.cpu_count() or 1))
+
+
+def run_tasks(tasks: list[Task], workers: int | None = None, progress: bool = True,
+              description: str = "runs", console=None) -> dict:
+    """Run the tasks (largest estimated cost first) and return {key: result}.
+
+    workers = 1 runs in this process (no pool), useful for debugging.
+    """
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    workers = default_workers() if workers is None else max(1, int(workers))
+    order = sorted(tasks, key=lambda t: -t.cost)
+    total = sum(t.cost for t in order)
+    out: dict = {}
+    with Progress(TextColumn("[bold]{task.description}"), BarColumn(),
+                  TextColumn("{task.fields[done]}/{task.fields[n]} runs"),
+                  TimeElapsedColumn(), console=console, disable=not progress,
+                  transient=False) as bar:
+        tid = bar.add_task(description, total=total, done=0, n=len(order))
+        if workers == 1:
+            for i, t in enumerate(order):
+                out[t.key] = t.fn(**t.kwargs)
+                bar.update(tid, advance=t.cost, done=i + 1)
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                futs = {pool.submit(t.fn, **t.kwargs): t for t in order}
+                for i, fut in enumerate(as_completed(futs)):
+                    t = futs[fut]
+                    out[t.key] = fut.result()
+                    bar.update(tid, advance=t.cost, done=i + 1)
+    return out
+
+
+# --------------------------------------------------------------------------- numbers
+def fmt(x, digits: int = 3, kind: str = "g") -> str:
+    """Format one number for a report: ``kind`` 'g' (significant digits), 'f' (fixed
+    decimals) or 'e' (scientific); None and non-finite values print as '-'."""
+    if x is None:
+        return "-"
+    if isinstance(x, (bool, np.bool_)):
+        return "yes" if x else "no"
+    x = float(x)
+    if not math.isfinite(x):
+        return "-"
+    if kind == "f":
+        return f"{x:.{digits}f}"
+    if kind == "e":
+        return f"{x:.{max(digits - 1, 0)}e}"
+    s = f"{x:.{digits}g}"
+    if "e" in s:  # keep 'g' readable: 1e-05 -> 1.0e-05
+        s = f"{x:.{max(digits - 1, 0)}e}"
+    return s
+
+
+def clean_json(x):
+    """A JSON-safe copy: numpy scalars/arrays to Python, NaN/inf to None, tuples to lists."""
+    if isinstance(x, dict):
+        return {str(k): clean_json(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [clean_json(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return clean_json(x.tolist())
+    if isinstance(x, (np.bool_, bool)):
+        return bool(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        x = float(x)
+        return x if math.isfinite(x) else None
+    return x
+
+
+def write_json(path: Path, obj) -> None:
+    path.write_text(json.dumps(clean_json(obj), indent=1) + "\n", encoding="utf-8")
+
+
+def json_numbers(obj) -> list[float]:
+    """Every numeric leaf of a JSON-like object (for the number-provenance check)."""
+    out: list[float] = []
+    if isinstance(obj, dict):
+        for v in obj.values():
+            out.extend(json_numbers(v))
+    elif isinstance(obj, list):
+        for v in obj:
+            out.extend(json_numbers(v))
+    elif isinstance(obj, (int, float)) and not isinstance(obj, bool):
+        out.append(float(obj))
+    return out
+
+
+_NUM = re.compile(r"(?<![\w.])[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?(?![\w.])")
+_LABELS = re.compile(r"(Fig\.|Table|figure|issue|PR|section|spec) ?\d+|3-1-3|\d+(\.\d+)*\.png"
+                     r"|\d{4}-\d{2}-\d{2} \d{2}:\d{2}")
+
+
+def json_texts(obj, min_len: int = 20) -> list[str]:
+    """The string leaves of a JSON-like object at least min_len long (stored prose, such
+    as a threshold's reason)."""
+    out: list[str] = []
+    if isinstance(obj, dict):
+        for v in obj.values():
+            out.extend(json_texts(v, min_len))
+    elif isinstance(obj, list):
+        for v in obj:
+            out.extend(json_texts(v, min_len))
+    elif isinstance(obj, str) and len(obj) >= min_len:
+        out.append(obj)
+    return out
+
+
+def numbers_in_markdown(md: str, texts: Iterable[str] = ()) -> list[str]:
+    """The number tokens of a Markdown report that must come from the run: table cells
+    and discussion lines, outside code blocks, image links and headings; figure/table
+    labels ('Fig. 7', 'Table 2', 'issue 3553') excluded, and so is prose stored verbatim
+    in the JSON (``texts``, e.g. the reasons of the thresholds)."""
+    for t in sorted(texts, key=len, reverse=True):
+        md = md.replace(t, "")
+    toks: list[str] = []
+    in_code = False
+    for line in md.splitlines():
+        if line.startswith("```"):
+            in_code = not in_code
+            continue
+        if in_code or line.startswith("#") or line.startswith("!["):
+            continue
+        line = re.sub(r"\[[^\]]*\]\([^)]*\)", "", line)  # links
+        line = re.sub(r"`[^`]*`", "", line)  # inline code (commands, names)
+        line = _LABELS.sub("", line)
+        toks.extend(_NUM.findall(line))
+    return toks
+
+
+def token_matches(token: str, values: Iterable[float]) -> bool:
+    """Whether the printed token is some value rounded to the token's precision."""
+    t = float(token)
+    s = token.lstrip("+-")
+    if "e" in s:
+        mant, exp = s.split("e")
+        dec = len(mant.split(".")[1]) if "." in mant else 0
+        tol = 0.5 * 10 ** (int(exp) - dec)
+    else:
+        dec = len(s.split(".")[1]) if "." in s else 0
+        tol = 0.5 * 10 ** (-dec)
+    tol *= 1.0 + 1e-9
+    return any(abs(v - t) <= tol + 1e-12 * abs(t) for v in values)
+
+
+# --------------------------------------------------------------------------- tables
+def md_table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------------- provenance
+def versions() -> dict:
+    """Versions of Python and the libraries the results depend on."""
+    import matplotlib
+    import mujoco
+    import numba
+    import scipy
+
+    try:
+        from importlib.metadata import version
+
+        cyrk = version("CyRK")
+    except Exception:  # pragma: no cover
+        cyrk = "?"
+    return {"python": platform.python_version(), "mujoco": mujoco.__version__,
+            "numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__,
+            "CyRK": cyrk, "matplotlib": matplotlib.__version__,
+            "platform": platform.platform(), "cpus": os.cpu_count()}
+
+
+def command_line() -> str:
+    """The command that produced this report (amaps-mj ... as typed, best effort)."""
+    args = sys.argv[1:]
+    prog = Path(sys.argv[0]).name if sys.argv else "amaps-mj"
+    if prog in ("amaps-mj", "__main__.py", "cli.py"):
+        prog = "amaps-mj"
+    return " ".join([prog, *args]) if prog == "amaps-mj" else "amaps-mj " + " ".join(args)
+
+
+class Timer:
+    def __enter__(self):
+        self.t0 = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc):
+        self.s = time.perf_counter() - self.t0
+
+
+def provenance_lines(res: dict, regen: str) -> list[str]:
+    """The 'how to regenerate / how long / versions' lines of a report."""
+    v = res["versions"]
+    return [
+        f"Regenerate: `{regen}` (this run: `{res['command']}`, mode **{res['mode']}**, "
+        f"{fmt(res['wall_s'], 3)} s wall on {fmt(res['workers'], 1)} worker processes, "
+        f"{res['date']}).",
+        "",
+        f"Versions: Python {v['python']}, MuJoCo {v['mujoco']}, numpy {v['numpy']}, "
+        f"scipy {v['scipy']}, numba {v['numba']}, CyRK {v['CyRK']}, "
+        f"matplotlib {v['matplotlib']}; `{v['platform']}`.",
+    ]
+
+
+def savefig(fig, path: Path) -> None:
+    """Save a small PNG (100 dpi) and close the figure."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+
+
+def pyplot():
+    """matplotlib.pyplot with the Agg backend (no display)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt

@@ -1,0 +1,917 @@
+"""``amaps-mj reproduce``: the paper's results against the testbed's engines.
+
+Runs every Table 1 case with the analytic engine (``paper``: Pxy neglected; ``full``: Pxy
+kept) and MuJoCo (``full``: bus pinned at the ring centre by a ball joint; ``free``: free
+flight), collects the numbers into one JSON-serialisable dict (:func:`compute`), and
+renders the Markdown report and the figures from that dict only (:func:`render`,
+:func:`figures`). Nothing is tuned to the paper: the initial state is the spec's default
+(H = C w0 along inertial Z, body z tilted theta0 from H about body x, slug at alpha = 0 at
+rest relative to the ring) and the paper's numbers are read from :mod:`analytic.paper`.
+
+Units: times in the JSON are s unless the key says otherwise (``_min``, ``_h``); energy
+fractions are in percent where the key ends in ``_pct``; angles in deg where it ends in
+``_deg``.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+from pathlib import Path
+
+import numpy as np
+
+from amaps_mj.reports.common import (
+    Task,
+    Timer,
+    command_line,
+    fmt,
+    md_table,
+    provenance_lines,
+    pyplot,
+    run_tasks,
+    savefig,
+    versions,
+    write_json,
+)
+
+H = 3600.0
+THETA_MEAN_DONE_DEG = 10.0
+"""Stabilization criterion: cycle-mean nutation below 10 deg. The paper: 'the major portion
+of time for spin axis transformation is required to reduce the mean value of theta to about
+10 deg'; below it the slug model no longer holds (spec 5), so later times are not claimed."""
+MUJOCO_OMEGA_DT_RAD = 0.1
+"""MuJoCo RK4 step for the long runs, as Omega dt (Omega the engine's rate bound,
+mujoco_engine docstring). benchmarks/results/mujoco.md measured an energy balance of 8.6e-7
+over 6 h of case K at Omega dt = 0.268 rad with fifth-order convergence, so 0.1 rad is
+expected near (0.1/0.268)^5 * 8.6e-7 = 6e-9; each run's measured balance is in the tables."""
+ENERGY_BALANCE_MAX = 1e-6
+"""Largest accepted relative energy balance |T + E - T0| / T0 of a run used here: energy
+fractions are printed to 0.01 % = 1e-4, so 1e-6 leaves two digits of margin."""
+EARLY_H = 3.0
+"""Length of the detailed theta-envelope series (Fig. 8 analogue), h."""
+CHECK_TIMES_MIN = (30.0, 80.0, 82.0)
+"""Times of the paper's energy figures: Table 2 (30 min), Fig. 7 (80 min), case A's
+extrapolation (82 min)."""
+
+FULL = {
+    "cases": "ABCDEFGHIJK",
+    "analytic_t_end_s": 24 * H,
+    "mujoco_t_end_s": 6 * H,
+    "theta0_deg": (89.9, 89.0, 85.0, 80.0),
+    "sink_cases": "ABCDEFGHIJK",
+    "sink_t_end_s": 1800.0,
+}
+QUICK = {
+    "cases": "ABK",
+    "analytic_t_end_s": 2 * H,
+    "mujoco_t_end_s": 82 * 60.0,
+    "theta0_deg": (89.0, 85.0),
+    "sink_cases": "K",
+    "sink_t_end_s": 900.0,
+}
+MUJOCO_CASES_QUICK = "AK"
+
+
+# ============================================================== per-run metrics (workers)
+def _downsample(x: np.ndarray, n: int) -> np.ndarray:
+    if x.size <= n:
+        return x
+    return x[np.linspace(0, x.size - 1, n).round().astype(int)]
+
+
+def _r(x: np.ndarray, sig: int = 5) -> list[float]:
+    """Figure data rounded to sig significant digits (keeps the JSON small)."""
+    return [float(f"{v:.{sig}g}") for v in np.asarray(x, float)]
+
+
+def run_metrics(cfg, c: dict, series: bool | str) -> dict:
+    """The numbers of one run from its sampled columns (SI in, units as keyed out).
+
+    series: False, True (energy curves for the figures) or "cycles" (also the per-cycle
+    theta envelope and mean)."""
+    from scipy.signal import find_peaks
+
+    from analytic import diagnostics, paper
+
+    t, energy, e_diss = c["t_s"], c["T_J"], c["e_diss_J"]
+    theta = c["theta_rad"]
+    h = np.column_stack([c["hx_kg_m2_s"], c["hy_kg_m2_s"], c["hz_kg_m2_s"]])
+    adot, rn = c["alpha_dot_rad_s"], c["reynolds"]
+    t0e, tf = float(energy[0]), float(cfg.energy_final_J)
+    summ = diagnostics.summarize(t, h, energy, e_diss, adot, rn, tf)
+    out = {"t_end_s": float(t[-1]), "t_end_h": float(t[-1]) / H, "T0_J": t0e, "T_final_J": tf,
+           "theta0_deg": math.degrees(float(theta[0]))}
+    for tm in CHECK_TIMES_MIN:
+        if tm * 60.0 <= t[-1] * (1 + 1e-9):
+            e = float(np.interp(tm * 60.0, t, energy))
+            out[f"drop_{tm:g}min_pct"] = 100.0 * (t0e - e) / t0e
+            out[f"lost_{tm:g}min_pct"] = 100.0 * (t0e - e) / (t0e - tf)
+    for th in (6.0, 24.0):
+        if th * H <= t[-1] * (1 + 1e-9):
+            e = float(np.interp(th * H, t, energy))
+            out[f"lost_{th:g}h_pct"] = 100.0 * (t0e - e) / (t0e - tf)
+    out["lost_end_pct"] = 100.0 * summ["energy_lost_fraction"]
+    t_sep = summ["separatrix_time_s"]
+    out["t_sep_s"] = t_sep
+    out["t_sep_h"] = None if t_sep is None else t_sep / H
+    out["final_sense"] = summ["final_sense"]
+    tmid, means = diagnostics.cycle_mean_nutation(t, theta)
+    means_deg = np.degrees(means)
+    below = np.nonzero(means_deg < THETA_MEAN_DONE_DEG)[0]
+    out["t_mean10_h"] = float(tmid[below[0]] / H) if below.size else None
+    out["theta_mean_end_deg"] = float(means_deg[-1]) if means.size else None
+    out["theta_mean_min_deg"] = float(means_deg.min()) if means.size else None
+    out["energy_balance_rel"] = summ["energy_balance_rel"]
+    out["h_drift_rel"] = summ["h_drift_rel"]
+    out["reynolds_min"], out["reynolds_max"] = summ["reynolds_min"], summ["reynolds_max"]
+    lo, hi = paper.BLASIUS_RN_RANGE
+    for label, sel in (("run", slice(None)), ("30min", t <= 1800.0 + 1e-9)):
+        band = diagnostics.blasius_outside_time(t[sel], rn[sel])
+        span = float(t[sel][-1] - t[sel][0])
+        out[f"rn_below_{label}_pct"] = 100.0 * band["below_s"] / span
+        out[f"rn_above_{label}_pct"] = 100.0 * band["above_s"] / span
+    # Dissipation-weighted share outside the band: where the energy actually goes.
+    p = np.diff(e_diss)
+    mid = 0.5 * (rn[1:] + rn[:-1])
+    tot = float(p.sum())
+    out["diss_below_rn_pct"] = 100.0 * float(p[mid <= lo].sum()) / tot if tot > 0 else None
+    out["diss_above_rn_pct"] = 100.0 * float(p[mid >= hi].sum()) / tot if tot > 0 else None
+    # Share of the first 30 min's dissipation done in the first 10 min (the start-up swing).
+    if t[-1] >= 1800.0:
+        e30 = float(np.interp(1800.0, t, e_diss))
+        out["diss_first10_of_30min_pct"] = (100.0 * float(np.interp(600.0, t, e_diss)) / e30
+                                            if e30 > 0 else None)
+    # Start-up swing: the slug released at rest at alpha0, first 120 s.
+    first = t <= 120.0
+    out["startup_alpha_swing_deg"] = math.degrees(float(np.max(np.abs(
+        c["alpha_rad"][first] - c["alpha_rad"][0]))))
+    out["startup_adot_max_rad_s"] = float(np.max(np.abs(adot[first])))
+    # Late dissipation (the 'stall'): mean power over the last hour vs the largest 10-min
+    # mean power of the run, W.
+    if t[-1] >= 2 * H:
+        e_last = float(e_diss[-1] - np.interp(t[-1] - H, t, e_diss)) / H
+        grid = np.arange(0.0, t[-1] - 600.0, 60.0)
+        p10 = (np.interp(grid + 600.0, t, e_diss) - np.interp(grid, t, e_diss)) / 600.0
+        out["power_last_hour_W"] = e_last
+        out["power_peak_10min_W"] = float(p10.max())
+        out["power_last_over_peak"] = e_last / float(p10.max()) if p10.max() > 0 else None
+        late = t >= t[-1] - H
+        out["adot_rms_last_hour_rad_s"] = float(np.sqrt(np.mean(adot[late] ** 2)))
+        out["adot_rms_last_hour_over_w0"] = out["adot_rms_last_hour_rad_s"] / cfg.spin_rate_rad_s
+        rem = float(energy[-1]) - tf
+        out["remaining_time_at_last_rate_h"] = rem / e_last / H if e_last > 0 else None
+    if series:
+        tg = np.arange(0.0, min(82 * 60.0, t[-1]) + 1e-9, 60.0)
+        eg = np.interp(tg, t, energy)
+        mins, _ = find_peaks(-theta, prominence=math.radians(0.01))
+        if mins.size >= 2:
+            env_max = np.maximum.reduceat(theta, mins)[:-1]
+            env_min = theta[mins[:-1]]
+        else:
+            env_max = env_min = np.empty(0)
+        idx = _downsample(np.arange(tmid.size), 600)
+        out["series"] = {
+            "energy_t_s": tg, "energy_drop_pct": _r(100.0 * (t0e - eg) / t0e),
+            "energy_lost_pct": _r(100.0 * (t0e - eg) / (t0e - tf))}
+        if series == "cycles":
+            early = np.nonzero(tmid <= EARLY_H * H)[0]
+            ie = early[_downsample(np.arange(early.size), 600)] if early.size else early
+            out["series"].update({
+                "early_t_s": _r(tmid[ie]), "early_mean_deg": _r(means_deg[ie]),
+                "early_max_deg": _r(np.degrees(env_max[ie])) if env_max.size else [],
+                "early_min_deg": _r(np.degrees(env_min[ie])) if env_min.size else [],
+                "cycle_t_s": _r(tmid[idx]), "cycle_mean_deg": _r(means_deg[idx]),
+                "cycle_max_deg": _r(np.degrees(env_max[idx])) if env_max.size else [],
+                "cycle_min_deg": _r(np.degrees(env_min[idx])) if env_min.size else []})
+    return out
+
+
+def analytic_task(case: str, fidelity: str, theta0_deg: float, t_end_s: float,
+                  series: bool | str) -> dict:
+    """One analytic run (DOP853 at the engine's default rtol), summarized."""
+    from analytic.config import case_config
+    from analytic.integrate import DEFAULT_RTOL, integrate
+
+    cfg = case_config(case, theta0_rad=math.radians(theta0_deg))
+    traj = integrate(cfg, fidelity, t_end_s=t_end_s, rtol=DEFAULT_RTOL)
+    out = run_metrics(cfg, traj.columns, series)
+    out.update(engine="analytic", model=fidelity, rtol=DEFAULT_RTOL, wall_s=traj.wall_s,
+               steps=traj.steps)
+    return out
+
+
+def mujoco_step(cfg, joint: str) -> tuple[float, float]:
+    """(dt s, Omega rad/s): Omega dt = MUJOCO_OMEGA_DT_RAD, shortened to an integer divisor
+    of the default sampling interval."""
+    from amaps_mj.mujoco_engine import AmapsPhysics
+    from analytic.integrate import default_sample_dt
+
+    ph = AmapsPhysics(cfg, joint=joint, integrator="RK4")
+    sdt = default_sample_dt(cfg)
+    dt = sdt / math.ceil(sdt * ph.rate_bound / MUJOCO_OMEGA_DT_RAD)
+    return dt, ph.rate_bound
+
+
+def mujoco_task(case: str, model: str, theta0_deg: float, t_end_s: float,
+                series: bool) -> dict:
+    """One MuJoCo RK4 run (ball or free joint), summarized."""
+    from amaps_mj import mujoco_engine as me
+    from analytic.config import case_config
+
+    cfg = case_config(case, theta0_rad=math.radians(theta0_deg))
+    dt, omega = mujoco_step(cfg, me.MODELS[model])
+    run = me.simulate(cfg, model=model, integrator="RK4", dt_s=dt, t_end_s=t_end_s)
+    out = run_metrics(run.cfg, run.columns, series)
+    x = run.extra_summary
+    out.update(engine="mujoco", model=model, integrator="RK4", dt_s=dt,
+               omega_dt_rad=dt * omega, wall_s=run.wall_s, steps=run.steps,
+               mj_energy_balance_rel=x.get("mj_energy_balance_rel"),
+               mj_h_vs_formula_max_rel=x.get("mj_h_vs_formula_max_rel"),
+               bus_translation_max_m=x.get("bus_translation_max_m"),
+               com_excursion_max_m=x.get("com_excursion_max_m"))
+    return out
+
+
+def sink_task(case: str, t_end_s: float) -> dict:
+    """Energy sink (closures 'paper' = Fitzgibbon-Smith a' = psi', and 'driven') against
+    the full discrete model, plus each closure's separatrix time over 24 h."""
+    from analytic import energy_sink as es
+    from analytic.config import case_config
+
+    cfg = case_config(case)
+    r = es.compare_with_discrete(cfg, t_end_s=t_end_s)
+    d = r["discrete"]
+    out = {"t_end_s": t_end_s, "t_end_h": t_end_s / H, "t_end_min": t_end_s / 60.0,
+           "long_h": 24.0, "discrete_lost_pct": 100.0 * d["fraction_lost"],
+           "discrete_t_sep_s": d["t_separatrix_s"],
+           "discrete_t_sep_h": None if d["t_separatrix_s"] is None else d["t_separatrix_s"] / H,
+           "closures": {}}
+    for key, v in r["variants"].items():
+        closure = "paper" if key == "paper" else "driven"
+        long = es.energy_sink(cfg, closure, out["long_h"] * H, n_out=200)
+        mm = v["matched"][0] if v["matched"] else None
+        out["closures"][key] = {
+            "from_start_ratio": v["from_start_ratio"],
+            "matched_ratio": None if mm is None else mm["ratio"],
+            "rate_ratio_minor_median": (v["rate_ratio_minor"] or {}).get("median"),
+            "rate_ratio_major_median": (v["rate_ratio_major"] or {}).get("median"),
+            "t_sep_24h_h": None if long.t_separatrix_s is None else long.t_separatrix_s / H,
+        }
+    return out
+
+
+def equilibrium_task(case: str) -> dict:
+    """The slug's centrifugal equilibrium in spin about body y: the alpha that maximizes
+    Iy(alpha) (minimum T at fixed |h|), nearest alpha = 0, deg."""
+    from analytic.config import case_config
+
+    cfg = case_config(case)
+    a = np.radians(np.linspace(-180.0, 180.0, 36001))
+    _, iy, _, _ = cfg.slug_moments(a)
+    iy = np.asarray(iy)
+    is_max = (iy >= np.roll(iy, 1)) & (iy >= np.roll(iy, -1))
+    cand = a[is_max]
+    best = cand[np.argmin(np.abs(cand))]
+    return {"alpha_eq_deg": math.degrees(float(best)),
+            "alpha0_from_eq_deg": abs(math.degrees(float(best)))}
+
+
+# ================================================================================ compute
+def plan(quick: bool) -> tuple[dict, list[Task]]:
+    """The settings and the tasks of a run."""
+    s = dict(QUICK if quick else FULL)
+    tasks: list[Task] = []
+    from analytic import paper
+
+    for case in s["cases"]:
+        w0 = paper.CASES[case][0]
+        for fid in ("paper", "full"):
+            for th in s["theta0_deg"]:
+                cost = 0.3 + 1.2 * w0 / 60.0 * s["analytic_t_end_s"] / (24 * H)
+                tasks.append(Task(f"analytic/{fid}/{case}/{th:g}", analytic_task,
+                                  dict(case=case, fidelity=fid, theta0_deg=th,
+                                       t_end_s=s["analytic_t_end_s"],
+                                       series=(th == paper.DEFAULT_THETA0_DEG) and (
+                                           "cycles" if fid == "full" else True)), cost))
+    mj_cases = MUJOCO_CASES_QUICK if quick else s["cases"]
+    for case in mj_cases:
+        for model in ("full", "free"):
+            cost = 0.5 + 5.0 * s["mujoco_t_end_s"] / (6 * H)
+            tasks.append(Task(f"mujoco/{model}/{case}/{paper.DEFAULT_THETA0_DEG:g}",
+                              mujoco_task, dict(case=case, model=model,
+                                                theta0_deg=paper.DEFAULT_THETA0_DEG,
+                                                t_end_s=s["mujoco_t_end_s"], series=True),
+                              cost))
+    for case in s["sink_cases"]:
+        tasks.append(Task(f"sink/{case}", sink_task,
+                          dict(case=case, t_end_s=s["sink_t_end_s"]), 3.0))
+    for case in s["cases"]:
+        tasks.append(Task(f"equilibrium/{case}", equilibrium_task, dict(case=case), 0.05))
+    s["mujoco_cases"] = mj_cases
+    return s, tasks
+
+
+def compute(quick: bool = False, workers: int | None = None, progress: bool = True,
+            console=None) -> dict:
+    """Run everything and return the results dict (JSON-serialisable after clean_json)."""
+    from analytic import paper
+
+    settings, tasks = plan(quick)
+    with Timer() as tm:
+        runs = run_tasks(tasks, workers, progress, "reproduce", console)
+    from amaps_mj.reports.common import default_workers
+
+    return {
+        "report": "reproduce",
+        "mode": "quick" if quick else "full",
+        "command": command_line(),
+        "date": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "wall_s": tm.s,
+        "workers": default_workers() if workers is None else workers,
+        "versions": versions(),
+        "settings": {**settings, "theta0_default_deg": paper.DEFAULT_THETA0_DEG,
+                     "alpha0_deg": 0.0, "alpha_dot0_rad_s": 0.0,
+                     "mujoco_omega_dt_rad": MUJOCO_OMEGA_DT_RAD,
+                     "energy_balance_max": ENERGY_BALANCE_MAX,
+                     "theta_mean_done_deg": THETA_MEAN_DONE_DEG,
+                     "analytic_t_end_h": settings["analytic_t_end_s"] / H,
+                     "analytic_rtol": 1e-12, "sep_check_h": 6.0, "startup_window_s": 120.0,
+                     "power_window_min": 10.0, "early_diss_min": 10.0,
+                     "check_times_min": list(CHECK_TIMES_MIN),
+                     "sink_matched_window_s": [300.0, 300.0],
+                     "mujoco_t_end_h": settings["mujoco_t_end_s"] / H,
+                     "blasius_rn": list(paper.BLASIUS_RN_RANGE)},
+        "paper": {"cases": {k: list(v) for k, v in paper.CASES.items()},
+                  "table2_30min_pct": dict(paper.TABLE2_ENERGY_DECREASE_30MIN_PERCENT),
+                  "fig7": dict(paper.FIG7_CLAIMS),
+                  "stabilization_60rpm_h": paper.STABILIZATION_TIME_60RPM_H,
+                  "stabilization_baines_h": paper.STABILIZATION_TIME_BAINES_H},
+        "runs": runs,
+    }
+
+
+# ================================================================================ render
+ENGINES = (("analytic", "paper"), ("analytic", "full"), ("mujoco", "full"), ("mujoco", "free"))
+LABEL = {("analytic", "paper"): "an. paper", ("analytic", "full"): "an. full",
+         ("mujoco", "full"): "MJ pinned", ("mujoco", "free"): "MJ free"}
+
+
+def _run(res, engine, model, case, th=None):
+    th = res["settings"]["theta0_default_deg"] if th is None else th
+    return res["runs"].get(f"{engine}/{model}/{case}/{th:g}")
+
+
+def _get(r, key):
+    return None if r is None else r.get(key)
+
+
+def _pct(x):
+    return fmt(x, 2, "f")
+
+
+def _hours(x, within):
+    return f"not within {fmt(within, 3)} h" if x is None else fmt(x, 2, "f")
+
+
+def claims(res) -> list[dict]:
+    """Each paper figure against both energy measures (analytic paper fidelity, the
+    paper's own model), with the range over the initial tilts run."""
+    p = res["paper"]
+    out = []
+    items = [(c, 30.0, v, "Table 2") for c, v in p["table2_30min_pct"].items()]
+    items += [("B", 80.0, p["fig7"]["B_80min_lost_percent"], "Fig. 7 B"),
+              ("C", 80.0, p["fig7"]["C_80min_lost_percent"], "Fig. 7 C"),
+              ("A", 30.0, p["fig7"]["A_30min_percent"], "Fig. 7 A"),
+              ("A", 82.0, p["fig7"]["A_82min_percent_extrapolated"], "Fig. 7 A extrap.")]
+    for case, tmin, val, src in items:
+        r = _run(res, "analytic", "paper", case)
+        if r is None or f"drop_{tmin:g}min_pct" not in r:
+            continue
+        row = {"source": src, "case": case, "t_min": tmin, "paper_pct": val}
+        for m in ("drop", "lost"):
+            key = f"{m}_{tmin:g}min_pct"
+            vals = [_get(_run(res, "analytic", "paper", case, th), key)
+                    for th in res["settings"]["theta0_deg"]]
+            vals = [v for v in vals if v is not None]
+            row[m] = r[key]
+            row[f"{m}_min"], row[f"{m}_max"] = min(vals), max(vals)
+            row[f"{m}_in_range"] = min(vals) <= val <= max(vals)
+        row["closer"] = ("(T0-T)/T0" if abs(row["drop"] - val) <= abs(row["lost"] - val)
+                         else "(T0-T)/(T0-Tf)")
+        # How far each assumption moves the model's figure (percentage points, drop).
+        key = f"drop_{tmin:g}min_pct"
+        full = _get(_run(res, "analytic", "full", case), key)
+        mjp = _get(_run(res, "mujoco", "full", case), key)
+        mjf = _get(_run(res, "mujoco", "free", case), key)
+        row["moves_pp"] = {
+            "tilt": row["drop_max"] - row["drop_min"],
+            "Pxy": None if full is None else full - row["drop"],
+            "free flight": None if None in (mjp, mjf) else mjf - mjp,
+            "measure": row["lost"] - row["drop"],
+        }
+        known = {k: v for k, v in row["moves_pp"].items() if v is not None}
+        row["moved_most_by"] = max(known, key=lambda k: abs(known[k]))
+        out.append(row)
+    return out
+
+
+def derive(res: dict) -> dict:
+    """Numbers computed from the runs (differences, ratios, the claims table), stored in
+    the JSON so that every printed number is a JSON value."""
+    s = res["settings"]
+    d = {"claims": claims(res), "assumptions": {}, "tilt_factor": {}}
+    for c in s["cases"]:
+        rp, rf = _run(res, "analytic", "paper", c), _run(res, "analytic", "full", c)
+        mf, mfree = _run(res, "mujoco", "full", c), _run(res, "mujoco", "free", c)
+
+        def diff(a, b, key):
+            va, vb = _get(a, key), _get(b, key)
+            return None if va is None or vb is None else vb - va
+
+        d["assumptions"][c] = {"mj_vs_full_d_drop30_pp": diff(rf, mf, "drop_30min_pct"),
+                               "pxy_d_drop30_pp": diff(rp, rf, "drop_30min_pct"),
+                               "pxy_d_t_sep_h": diff(rp, rf, "t_sep_h"),
+                               "free_d_drop30_pp": diff(mf, mfree, "drop_30min_pct"),
+                               "free_d_t_sep_h": diff(mf, mfree, "t_sep_h")}
+        ths = s["theta0_deg"]
+        v = [_get(_run(res, "analytic", "full", c, t), "t_sep_h") for t in ths]
+        d["tilt_factor"][c] = (v[0] / v[-1] if len(ths) > 1 and None not in (v[0], v[-1])
+                               else None)
+    return d
+
+
+def _hrs(x, within) -> str:
+    """'0.31 h' or 'not within 2 h' (running text)."""
+    return f"not within {fmt(within, 3)} h" if x is None else f"{fmt(x, 2, 'f')} h"
+
+
+def render(res: dict, out_dir: Path | None = None) -> str:
+    """The Markdown report, from the results dict only."""
+    s = res["settings"]
+    cases = s["cases"]
+    th0 = s["theta0_default_deg"]
+    L = [f"# Reproducing the AMAPS paper ({res['mode']} run)", ""]
+    L += provenance_lines(res, "amaps-mj reproduce --out reports/paper"
+                          + (" --quick" if res["mode"] == "quick" else ""))
+    L += ["", "## Set-up", "",
+          f"- Initial state (spec 4, the default, not fitted): H = C w0 along inertial Z, "
+          f"body z tilted theta0 = {fmt(th0, 3)} deg from H about body x, slug at alpha0 = "
+          f"{fmt(s['alpha0_deg'], 2)} deg at rest relative to the ring. The paper gives no "
+          "tilt; the tilt sensitivity is below.",
+          f"- Analytic engine: DOP853, rtol {fmt(s['analytic_rtol'], 2, 'e')}, "
+          f"{fmt(s['analytic_t_end_h'], 3)} h per case. "
+          f"MuJoCo: RK4, Omega dt = {fmt(s['mujoco_omega_dt_rad'], 2)} rad (Omega the "
+          "engine's rate bound; reason in `amaps_mj/reports/reproduce.py`), "
+          f"{fmt(s['mujoco_t_end_h'], 3)} h per case, paper inertia, native Blasius callback.",
+          "- Energy measures: drop = (T0 - T)/T0; lost = (T0 - T)/(T0 - T_final), T_final "
+          "the energy of pure spin about the major axis at the same |h|.",
+          f"- Stabilized = cycle-mean nutation under {fmt(s['theta_mean_done_deg'], 2)} deg "
+          "(the paper's 'mean value of theta to about 10 deg'; the slug model's limit).",
+          f"- Accepted runs: energy balance |T + E - T0|/T0 under "
+          f"{fmt(s['energy_balance_max'], 2, 'e')} (energies are printed to two decimals of a "
+          "percent); the "
+          "measured ones are in the conservation table.", ""]
+
+    # ---------------------------------------------------------------- Table 2 / Fig 7
+    L += ["## Table 2 and Fig. 7 side by side", "",
+          f"Percent of energy at {fmt(s['check_times_min'][0], 3)} and "
+          f"{fmt(s['check_times_min'][1], 3)} min, both measures, four engines "
+          f"(theta0 = {fmt(th0, 3)} deg). 'paper' is the paper's figure where it gives one.", ""]
+    for tmin in (30.0, 80.0):
+        hdr = ["case", "paper %"] + [f"drop {LABEL[e]}" for e in ENGINES] + \
+              [f"lost {LABEL[e]}" for e in ENGINES]
+        rows = []
+        for c in cases:
+            pv = res["paper"]["table2_30min_pct"].get(c) if tmin == 30.0 else None
+            if tmin == 80.0 and c in "BC":
+                pv = res["paper"]["fig7"][f"{c}_80min_lost_percent"]
+            if tmin == 30.0 and c == "A":
+                pv = res["paper"]["fig7"]["A_30min_percent"]
+            row = [c, fmt(pv, 3)]
+            for m in ("drop", "lost"):
+                for e in ENGINES:
+                    row.append(_pct(_get(_run(res, *e, c), f"{m}_{tmin:g}min_pct")))
+            rows.append(row)
+        L += [f"**At {fmt(tmin, 3)} min**", "", md_table(hdr, rows), ""]
+    cl = res["derived"]["claims"]
+    L += ["**Which measure each paper figure matches** (analytic `paper` fidelity, the "
+          "paper's own model; range over the initial tilts run; a figure counts as "
+          "reproduced by a measure only if it lies inside that range, since the paper "
+          "does not give its tilt)", ""]
+    rows = []
+    for r in cl:
+        rows.append([r["source"], r["case"], fmt(r["t_min"], 3), fmt(r["paper_pct"], 3),
+                     _pct(r["drop"]), f"{_pct(r['drop_min'])} .. {_pct(r['drop_max'])}",
+                     _pct(r["lost"]), f"{_pct(r['lost_min'])} .. {_pct(r['lost_max'])}",
+                     r["closer"],
+                     "drop" if r["drop_in_range"] else ("lost" if r["lost_in_range"]
+                                                        else "neither")])
+    L += [md_table(["figure", "case", "min", "paper %", "drop %", "drop range",
+                    "lost %", "lost range", "closer at default tilt", "reproduced by"],
+                   rows), ""]
+    L += ["**Which assumption moves each figure** (percentage points of the model's "
+          "(T0-T)/T0: tilt = spread over the tilts run; Pxy = analytic full - paper; free "
+          "flight = MuJoCo free - pinned; measure = lost - drop)", ""]
+    rows = [[r["source"], r["case"]] + [fmt(r["moves_pp"][k], 3) for k in
+                                        ("tilt", "Pxy", "free flight", "measure")]
+            + [r["moved_most_by"]] for r in cl]
+    L += [md_table(["figure", "case", "tilt pp", "Pxy pp", "free flight pp", "measure pp",
+                    "moved most by"], rows), ""]
+    L += ["![Fig. 7 analogue](fig7_energy.png)", ""]
+
+    # ---------------------------------------------------------------- full transition
+    L += ["## The full transition (what the paper could not afford)", "",
+          f"Analytic runs {fmt(s['analytic_t_end_h'], 3)} h, MuJoCo runs "
+          f"{fmt(s['mujoco_t_end_h'], 3)} h. t_sep: first separatrix crossing (first zero "
+          f"of hy). t10: first cycle with mean nutation under "
+          f"{fmt(s['theta_mean_done_deg'], 2)} deg. Paper: about "
+          f"{fmt(res['paper']['stabilization_60rpm_h'], 2)} h for w0 = 60 rad/min; "
+          f"Baines {fmt(res['paper']['stabilization_baines_h'], 2)} h.", ""]
+    rows = []
+    for c in cases:
+        for e in ENGINES:
+            r = _run(res, *e, c)
+            if r is None:
+                continue
+            within = r["t_end_h"]
+            rows.append([c, LABEL[e], _hours(r["t_sep_h"], within),
+                         _hours(r["t_mean10_h"], within), r["final_sense"] or "undecided",
+                         fmt(r["theta_mean_end_deg"], 3), fmt(r["theta_mean_min_deg"], 3),
+                         _pct(r.get("lost_6h_pct")), _pct(r["lost_end_pct"]),
+                         fmt(within, 3)])
+    L += [md_table(["case", "engine", "t_sep h", "t10 h", "final sense",
+                    "cycle-mean theta end deg", "min cycle mean deg", "lost 6 h %",
+                    "lost end %", "run h"], rows), ""]
+    L += ["![Cycle-mean nutation of every case](transition.png)", "",
+          "![Fig. 8 analogue: the theta envelope](fig8_theta_envelope.png)", ""]
+
+    # ---------------------------------------------------------------- theta0 sensitivity
+    L += ["## Sensitivity to the initial tilt theta0", "",
+          "Analytic `full` (and `paper` for t_sep): first crossing, stabilization and the "
+          "30-min energy drop per tilt.", ""]
+    ths = s["theta0_deg"]
+    hdr = ["case"] + [f"t_sep h @{fmt(t, 3)}" for t in ths] + \
+        [f"t_sep paper h @{fmt(t, 3)}" for t in ths] + [f"drop 30 min % @{fmt(t, 3)}"
+                                                         for t in ths]
+    rows = []
+    for c in cases:
+        row = [c]
+        for mdl, key in (("full", "t_sep_h"), ("paper", "t_sep_h"), ("full", "drop_30min_pct")):
+            for t in ths:
+                r = _run(res, "analytic", mdl, c, t)
+                v = _get(r, key)
+                row.append(_pct(v) if key.endswith("pct") else
+                           _hours(v, _get(r, "t_end_h")))
+        rows.append(row)
+    L += [md_table(hdr, rows), "", "![t_sep against theta0](theta0_sensitivity.png)", ""]
+
+    # ---------------------------------------------------------------- assumptions
+    L += ["## The paper's model assumptions", "",
+          "Pxy neglected (analytic paper vs full), free flight vs pinned (MuJoCo free vs "
+          "full), and the Reynolds range of the Blasius law "
+          f"({fmt(s['blasius_rn'][0], 4)} < Rn < {fmt(s['blasius_rn'][1], 2, 'e')}): share of "
+          "time (and of dissipated energy) outside it.", ""]
+    rows = []
+    for c in cases:
+        rf, mfree = _run(res, "analytic", "full", c), _run(res, "mujoco", "free", c)
+        a = res["derived"]["assumptions"][c]
+        d30, dsep = a["pxy_d_drop30_pp"], a["pxy_d_t_sep_h"]
+        fd30, fsep = a["free_d_drop30_pp"], a["free_d_t_sep_h"]
+        rows.append([c, fmt(d30, 3), fmt(dsep, 3), fmt(fd30, 3), fmt(fsep, 3),
+                     fmt(_get(mfree, "bus_translation_max_m"), 3),
+                     fmt(_get(rf, "reynolds_min"), 3), fmt(_get(rf, "reynolds_max"), 3),
+                     _pct(_get(rf, "rn_below_30min_pct")), _pct(_get(rf, "rn_above_30min_pct")),
+                     _pct(_get(rf, "rn_below_run_pct")), _pct(_get(rf, "rn_above_run_pct")),
+                     _pct(_get(rf, "diss_below_rn_pct")), _pct(_get(rf, "diss_above_rn_pct"))])
+    L += [md_table(["case", "Pxy: d drop30 (full-paper) pp", "Pxy: d t_sep h",
+                    "free-pinned d drop30 pp", "free-pinned d t_sep h", "free bus travel m",
+                    "Rn min", "Rn max", "% time Rn<2000 (30 min)", "% time Rn>1e5 (30 min)",
+                    "% time Rn<2000 (run)", "% time Rn>1e5 (run)",
+                    "% energy at Rn<2000", "% energy at Rn>1e5"], rows), ""]
+
+    # ---------------------------------------------------------------- energy sink
+    L += ["## The energy-sink approximation against the discrete model", "",
+          "Closures: `paper` (Fitzgibbon and Smith, alpha-dot = psi-dot) and `driven` (the "
+          "slug's own equation driven by the rigid polhode). Ratios sink/discrete: energy "
+          "lost from the start; in a matched window (sink started at the discrete model's "
+          f"cycle-mean polhode energy at {fmt(s['sink_matched_window_s'][0], 3)} s, "
+          f"{fmt(s['sink_matched_window_s'][1], 3)} s long); the median dissipation-rate "
+          "ratio at equal polhode energy on each side of the separatrix; and the first "
+          "crossing.", ""]
+    rows = []
+    for c in s["sink_cases"]:
+        r = res["runs"].get(f"sink/{c}")
+        if r is None:
+            continue
+        for key, v in r["closures"].items():
+            rows.append([c, key, fmt(r["t_end_min"], 3), _pct(r["discrete_lost_pct"]),
+                         fmt(v["from_start_ratio"], 3), fmt(v["matched_ratio"], 3),
+                         fmt(v["rate_ratio_minor_median"], 3),
+                         fmt(v["rate_ratio_major_median"], 3),
+                         _hours(r["discrete_t_sep_h"], r["t_end_h"]),
+                         _hours(v["t_sep_24h_h"], r["long_h"])])
+    L += [md_table(["case", "closure", "window min", "discrete lost %", "from-start ratio",
+                    "matched ratio", "rate ratio minor side", "rate ratio major side",
+                    "discrete t_sep h", "sink t_sep h"], rows), ""]
+
+    # ---------------------------------------------------------------- conservation
+    L += ["## Conservation of every run used", ""]
+    rows = []
+    worst = 0.0
+    for c in cases:
+        for e in ENGINES:
+            r = _run(res, *e, c)
+            if r is None:
+                continue
+            worst = max(worst, r["energy_balance_rel"])
+            rows.append([c, LABEL[e], fmt(r["energy_balance_rel"], 2, "e"),
+                         fmt(r["h_drift_rel"], 2, "e"), fmt(r.get("omega_dt_rad"), 3),
+                         fmt(r["wall_s"], 3),
+                         "pass" if r["energy_balance_rel"] < s["energy_balance_max"]
+                         else "FAIL"])
+    L += [md_table(["case", "engine", "energy balance", "|h| drift", "MJ Omega dt rad",
+                    "wall s", f"< {fmt(s['energy_balance_max'], 2, 'e')}"], rows), ""]
+
+    L += ["## Discussion (generated from the runs above)", ""]
+    L += discussion(res)
+    return "\n".join(L) + "\n"
+
+
+def discussion(res: dict) -> list[str]:
+    """Bullet points, every number taken from the results."""
+    s = res["settings"]
+    cases = s["cases"]
+    th0 = s["theta0_default_deg"]
+    out = []
+    cl = res["derived"]["claims"]
+    t2 = [r for r in cl if r["source"] == "Table 2"]
+    if t2:
+        nd = sum(r["drop_in_range"] for r in t2)
+        nl = sum(r["lost_in_range"] for r in t2)
+        lo = min(r["drop"] for r in t2)
+        hi = max(r["drop"] for r in t2)
+        plo = min(r["paper_pct"] for r in t2)
+        phi = max(r["paper_pct"] for r in t2)
+        fl = [_run(res, "analytic", "full", r["case"])["drop_30min_pct"] for r in t2]
+        out.append(
+            f"- **Table 2 at the default tilt**: the paper gives {fmt(plo, 3)} to "
+            f"{fmt(phi, 3)} % in 30 min for cases F-K; the paper's own model "
+            f"(analytic `paper`, theta0 = {fmt(th0, 3)} deg) drops {_pct(lo)} to {_pct(hi)} "
+            f"%, the full model (Pxy kept) {_pct(min(fl))} to {_pct(max(fl))} %. Inside the "
+            f"tilt range run, {nd} of {len(t2)} figures are reached by (T0-T)/T0 and {nl} of "
+            f"{len(t2)} by (T0-T)/(T0-Tf).")
+    if cl:
+        from collections import Counter
+
+        cnt = Counter(r["moved_most_by"] for r in cl)
+        out.append("- What moves the paper's energy figures most (largest shift among tilt, "
+                   "Pxy, free flight and the energy measure, per figure): "
+                   + ", ".join(f"{k} in {v} of {len(cl)}" for k, v in cnt.most_common())
+                   + ".")
+    for r in cl:
+        if r["source"].startswith("Fig. 7"):
+            verdict = ("reproduced by " + ("drop" if r["drop_in_range"] else "lost")
+                       if (r["drop_in_range"] or r["lost_in_range"]) else "not reproduced")
+            out.append(f"- {r['source']} (case {r['case']}, {fmt(r['t_min'], 3)} min): paper "
+                       f"{fmt(r['paper_pct'], 3)} %, model drop {_pct(r['drop'])} % / lost "
+                       f"{_pct(r['lost'])} % ({verdict}; tilt range of lost "
+                       f"{_pct(r['lost_min'])} .. {_pct(r['lost_max'])} %).")
+    small = [c for c in cases if res["paper"]["cases"][c][1] < 4.0]
+    big = [c for c in cases if res["paper"]["cases"][c][1] >= 4.0]
+    for grp, name in ((small, "R = 3.26 ft"), (big, "R = 4.35 ft")):
+        if not grp:
+            continue
+        rr = [_run(res, "analytic", "full", c) for c in grp]
+        d30 = [r["drop_30min_pct"] for r in rr]
+        within6 = [c for c, r in zip(grp, rr, strict=True)
+                   if r["t_sep_h"] is not None and r["t_sep_h"] <= s["sep_check_h"]]
+        f10 = [r.get("diss_first10_of_30min_pct") for r in rr]
+        f10 = [x for x in f10 if x is not None]
+        out.append(f"- {name} cases ({', '.join(grp)}): 30-min drop {_pct(min(d30))} to "
+                   f"{_pct(max(d30))} % (analytic full), of which {_pct(min(f10))} to "
+                   f"{_pct(max(f10))} % in the first {fmt(s['early_diss_min'], 2)} min; cross "
+                   "the separatrix within "
+                   f"{fmt(s['sep_check_h'], 2)} h: {', '.join(within6) or 'none'} "
+                   f"({len(within6)} of {len(grp)}).")
+    # Stabilization time for 60 rad/min.
+    for c in cases:
+        if res["paper"]["cases"][c][0] != 60.0:
+            continue
+        r = _run(res, "analytic", "full", c)
+        rp = _run(res, "analytic", "paper", c)
+        out.append(
+            f"- Stabilization, case {c} (w0 = 60 rad/min): cycle-mean theta under "
+            f"{fmt(s['theta_mean_done_deg'], 2)} deg after "
+            f"{_hrs(r['t_mean10_h'], r['t_end_h'])} (full) and "
+            f"{_hrs(rp['t_mean10_h'], rp['t_end_h'])} (paper fidelity), against the "
+            f"paper's {fmt(res['paper']['stabilization_60rpm_h'], 2)} h and Baines' "
+            f"{fmt(res['paper']['stabilization_baines_h'], 2)} h; first crossing at "
+            f"{_hrs(r['t_sep_h'], r['t_end_h'])} (full; final sense "
+            f"{r['final_sense'] or 'undecided'}) and {_hrs(rp['t_sep_h'], rp['t_end_h'])} "
+            f"(paper; final sense {rp['final_sense'] or 'undecided'}); lowest cycle mean "
+            f"{fmt(r['theta_mean_min_deg'], 3)} deg, at the end {fmt(r['theta_mean_end_deg'], 3)} "
+            "deg.")
+        if r.get("power_last_over_peak") is not None:
+            out.append(
+                f"  - After the crossing the dissipation falls off (the stall): mean power "
+                f"in the last hour {fmt(r['power_last_hour_W'], 3)} W = "
+                f"{fmt(r['power_last_over_peak'], 2, 'e')} of the peak "
+                f"{fmt(s['power_window_min'], 2)}-min mean "
+                f"{fmt(r['power_peak_10min_W'], 3)} W; rms slug rate in the last hour "
+                f"{fmt(r['adot_rms_last_hour_rad_s'], 3)} rad/s = "
+                f"{fmt(r['adot_rms_last_hour_over_w0'], 3)} w0; at the last hour's power the "
+                "rest of the energy to be lost would take "
+                f"{fmt(r['remaining_time_at_last_rate_h'], 3)} h.")
+    # Start-up swing.
+    eq = [res["runs"][f"equilibrium/{c}"] for c in cases]
+    sw = [_run(res, "analytic", "full", c)["startup_alpha_swing_deg"] for c in cases]
+    betas = sorted({res["paper"]["cases"][c][2] for c in cases})
+    eqs = {b: next(e["alpha0_from_eq_deg"] for c, e in zip(cases, eq, strict=True)
+                   if res["paper"]["cases"][c][2] == b) for b in betas}
+    out.append("- Start-up swing: alpha0 = 0 lies "
+               + ", ".join(f"{fmt(v, 3)} deg (beta = {fmt(b, 2)} rad)" for b, v in eqs.items())
+               + " from the slug's centrifugal equilibrium in spin about the minor axis "
+               f"(Iy maximal); released at rest, the slug swings by {fmt(min(sw), 3)} to "
+               f"{fmt(max(sw), 3)} deg in the first {fmt(s['startup_window_s'], 3)} s "
+               "(analytic full).")
+    # Pxy, free flight, Reynolds.
+    dd = [res["derived"]["assumptions"][c]["pxy_d_drop30_pp"] for c in cases]
+    big_c = cases[int(np.argmax(np.abs(dd)))]
+    line = (f"- Pxy (paper vs full): the 30-min drop moves by {fmt(min(dd), 3)} to "
+            f"{fmt(max(dd), 3)} percentage points (largest in case {big_c})")
+    if t2:
+        closer = [r["case"] for r in t2 if r["moves_pp"]["Pxy"] is not None
+                  and abs(r["drop"] + r["moves_pp"]["Pxy"] - r["paper_pct"])
+                  < abs(r["drop"] - r["paper_pct"])]
+        line += (f"; keeping Pxy brings the 30-min drop closer to the paper's Table 2 in "
+                 f"{len(closer)} of {len(t2)} cases ({', '.join(closer) or 'none'})")
+    out.append(line + ".")
+    senses = {c: (_run(res, "analytic", "paper", c)["final_sense"],
+                  _run(res, "analytic", "full", c)["final_sense"]) for c in cases}
+    rev = [f"{c} ({'paper' if a == '-z' else ''}{'/' if a == b == '-z' else ''}"
+           f"{'full' if b == '-z' else ''})" for c, (a, b) in senses.items()
+           if "-z" in (a, b)]
+    out.append("- Final sense (the paper's ambiguity, which it says did not occur for its "
+               "model): reversed spin (-z) in "
+               + (", ".join(rev) if rev else "no case") + "; "
+               + f"{sum(1 for a, b in senses.values() if a is None or b is None)} of "
+               f"{len(cases)} cases have an undecided sense in at least one fidelity within "
+               "the run.")
+    fr = [(c, _run(res, "mujoco", "full", c), _run(res, "mujoco", "free", c))
+          for c in s["mujoco_cases"]]
+    fr = [x for x in fr if x[1] is not None and x[2] is not None]
+    if fr:
+        fd = [res["derived"]["assumptions"][c]["free_d_drop30_pp"] for c, _, _ in fr]
+        tr = [b["bus_translation_max_m"] for _, _, b in fr]
+        out.append(f"- Free flight vs pinned (MuJoCo): the 30-min drop moves by "
+                   f"{fmt(min(fd), 3)} to {fmt(max(fd), 3)} percentage points; the bus "
+                   f"travels up to {fmt(max(tr), 3)} m.")
+    pre, post = [], []
+    for c in s["mujoco_cases"]:
+        dv = res["derived"]["assumptions"][c]["mj_vs_full_d_drop30_pp"]
+        rf = _run(res, "analytic", "full", c)
+        if dv is None:
+            continue
+        crossed = rf["t_sep_s"] is not None and rf["t_sep_s"] <= 1800.0
+        (post if crossed else pre).append(dv)
+    if pre or post:
+        out.append("- MuJoCo pinned against analytic full (the same model): the 30-min drop "
+                   "differs by at most "
+                   + (f"{fmt(max(pre, key=abs), 2, 'e')} percentage points in the cases "
+                      "not yet across the separatrix at 30 min" if pre else "-")
+                   + (f", and by up to {fmt(max(post, key=abs), 3)} in those already "
+                      "across (past the crossing two correct integrations part in phase and "
+                      "agree in statistics only)" if post else "")
+                   + "; the engine matrix is in the validation report.")
+    bl = [_run(res, "analytic", "full", c)["rn_below_run_pct"] for c in cases]
+    ab = [_run(res, "analytic", "full", c)["rn_above_30min_pct"] for c in cases]
+    out.append(f"- Blasius range: over the whole runs the slug spends {_pct(min(bl))} to "
+               f"{_pct(max(bl))} % of the time below Rn = {fmt(s['blasius_rn'][0], 4)} "
+               f"(laminar), and in the first 30 min {_pct(min(ab))} to {_pct(max(ab))} % above "
+               f"{fmt(s['blasius_rn'][1], 2, 'e')}: the friction law is extrapolated in both "
+               "directions.")
+    ths = s["theta0_deg"]
+    if len(ths) > 1:
+        ks = [(c, res["derived"]["tilt_factor"][c]) for c in cases
+              if res["derived"]["tilt_factor"][c] is not None]
+        if ks:
+            out.append(f"- The tilt moves the first crossing: from theta0 = "
+                       f"{fmt(ths[0], 3)} to {fmt(ths[-1], 3)} deg, t_sep shrinks by a factor "
+                       f"{fmt(min(k for _, k in ks), 3)} to {fmt(max(k for _, k in ks), 3)} "
+                       "(cases where both cross).")
+    sk = [res["runs"].get(f"sink/{c}") for c in s["sink_cases"]]
+    sk = [x for x in sk if x]
+    if sk:
+        rm = [x["closures"]["paper"]["rate_ratio_minor_median"] for x in sk
+              if x["closures"]["paper"]["rate_ratio_minor_median"] is not None]
+        fsr = [x["closures"]["paper"]["from_start_ratio"] for x in sk]
+        mr = [x["closures"]["paper"]["matched_ratio"] for x in sk
+              if x["closures"]["paper"]["matched_ratio"] is not None]
+        out.append(f"- Energy sink, alpha-dot = psi-dot: from the spec's initial state it "
+                   f"dissipates {fmt(min(fsr), 2, 'e')} to {fmt(max(fsr), 2, 'e')} of the "
+                   "discrete model's energy over the window; started at the discrete model's "
+                   "own polhode energy after the start-up swing, "
+                   + (f"{fmt(min(mr), 3)} to {fmt(max(mr), 3)}" if mr else "-")
+                   + " of its decrease; at equal polhode energy on the minor-axis side its "
+                   f"rate is {fmt(min(rm), 3)} to {fmt(max(rm), 3)} times the discrete one "
+                   "(median).")
+    return out
+
+
+# ================================================================================ figures
+def figures(res: dict, out_dir: Path) -> list[str]:
+    """Write the PNGs; returns their names."""
+    plt = pyplot()
+    s = res["settings"]
+    names = []
+    # Fig. 7 analogue.
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    styles = {("analytic", "paper"): "-", ("analytic", "full"): "--",
+              ("mujoco", "full"): ":"}
+    colors = {"A": "C0", "B": "C1", "C": "C2"}
+    for c in "ABC":
+        for e, ls in styles.items():
+            r = _run(res, *e, c)
+            if r is None or "series" not in r:
+                continue
+            ser = r["series"]
+            t = np.asarray(ser["energy_t_s"]) / 60.0
+            sel = t <= 80.0 + 1e-9
+            axes[0].plot(t[sel], np.asarray(ser["energy_drop_pct"])[sel], ls,
+                         color=colors[c], label=f"{c} {LABEL[e]}")
+            axes[1].plot(t[sel], np.asarray(ser["energy_lost_pct"])[sel], ls,
+                         color=colors[c], label=f"{c} {LABEL[e]}")
+    for c, k in (("B", "B_80min_lost_percent"), ("C", "C_80min_lost_percent")):
+        axes[1].plot([80.0], [res["paper"]["fig7"][k]], "o", color=colors[c],
+                     label=f"{c} paper")
+    axes[0].plot([30.0], [res["paper"]["fig7"]["A_30min_percent"]], "o", color="C0",
+                 label="A paper")
+    axes[0].set_title("(T0 - T)/T0"), axes[1].set_title("(T0 - T)/(T0 - T_final)")
+    for ax in axes:
+        ax.set_xlabel("t (min)"), ax.set_ylabel("%"), ax.grid(alpha=0.3)
+    axes[1].legend(fontsize=7, ncol=2)
+    savefig(fig, out_dir / "fig7_energy.png")
+    names.append("fig7_energy.png")
+
+    # Fig. 8 analogue: envelope of case K, first hours and the whole run, and case E.
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+    panels = [("K", "early"), ("K", "cycle"), ("E" if "E" in s["cases"] else "A", "early")]
+    for ax, (c, which) in zip(axes, panels, strict=True):
+        r = _run(res, "analytic", "full", c)
+        ser = r["series"]
+        t = np.asarray(ser[f"{which}_t_s"]) / H
+        if len(ser[f"{which}_max_deg"]):
+            ax.fill_between(t, ser[f"{which}_min_deg"], ser[f"{which}_max_deg"], color="C0",
+                            alpha=0.3, label="theta envelope (per cycle)")
+        ax.plot(t, ser[f"{which}_mean_deg"], "C3", label="cycle mean")
+        if r["t_sep_h"] is not None:
+            ax.axvline(r["t_sep_h"], color="k", ls="--", lw=0.8, label="first crossing")
+        ax.axhline(s["theta_mean_done_deg"], color="g", ls=":", lw=0.8)
+        ax.set_title(f"case {c}, analytic full, theta0 {fmt(s['theta0_default_deg'], 3)} deg"
+                     + (f", first {fmt(EARLY_H, 2)} h" if which == "early" else ""))
+        ax.set_xlabel("t (h)"), ax.set_ylabel("theta (deg)"), ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    savefig(fig, out_dir / "fig8_theta_envelope.png")
+    names.append("fig8_theta_envelope.png")
+
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for i, c in enumerate(s["cases"]):
+        r = _run(res, "analytic", "full", c)
+        ser = r["series"]
+        ax.plot(np.asarray(ser["cycle_t_s"]) / H, ser["cycle_mean_deg"], color=f"C{i % 10}",
+                ls="-" if i < 10 else "--", label=c)
+    ax.axhline(s["theta_mean_done_deg"], color="k", ls=":", lw=0.8)
+    ax.set_xlabel("t (h)"), ax.set_ylabel("cycle-mean theta (deg)"), ax.grid(alpha=0.3)
+    ax.legend(ncol=6, fontsize=7)
+    savefig(fig, out_dir / "transition.png")
+    names.append("transition.png")
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ths = s["theta0_deg"]
+    for i, c in enumerate(s["cases"]):
+        v = [_get(_run(res, "analytic", "full", c, t), "t_sep_h") for t in ths]
+        xs = [90.0 - t for t, y in zip(ths, v, strict=True) if y is not None]
+        ys = [y for y in v if y is not None]
+        if ys:
+            ax.loglog(xs, ys, marker="o", color=f"C{i % 10}", ls="-" if i < 10 else "--", label=c)
+    ax.set_xlabel("90 deg - theta0 (deg)"), ax.set_ylabel("first crossing (h)")
+    ax.grid(alpha=0.3, which="both"), ax.legend(ncol=4, fontsize=7)
+    savefig(fig, out_dir / "theta0_sensitivity.png")
+    names.append("theta0_sensitivity.png")
+    return names
+
+
+def write_report(res: dict, out_dir: Path) -> dict:
+    """results.json, README.md and the PNGs into out_dir; returns the file paths."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    res["derived"] = derive(res)
+    names = figures(res, out_dir)
+    write_json(out_dir / "results.json", res)
+    # Render from the JSON as written (the exact values a reader can check).
+    import json
+
+    loaded = json.loads((out_dir / "results.json").read_text(encoding="utf-8"))
+    (out_dir / "README.md").write_text(render(loaded), encoding="utf-8")
+    return {"markdown": out_dir / "README.md", "json": out_dir / "results.json",
+            "figures": [out_dir / n for n in names]}

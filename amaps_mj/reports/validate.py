@@ -1,0 +1,670 @@
+"""``amaps-mj validate``: the MuJoCo engine held against exact and analytic references.
+
+Two matrices of MuJoCo integrators (Euler, implicit, implicitfast, RK4) times steps:
+
+* **rigid**: the bus without the slug (``slug=False``) on a ball joint against the exact
+  torque-free solution (:mod:`analytic.rigid_exact`, Jacobi elliptic functions; exact to
+  ~1e-13): AMAPS inertia, w0 = 1 rad/s, theta0 = 89 deg (minor-axis polhode family);
+* **damped**: the full model (ball-jointed bus, hinged slug, native Blasius callback)
+  against the analytic ``full`` model (DOP853 at rtol 1e-14, its own error measured against
+  rtol 1e-13), case K, in a window ending well before the first separatrix crossing
+  (after it two correct integrations part in phase).
+
+Errors (maxima over samples): angular velocity |w - w_ref| / |w(0)|; attitude, the angle
+of the rotation between the two quaternions (rad); T, |T - T_ref| / T0 (damped) or the
+drift |T/T0 - 1| (rigid); |h| drift |(|h|/|h0| - 1)|; energy balance |T + E - T0| / T0
+(damped; E the dissipated energy, MuJoCo's activation state); theta and alpha (rad).
+Measured convergence orders from step halving, pass/fail against the thresholds below
+(each with its reason), cost per accuracy, and findings about the engine with evidence.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import datetime as _dt
+import itertools
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from amaps_mj.reports.common import (
+    Task,
+    Timer,
+    command_line,
+    default_workers,
+    fmt,
+    md_table,
+    provenance_lines,
+    pyplot,
+    run_tasks,
+    savefig,
+    versions,
+    write_json,
+)
+
+INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
+FULL = {
+    "rigid_periods": 20,
+    "rigid_steps": {"RK4": (0.2, 0.1, 0.05, 0.025),
+                    "first": (2e-3, 1e-3, 5e-4, 2.5e-4)},
+    "damped_case": "K",
+    "damped_window_s": 300.0,
+    "damped_steps": {"RK4": (0.4, 0.2, 0.1, 0.05, 0.025),
+                     "first": (4e-3, 2e-3, 1e-3, 5e-4)},
+}
+QUICK = {
+    "rigid_periods": 3,
+    "rigid_steps": {"RK4": (0.1, 0.05, 0.025), "first": (2e-3, 1e-3)},
+    "damped_case": "K",
+    "damped_window_s": 300.0,
+    "damped_steps": {"RK4": (0.2, 0.1, 0.05), "first": (4e-3, 2e-3)},
+}
+SAMPLE_DT_S = 0.4
+"""Damped-matrix sampling, s: a multiple of every step, so all runs share the grid."""
+THETA0_DEG = 89.0
+
+THRESHOLDS = {
+    "rk4_order_state": {
+        "band": [3.5, 5.0],
+        "reason": "RK4 is fourth order; the apparent order of a max-norm state error mixes "
+                  "the dt^4 phase error with the fifth-order drift of the invariants, so it "
+                  "lies between 4 and 5; 0.5 below 4 for the scatter of a maximum over "
+                  "samples (as tests/test_mujoco_rigid.py)."},
+    "rk4_order_invariant": {
+        "band": [3.5, 5.5],
+        "reason": "RK4 keeps a quadratic invariant of a rotation to (Omega dt)^6 per step "
+                  "(fifth order globally, tests/test_mujoco_rigid.py), while the energy "
+                  "state integrates the Blasius power at fourth order "
+                  "(tests/test_damping.py): the band covers 4 to 5 with 0.5 either side."},
+    "rk4_order_damped_T": {
+        "band": [1.0, 5.0],
+        "reason": "the Blasius torque -K sign(a')|a'|^(7/4) is only C^1 at a' = 0 and the slug "
+                  "reverses dozens of times in the window, so RK4 steps straddling a "
+                  "reversal lose order in T (tests/test_mujoco_vs_analytic.py measured 4.5, "
+                  "4.9, 1.6, 2.8 from dt = 0.2 to 0.0125 s; a smooth law gives 4.0 to 4.2): "
+                  "only convergence (at least first order) is required of T, the state "
+                  "errors theta, alpha, w and attitude carry the fourth-order check."},
+    "first_order": {
+        "band": [0.9, 1.3],
+        "reason": "Euler, implicit and implicitfast are first order; the dt^2 term can only "
+                  "raise the apparent order while it matters: 0.1 below, 0.3 above."},
+    "floor_factor": {
+        "value": 10.0,
+        "reason": "an order is measured only on step pairs whose finer error is at least "
+                  "10 times the error floor (reference error, or 1e-13 of rounding), so the "
+                  "floor changes the ratio by under 10 %."},
+    "rounding_floor": {
+        "value": 1e-13,
+        "reason": "relative rounding accumulated over 1e5..1e6 steps in double precision "
+                  "(1e-16 per step, random-walk); also the exact solution's accuracy."},
+    "damped_T_agreement": {
+        "value": 1e-6,
+        "reason": "the reproduce report prints energies to 0.01 % (1e-4); MuJoCo's RK4 at "
+                  "its finest step here must agree with the analytic full model two digits "
+                  "better, in the window before the first crossing."},
+    "rigid_rk4_phase_bound": {
+        "reason": "a priori (not fitted): RK4's local phase error at rate Omega is "
+                  "(Omega dt)^5/120 per step, so after t the w and attitude errors are at "
+                  "most (Omega dt)^4 Omega t / 120 (tests/test_mujoco_rigid.py)."},
+    "energy_balance_target": {
+        "value": 1e-6,
+        "reason": "cost per accuracy is read at the energy-balance error the reproduce "
+                  "report accepts for a run (1e-6)."},
+}
+
+
+# =============================================================== workers (picklable)
+def rigid_task(integrator: str, dt: float, n_periods: int) -> dict:
+    """MuJoCo rigid bus (ball joint) against the exact torque-free solution."""
+    from amaps_mj import mujoco_engine as me
+    from analytic import rigid_exact as rx
+    from analytic.config import case_config
+
+    cfg = case_config("K", theta0_rad=math.radians(THETA0_DEG), spin_rate_rad_s=1.0)
+    ph = me.AmapsPhysics(cfg, joint="ball", slug=False, integrator=integrator, dt_s=dt)
+    sol = rx.RigidSolution([ph.cfg.B_kg_m2, ph.cfg.C_kg_m2, ph.cfg.A_kg_m2], ph.bus_omega,
+                           ph.bus_quat)
+    every = max(1, round(sol.period / 20.0 / dt))
+    t0 = time.perf_counter()
+    run = ph.run(n_periods * sol.period, every, diagnostics_columns=False)
+    wall = time.perf_counter() - t0
+    c = run.columns
+    t = c["t_s"]
+    w = np.column_stack([c["wx_rad_s"], c["wy_rad_s"], c["wz_rad_s"]])
+    q = np.column_stack([c["qw"], c["qx"], c["qy"], c["qz"]])
+    hm, en = c["h_mag_kg_m2_s"], c["T_J"]
+    return {
+        "integrator": integrator, "dt_s": dt, "omega_dt_rad": dt * ph.rate_bound,
+        "rate_bound_rad_s": ph.rate_bound, "period_s": sol.period, "family": sol.family,
+        "t_end_s": float(t[-1]), "steps": run.steps, "wall_s": wall,
+        "w": float(np.max(np.linalg.norm(w - sol.omega(t), axis=1)) / np.linalg.norm(w[0])),
+        "attitude": float(np.max(rx.rotation_angle(q, sol.quat(t)))),
+        "h_drift": float(np.max(np.abs(hm / hm[0] - 1.0))),
+        "T_drift": float(np.max(np.abs(en / en[0] - 1.0))),
+        "T_signed_end": float(en[-1] / en[0] - 1.0),
+        "h_signed_end": float(hm[-1] / hm[0] - 1.0),
+        "phase_bound": (dt * ph.rate_bound) ** 4 * ph.rate_bound * float(t[-1]) / 120.0,
+        "state_digest": _digest(np.column_stack([w, q])),
+    }
+
+
+def _digest(a: np.ndarray) -> str:
+    import hashlib
+
+    return hashlib.sha256(np.ascontiguousarray(a).tobytes()).hexdigest()[:16]
+
+
+def _reference(case: str, window: float, rtol: float):
+    from analytic.config import case_config
+    from analytic.integrate import integrate
+
+    cfg = case_config(case, theta0_rad=math.radians(THETA0_DEG))
+    return integrate(cfg, "full", t_end_s=window, sample_dt_s=SAMPLE_DT_S, rtol=rtol).columns
+
+
+def _compare(a: dict, b: dict) -> dict:
+    """Errors of columns a against reference columns b (shared samples)."""
+    from analytic.rigid_exact import rotation_angle
+
+    n = min(a["t_s"].size, b["t_s"].size)
+    if np.max(np.abs(a["t_s"][:n] - b["t_s"][:n])) > 1e-9:
+        raise RuntimeError("sample grids differ")
+    t0 = float(b["T_J"][0])
+    wa = np.column_stack([a["wx_rad_s"], a["wy_rad_s"], a["wz_rad_s"]])[:n]
+    wb = np.column_stack([b["wx_rad_s"], b["wy_rad_s"], b["wz_rad_s"]])[:n]
+    qa = np.column_stack([a["qw"], a["qx"], a["qy"], a["qz"]])[:n]
+    qb = np.column_stack([b["qw"], b["qx"], b["qy"], b["qz"]])[:n]
+    return {
+        "T": float(np.max(np.abs(a["T_J"][:n] - b["T_J"][:n]))) / t0,
+        "theta": float(np.max(np.abs(a["theta_rad"][:n] - b["theta_rad"][:n]))),
+        "alpha": float(np.max(np.abs(a["alpha_rad"][:n] - b["alpha_rad"][:n]))),
+        "w": float(np.max(np.linalg.norm(wa - wb, axis=1)) / np.linalg.norm(wb[0])),
+        "attitude": float(np.max(rotation_angle(qa, qb))),
+    }
+
+
+def reference_floor_task(case: str, window: float) -> dict:
+    """The analytic reference's own error: rtol 1e-13 against 1e-14, and the first
+    separatrix crossing (to place the window before it)."""
+    from analytic.config import case_config
+    from analytic.integrate import integrate
+
+    ref = _reference(case, window, 1e-14)
+    coarse = _reference(case, window, 1e-13)
+    cfg = case_config(case, theta0_rad=math.radians(THETA0_DEG))
+    long = integrate(cfg, "full", t_end_s=max(3000.0, 4 * window), rtol=1e-12).summary()
+    return {"errors": _compare(coarse, ref), "t_sep_s": long["separatrix_time_s"],
+            "window_s": window, "window_over_t_sep": (window / long["separatrix_time_s"]
+                                                      if long["separatrix_time_s"] else None)}
+
+
+def damped_task(case: str, integrator: str, dt: float, window: float) -> dict:
+    """MuJoCo full model (ball joint, Blasius callback) against analytic full."""
+    from amaps_mj import mujoco_engine as me
+    from analytic.config import case_config
+
+    cfg = case_config(case, theta0_rad=math.radians(THETA0_DEG))
+    run = me.simulate(cfg, "full", integrator, dt_s=dt, t_end_s=window,
+                      sample_dt_s=SAMPLE_DT_S)
+    ref = _reference(case, window, 1e-14)
+    c = run.columns
+    errs = _compare(c, ref)
+    t0 = float(c["T_J"][0])
+    hm = c["h_mag_kg_m2_s"]
+    x = run.extra_summary
+    errs.update({
+        "h_drift": float(np.max(np.abs(hm / hm[0] - 1.0))),
+        "energy_balance": float(np.max(np.abs(c["T_J"] + c["e_diss_J"] - t0)) / t0),
+        "energy_balance_signed_end": float((c["T_J"][-1] + c["e_diss_J"][-1] - t0) / t0),
+        "mj_h_vs_formula": x.get("mj_h_vs_formula_max_rel"),
+        "mj_T_vs_formula": x.get("mj_T_vs_formula_max_rel"),
+    })
+    st = np.column_stack([c[k] for k in ("wx_rad_s", "wy_rad_s", "wz_rad_s", "alpha_rad",
+                                         "alpha_dot_rad_s", "e_diss_J", "qw", "qx", "qy",
+                                         "qz")])
+    return {"integrator": integrator, "dt_s": dt, "omega_dt_rad": x["dt_times_rate_bound_rad"],
+            "steps": run.steps, "wall_s": run.wall_s, "t_end_s": float(c["t_s"][-1]),
+            "errors": errs, "state_digest": _digest(st)}
+
+
+def findings_task() -> dict:
+    """Engine facts checked on this MuJoCo build (evidence for the findings section)."""
+    import mujoco
+
+    from amaps_mj import damping
+    from amaps_mj import mujoco_engine as me
+    from analytic.config import case_config
+
+    out = {"mujoco_version": mujoco.__version__}
+    cfg = case_config("K", theta0_rad=math.radians(THETA0_DEG))
+    # 1. MjData.qM (removed in 4.0) vs MjData.M.
+    ph = me.AmapsPhysics(cfg, integrator="RK4")
+    out["mjdata_has_qM"] = hasattr(ph.data, "qM")
+    out["mjdata_has_M"] = hasattr(ph.data, "M")
+    # 2. Callback forces are explicit in the implicit integrators (issue 2433).
+    h = 0.005
+    for integ in ("implicit", "implicitfast"):
+        runs = {}
+        for with_cb in (False, True):
+            p = me.AmapsPhysics(cfg, integrator=integ, dt_s=h)
+            p.alpha_dot = 0.5
+            mujoco.mj_forward(p.model, p.data)
+            q0 = damping.blasius_law(p.alpha_dot, p.cfg.blasius_K)[0]
+            if with_cb:
+                with p.damping():
+                    p.step()
+            else:
+                p.step()
+            mf = np.empty((p.model.nv, p.model.nv))
+            mujoco.mj_fullM(p.model, p.data, mf)
+            dm = np.zeros((p.model.nv, p.model.nv))
+            for i in range(p.model.nv):
+                for k in range(p.model.D_rownnz[i]):
+                    j = p.model.D_rowadr[i] + k
+                    dm[i, p.model.D_colind[j]] = p.data.qDeriv[j]
+            runs[with_cb] = (p.data.qvel.copy(), p.data.qDeriv.copy(), dm, mf,
+                             p.layout.alpha_dot, q0)
+        v0, d0, dm, mf, k, q0 = runs[False]
+        v1, d1 = runs[True][0], runs[True][1]
+        e = np.zeros(len(v0))
+        e[k] = 1.0
+        explicit = h * np.linalg.solve(mf - h * dm, q0 * e)
+        dq_dv = -1.75 * cfg.blasius_K * 0.5 ** 0.75
+        implicit = h * np.linalg.solve(mf - h * (dm + dq_dv * np.outer(e, e)), q0 * e)
+        dv = v1 - v0
+        out[f"callback_{integ}"] = {
+            "qDeriv_equal_with_and_without_callback": bool(np.array_equal(d0, d1)),
+            "dv_vs_explicit_rel": float(abs(dv[k] - explicit[k]) / abs(explicit[k])),
+            "dv_vs_implicit_rel": float(abs(dv[k] - implicit[k]) / abs(explicit[k])),
+        }
+    # 3. The compiler calls mjcb_passive on the model it is compiling.
+    calls = []
+
+    @ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
+    def counter(m, d):
+        calls.append(m)
+
+    xml = ('<mujoco><option integrator="{}"/><worldbody><body><joint type="hinge"/>'
+           '<geom size="0.1" mass="1"/></body></worldbody></mujoco>')
+    for integ in ("Euler", "RK4"):
+        calls.clear()
+        mujoco.set_mjcb_passive(counter)
+        try:
+            m = mujoco.MjModel.from_xml_string(xml.format(integ))
+        finally:
+            mujoco.set_mjcb_passive(None)
+        out[f"compile_callback_calls_{integ}"] = len(calls)
+        out[f"compile_callback_same_model_{integ}"] = bool(calls and all(
+            c == m._address for c in calls))
+    return out
+
+
+# ================================================================================ compute
+def plan(quick: bool) -> tuple[dict, list[Task]]:
+    s = QUICK if quick else FULL
+    tasks = []
+    for integ in INTEGRATORS:
+        steps = s["rigid_steps"]["RK4" if integ == "RK4" else "first"]
+        for dt in steps:
+            tasks.append(Task(f"rigid/{integ}/{dt:g}", rigid_task,
+                              dict(integrator=integ, dt=dt, n_periods=s["rigid_periods"]),
+                              0.2 + s["rigid_periods"] * 9.0 / dt * 2e-6))
+        steps = s["damped_steps"]["RK4" if integ == "RK4" else "first"]
+        for dt in steps:
+            cost = s["damped_window_s"] / dt * (30e-6 if integ == "RK4" else 8e-6) + 0.3
+            tasks.append(Task(f"damped/{integ}/{dt:g}", damped_task,
+                              dict(case=s["damped_case"], integrator=integ, dt=dt,
+                                   window=s["damped_window_s"]), cost))
+    tasks.append(Task("reference_floor", reference_floor_task,
+                      dict(case=s["damped_case"], window=s["damped_window_s"]), 1.0))
+    tasks.append(Task("findings", findings_task, {}, 1.0))
+    return dict(s), tasks
+
+
+def compute(quick: bool = False, workers: int | None = None, progress: bool = True,
+            console=None) -> dict:
+    settings, tasks = plan(quick)
+    with Timer() as tm:
+        runs = run_tasks(tasks, workers, progress, "validate", console)
+    res = {
+        "report": "validate", "mode": "quick" if quick else "full",
+        "command": command_line(),
+        "date": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "wall_s": tm.s, "workers": default_workers() if workers is None else workers,
+        "versions": versions(),
+        "settings": {**settings, "sample_dt_s": SAMPLE_DT_S, "theta0_deg": THETA0_DEG,
+                     "rigid_w0_rad_s": 1.0, "reference_rtol": 1e-14,
+                     "reference_check_rtol": 1e-13},
+        "thresholds": THRESHOLDS,
+        "runs": runs,
+    }
+    res["derived"] = derive(res)
+    return res
+
+
+# ================================================================================ derive
+RIGID_KEYS = ("w", "attitude", "T_drift", "h_drift")
+DAMPED_KEYS = ("T", "theta", "alpha", "w", "attitude", "h_drift", "energy_balance")
+INVARIANTS = ("T_drift", "h_drift", "energy_balance")
+
+
+def _rows(res, kind, integ):
+    rows = [v for k, v in res["runs"].items() if k.startswith(f"{kind}/{integ}/")]
+    return sorted(rows, key=lambda r: -r["dt_s"])
+
+
+def _err(r, key):
+    return r["errors"][key] if "errors" in r else r[key]
+
+
+def orders(res, kind, integ, key, floor) -> dict:
+    """Pairwise orders log(e1/e2)/log(dt1/dt2) and the finest assessed one."""
+    rows = _rows(res, kind, integ)
+    fac = res["thresholds"]["floor_factor"]["value"]
+    pairs = []
+    for a, b in itertools.pairwise(rows):
+        ea, eb = _err(a, key), _err(b, key)
+        ok = eb is not None and ea is not None and eb >= fac * floor and ea > 0 and eb > 0
+        p = math.log(ea / eb) / math.log(a["dt_s"] / b["dt_s"]) if ok else None
+        pairs.append({"dt": [a["dt_s"], b["dt_s"]], "order": p, "assessed": ok})
+    assessed = [q["order"] for q in pairs if q["assessed"]]
+    return {"pairs": pairs, "order": assessed[-1] if assessed else None}
+
+
+def derive(res: dict) -> dict:
+    th = res["thresholds"]
+    rfloor = th["rounding_floor"]["value"]
+    ref = res["runs"]["reference_floor"]
+    d = {"orders": {}, "checks": [], "cost": {}, "same": {}}
+    for kind, keys in (("rigid", RIGID_KEYS), ("damped", DAMPED_KEYS)):
+        for integ in INTEGRATORS:
+            for key in keys:
+                floor = rfloor
+                if kind == "damped" and key in ref["errors"]:
+                    floor = max(rfloor, ref["errors"][key])
+                o = orders(res, kind, integ, key, floor)
+                d["orders"][f"{kind}/{integ}/{key}"] = o
+                if integ == "RK4":
+                    tname = ("rk4_order_invariant" if key in INVARIANTS
+                             else "rk4_order_damped_T" if (kind, key) == ("damped", "T")
+                             else "rk4_order_state")
+                    band = th[tname]["band"]
+                else:
+                    band, tname = th["first_order"]["band"], "first_order"
+                p = o["order"]
+                d["checks"].append({
+                    "what": f"{kind} {integ} order of {key}", "value": p, "band": band,
+                    "threshold": tname,
+                    "result": ("n/a (at floor)" if p is None else
+                               "pass" if band[0] <= p <= band[1] else "FAIL")})
+    # A-priori phase bound, rigid RK4.
+    for r in _rows(res, "rigid", "RK4"):
+        worst = max(r["w"], r["attitude"])
+        d["checks"].append({"what": f"rigid RK4 dt {fmt(r['dt_s'], 3)} s: max(w, attitude) "
+                                    "error under the phase bound",
+                            "value": worst, "band": [0.0, r["phase_bound"]],
+                            "threshold": "rigid_rk4_phase_bound",
+                            "result": "pass" if worst <= r["phase_bound"] else "FAIL"})
+    # Documented signs of the first-order energy drift (ENGINE-NOTES).
+    for integ, sign in (("Euler", 1), ("implicitfast", 1), ("implicit", -1)):
+        for r in _rows(res, "rigid", integ):
+            ok = (r["T_signed_end"] > 0) if sign > 0 else (r["T_signed_end"] < 0)
+            d["checks"].append({
+                "what": f"rigid {integ} dt {fmt(r['dt_s'], 3)} s: energy "
+                        + ("grows" if sign > 0 else "falls") + " (ENGINE-NOTES)",
+                "value": r["T_signed_end"], "band": None, "threshold": None,
+                "result": "pass" if ok else "FAIL"})
+    # MuJoCo vs analytic agreement at the finest RK4 step.
+    fin = _rows(res, "damped", "RK4")[-1]
+    lim = th["damped_T_agreement"]["value"]
+    d["checks"].append({"what": f"damped RK4 dt {fmt(fin['dt_s'], 3)} s: |T - T_analytic|/T0",
+                        "value": fin["errors"]["T"], "band": [0.0, lim],
+                        "threshold": "damped_T_agreement",
+                        "result": "pass" if fin["errors"]["T"] <= lim else "FAIL"})
+    # Cost per accuracy at the target energy-balance error.
+    target = th["energy_balance_target"]["value"]
+    for integ in INTEGRATORS:
+        rows = _rows(res, "damped", integ)
+        pts = [(r["wall_s"], r["errors"]["energy_balance"], r["dt_s"]) for r in rows]
+        o = d["orders"][f"damped/{integ}/energy_balance"]["order"]
+        d["cost"][integ] = _cost_at(pts, target, o)
+    # implicitfast == Euler: same bytes of the sampled state.
+    for kind in ("rigid", "damped"):
+        eu = {r["dt_s"]: r["state_digest"] for r in _rows(res, kind, "Euler")}
+        fa = {r["dt_s"]: r["state_digest"] for r in _rows(res, kind, "implicitfast")}
+        im = {r["dt_s"]: r["state_digest"] for r in _rows(res, kind, "implicit")}
+        d["same"][kind] = {"implicitfast_eq_euler": [eu[k] == fa[k] for k in eu if k in fa],
+                           "implicit_eq_euler": [eu[k] == im[k] for k in eu if k in im],
+                           "n_steps": len(eu)}
+    d["n_pass"] = sum(c["result"] == "pass" for c in d["checks"])
+    d["n_fail"] = sum(c["result"] == "FAIL" for c in d["checks"])
+    d["n_na"] = sum(c["result"].startswith("n/a") for c in d["checks"])
+    return d
+
+
+def _cost_at(pts, target, order) -> dict:
+    """Wall time to reach an energy-balance error: log-log interpolation between measured
+    (wall, error) points, or extrapolation from the finest point with error ~ wall^-p."""
+    pts = sorted(pts, key=lambda x: x[0])
+    walls = np.array([p[0] for p in pts])
+    errs = np.array([p[1] for p in pts])
+    out = {"target": target, "points": [[p[0], p[1], p[2]] for p in pts]}
+    for (w1, e1, _), (w2, e2, _) in itertools.pairwise(pts):
+        if (e1 - target) * (e2 - target) <= 0 and e1 > 0 and e2 > 0 and e1 != e2:
+            f = math.log(target / e1) / math.log(e2 / e1)
+            out.update(wall_s=math.exp(math.log(w1) + f * math.log(w2 / w1)),
+                       how="interpolated")
+            return out
+    if order is None or order <= 0:
+        out.update(wall_s=None, how="not reached")
+        return out
+    i = int(np.argmin(errs))
+    if errs[i] <= target:  # every point below target: the cheapest already meets it
+        out.update(wall_s=float(walls[0]), how="cheapest step already below")
+        return out
+    # error ~ dt^p ~ wall^-p (wall ~ 1/dt)
+    out.update(wall_s=float(walls[i] * (errs[i] / target) ** (1.0 / order)),
+               how="extrapolated")
+    return out
+
+
+# ================================================================================ render
+def render(res: dict) -> str:
+    s = res["settings"]
+    d = res["derived"]
+    th = res["thresholds"]
+    ref = res["runs"]["reference_floor"]
+    L = [f"# Validating MuJoCo against exact and analytic references ({res['mode']} run)", ""]
+    L += provenance_lines(res, "amaps-mj validate --out reports/validation"
+                          + (" --quick" if res["mode"] == "quick" else ""))
+    L += ["", f"Checks: **{d['n_pass']} pass, {d['n_fail']} fail**, {d['n_na']} not assessed "
+          "(error at the floor).", ""]
+    # Rigid
+    r0 = _rows(res, "rigid", "RK4")[0]
+    L += ["## Rigid bus against the exact torque-free solution", "",
+          f"AMAPS inertia (paper A, B, C), w0 = {fmt(s['rigid_w0_rad_s'], 2)} rad/s, theta0 = "
+          f"{fmt(s['theta0_deg'], 3)} deg ({r0['family']} polhode family, nutation period "
+          f"{fmt(r0['period_s'], 4)} s), {fmt(s['rigid_periods'], 3)} periods "
+          f"({fmt(r0['t_end_s'], 4)} s); Omega = {fmt(r0['rate_bound_rad_s'], 4)} rad/s.", ""]
+    rows = []
+    for integ in INTEGRATORS:
+        for r in _rows(res, "rigid", integ):
+            rows.append([integ, fmt(r["dt_s"], 3), fmt(r["omega_dt_rad"], 3),
+                         *(fmt(r[k], 2, "e") for k in RIGID_KEYS),
+                         fmt(r["T_signed_end"], 2, "e"), fmt(r["wall_s"], 3)])
+    L += [md_table(["integrator", "dt s", "Omega dt rad", "w err", "attitude rad",
+                    "T drift", "|h| drift", "T end - T0 (rel)", "wall s"], rows), ""]
+    L += _order_table(res, "rigid", RIGID_KEYS)
+    L += ["![rigid errors against step](rigid_errors.png)", ""]
+    # Damped
+    L += ["## Damped model against the analytic full model", "",
+          f"Case {s['damped_case']}, theta0 = {fmt(s['theta0_deg'], 3)} deg, ball joint, "
+          f"native Blasius callback; window {fmt(s['damped_window_s'], 4)} s, ending at "
+          f"{fmt(ref['window_over_t_sep'], 3)} of the first separatrix crossing "
+          f"({fmt(ref['t_sep_s'], 5)} s): past it two correct integrations part in phase. "
+          f"Reference: analytic full at rtol {fmt(s['reference_rtol'], 1, 'e')}; its own error "
+          f"(against rtol {fmt(s['reference_check_rtol'], 1, 'e')}): T "
+          f"{fmt(ref['errors']['T'], 2, 'e')}, theta {fmt(ref['errors']['theta'], 2, 'e')} rad, "
+          f"attitude {fmt(ref['errors']['attitude'], 2, 'e')} rad.", ""]
+    rows = []
+    for integ in INTEGRATORS:
+        for r in _rows(res, "damped", integ):
+            e = r["errors"]
+            rows.append([integ, fmt(r["dt_s"], 3), fmt(r["omega_dt_rad"], 3),
+                         *(fmt(e[k], 2, "e") for k in DAMPED_KEYS),
+                         fmt(e["mj_h_vs_formula"], 2, "e"), fmt(r["wall_s"], 3)])
+    L += [md_table(["integrator", "dt s", "Omega dt rad", "T err", "theta rad", "alpha rad",
+                    "w err", "attitude rad", "|h| drift", "energy balance",
+                    "MuJoCo h vs formula", "wall s"], rows), ""]
+    L += _order_table(res, "damped", DAMPED_KEYS)
+    L += ["![damped errors against step](damped_errors.png)", ""]
+    # Checks
+    L += ["## Pass / fail", ""]
+    rows = [[c["what"], fmt(c["value"], 3),
+             "-" if c["band"] is None else f"{fmt(c['band'][0], 3)} .. {fmt(c['band'][1], 3)}",
+             c["threshold"] or "documented sign", c["result"]] for c in d["checks"]]
+    L += [md_table(["check", "value", "accepted", "threshold", "result"], rows), "",
+          "Thresholds and their reasons:", ""]
+    for k, v in th.items():
+        val = (f"{fmt(v['band'][0], 2)} .. {fmt(v['band'][1], 2)}" if "band" in v
+               else fmt(v["value"], 2, "e") if "value" in v else "per run")
+        L.append(f"- `{k}` ({val}): {v['reason']}")
+    L.append("")
+    # Cost
+    L += ["## Cost per accuracy", "",
+          f"Wall time of the damped window for an energy-balance error of "
+          f"{fmt(th['energy_balance_target']['value'], 2, 'e')} (log-log interpolation "
+          "between measured steps, or extrapolation with the measured order).", ""]
+    rows = []
+    for integ in INTEGRATORS:
+        c = d["cost"][integ]
+        rows.append([integ, fmt(c.get("wall_s"), 3), c["how"],
+                     fmt(d["orders"][f"damped/{integ}/energy_balance"]["order"], 3)])
+    L += [md_table(["integrator", "wall s", "how", "energy-balance order"], rows), "",
+          "![cost per accuracy](cost.png)", ""]
+    # Findings
+    L += ["## Findings about the engine (with the evidence from this run)", ""]
+    L += findings_text(res)
+    return "\n".join(L) + "\n"
+
+
+def _order_table(res, kind, keys) -> list[str]:
+    d = res["derived"]["orders"]
+    rows = []
+    for integ in INTEGRATORS:
+        row = [integ]
+        for k in keys:
+            o = d[f"{kind}/{integ}/{k}"]
+            pairs = ", ".join(fmt(p["order"], 3) for p in o["pairs"])
+            row.append(f"{fmt(o['order'], 3)} ({pairs})")
+        rows.append(row)
+    return ["Measured orders (finest assessed pair; all pairs from coarse to fine, '-' at "
+            "the error floor):", "", md_table(["integrator", *keys], rows), ""]
+
+
+def findings_text(res) -> list[str]:
+    f = res["runs"]["findings"]
+    d = res["derived"]
+    out = []
+    for kind in ("rigid", "damped"):
+        sm = d["same"][kind]
+        out.append(
+            f"- **implicitfast is Euler on this model** ({kind}): the sampled states of "
+            f"implicitfast and Euler are bitwise equal at {sum(sm['implicitfast_eq_euler'])} "
+            f"of {len(sm['implicitfast_eq_euler'])} steps (implicit: "
+            f"{sum(sm['implicit_eq_euler'])} of {len(sm['implicit_eq_euler'])}). "
+            "implicitfast drops the Coriolis derivatives except for a free body without "
+            "jointed descendants (MuJoCo issue 3553, PR 3554); a user reading 'implicitfast' "
+            "would expect the implicit integrator's stability without its cost.")
+    for integ in ("implicit", "implicitfast"):
+        c = f[f"callback_{integ}"]
+        out.append(
+            f"- **Callback forces are explicit in {integ}** (MuJoCo issue 2433): qDeriv with "
+            "and without the Blasius callback bitwise equal: "
+            f"{'yes' if c['qDeriv_equal_with_and_without_callback'] else 'no'}; the slug's "
+            f"velocity change after one step differs from the explicit update by "
+            f"{fmt(c['dv_vs_explicit_rel'], 2, 'e')} (relative) and from an implicit "
+            f"treatment by {fmt(c['dv_vs_implicit_rel'], 2, 'e')}.")
+    out.append(f"- **MjData.qM is gone in MuJoCo {f['mujoco_version']}** (the joint-space "
+               f"inertia is `MjData.M`): hasattr qM = {f['mjdata_has_qM']}, hasattr M = "
+               f"{f['mjdata_has_M']}.")
+    out.append(
+        "- **The compiler calls the passive callback on the model it compiles**: "
+        f"mjcb_passive ran {fmt(f['compile_callback_calls_Euler'], 2)} time(s) while compiling "
+        f"an Euler model and {fmt(f['compile_callback_calls_RK4'], 2)} with RK4, each time "
+        "with the returned model's pointer: "
+        f"{'yes' if f['compile_callback_same_model_RK4'] else 'no'}. A callback must check "
+        "the model it is given (amaps_mj.damping does); a Python callable makes the compile "
+        "fail.")
+    eu = _rows(res, "rigid", "Euler")
+    im = _rows(res, "rigid", "implicit")
+    out.append(
+        "- **First-order energy drift has a sign**: on the rigid bus Euler's energy grows "
+        f"({fmt(eu[0]['T_signed_end'], 2, 'e')} at dt {fmt(eu[0]['dt_s'], 3)} s) and "
+        f"implicit's falls ({fmt(im[0]['T_signed_end'], 2, 'e')}): the gyroscopic terms are "
+        "explicit in Euler and differentiated (damped) in implicit.")
+    tp = d["orders"]["damped/RK4/T"]["pairs"]
+    out.append(
+        "- **RK4 loses order in T on the damped model**: pairwise orders of |T - T_ref| "
+        + ", ".join(fmt(p["order"], 3) for p in tp)
+        + " from the coarsest step down, against "
+        + ", ".join(fmt(p["order"], 3) for p in d["orders"]["damped/RK4/theta"]["pairs"])
+        + " for theta: the Blasius law is only C^1 where the slug reverses, which a "
+        "fixed-step RK4 straddles (not a MuJoCo defect; any fixed-step fourth-order method "
+        "would show it).")
+    rk = d["orders"]["damped/RK4/energy_balance"]["order"]
+    out.append(
+        f"- RK4 behaves as documented: energy-balance order {fmt(rk, 3)} on the damped "
+        "model (the callback runs at every RK4 stage, so the dissipated-energy state is "
+        "integrated at the method's order).")
+    return out
+
+
+# ================================================================================ figures
+def figures(res: dict, out_dir: Path) -> list[str]:
+    plt = pyplot()
+    names = []
+    marks = {"RK4": "o-", "Euler": "s-", "implicit": "^-", "implicitfast": "x--"}
+    for kind, keys, name in (("rigid", RIGID_KEYS, "rigid_errors.png"),
+                             ("damped", DAMPED_KEYS, "damped_errors.png")):
+        n = len(keys)
+        cols = 4
+        rows_ = math.ceil(n / cols)
+        fig, axes = plt.subplots(rows_, cols, figsize=(3.2 * cols, 3.0 * rows_))
+        axes = np.atleast_1d(axes).ravel()
+        for ax, k in zip(axes, keys, strict=False):
+            for integ in INTEGRATORS:
+                rr = _rows(res, kind, integ)
+                ax.loglog([r["dt_s"] for r in rr], [max(_err(r, k), 1e-17) for r in rr],
+                          marks[integ], label=integ, ms=4)
+            ax.set_title(k), ax.set_xlabel("dt (s)"), ax.grid(alpha=0.3, which="both")
+        for ax in axes[n:]:
+            ax.axis("off")
+        axes[0].legend(fontsize=7)
+        savefig(fig, out_dir / name)
+        names.append(name)
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    for integ in INTEGRATORS:
+        rr = _rows(res, "damped", integ)
+        ax.loglog([r["wall_s"] for r in rr], [r["errors"]["energy_balance"] for r in rr],
+                  marks[integ], label=integ)
+    ax.axhline(res["thresholds"]["energy_balance_target"]["value"], color="k", ls=":")
+    ax.set_xlabel("wall time (s)"), ax.set_ylabel("energy balance error")
+    ax.grid(alpha=0.3, which="both"), ax.legend(fontsize=8)
+    savefig(fig, out_dir / "cost.png")
+    names.append("cost.png")
+    return names
+
+
+def write_report(res: dict, out_dir: Path) -> dict:
+    import json
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    names = figures(res, out_dir)
+    write_json(out_dir / "results.json", res)
+    loaded = json.loads((out_dir / "results.json").read_text(encoding="utf-8"))
+    (out_dir / "README.md").write_text(render(loaded), encoding="utf-8")
+    return {"markdown": out_dir / "README.md", "json": out_dir / "results.json",
+            "figures": [out_dir / n for n in names]}
