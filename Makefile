@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test install lint bench clean
+.PHONY: demo test install lint bench reports clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -27,6 +27,12 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_analytic.py
+	$(BIN)/python benchmarks/bench_mujoco.py
+	$(BIN)/python benchmarks/bench_callback.py
+
+reports: $(STAMP)
+	$(BIN)/amaps-mj reproduce --out reports/paper
+	$(BIN)/amaps-mj validate --out reports/validation
 
 clean:
 	rm -rf $(VENV) out .pytest_cache
