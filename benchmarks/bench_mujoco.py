@@ -46,8 +46,11 @@ HOURS = 6.0
 BALANCE_TARGET = 1e-6
 
 
-def per_step_costs(cfg, steps: int, repeats: int) -> dict:
-    ph = me.AmapsPhysics(cfg, sample_dt_s=integrate.default_sample_dt(cfg))
+def per_step_costs(cfg, steps: int, repeats: int, integrator: str = "RK4") -> dict:
+    """Cost of one mj_step (C loop) with no, the native and a Python callback; the
+    minimum over ``repeats`` interleaved timings of ``steps`` steps each."""
+    ph = me.AmapsPhysics(cfg, integrator=integrator,
+                         sample_dt_s=integrate.default_sample_dt(cfg))
     m, d = ph.model, ph.data
     state0 = np.empty(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION))
     mujoco.mj_getState(m, d, state0, mujoco.mjtState.mjSTATE_INTEGRATION)
