@@ -42,14 +42,22 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("amaps-mj: interrupted", file=sys.stderr)
         return 130
-    except Exception as exc:  # click usage errors carry their own exit code
-        import click
-
-        if isinstance(exc, click.exceptions.ClickException):
-            exc.show()
-            return exc.exit_code
-        if isinstance(exc, click.exceptions.Exit):
-            return exc.exit_code
+    except typer.Exit as exc:
+        return exc.exit_code
+    except Exception as exc:
+        # Usage errors of typer's (vendored) click: a bad option value, a missing argument.
+        # Recognized by their interface, since typer may bundle its own click.
+        message = getattr(exc, "format_message", None)
+        code = getattr(exc, "exit_code", None)
+        if callable(message) and isinstance(code, int):
+            hint = ""
+            ctx = getattr(exc, "ctx", None)
+            if ctx is not None and getattr(ctx, "command_path", None):
+                hint = f" (see {ctx.command_path} --help)"
+            text = " ".join(message().split())
+            if text:  # empty for "no arguments: help shown"
+                print(f"amaps-mj: error: {text}{hint}", file=sys.stderr)
+            return code
         raise
     return 0
 

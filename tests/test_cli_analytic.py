@@ -112,3 +112,17 @@ def test_until_nutation_stops_once_the_cycle_mean_is_under_the_threshold(capsys,
     _, means = cycle_mean_nutation(s["t_s"], s["theta_rad"])
     assert math.degrees(means[-1]) < 60.0
     assert res["separatrix_time_s"] is not None
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["simulate", "--minutes", "abc"], "Invalid value for '--minutes'"),
+    (["simulate", "--bogus"], "No such option: --bogus"),
+    (["simulat"], "No such command 'simulat'"),
+])
+def test_usage_errors_give_one_line_and_exit_2(capsys, argv, message):
+    """Typer's own usage errors (it bundles its own click) also end in one line."""
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err
+    assert len(err.splitlines()) == 1
+    assert "Traceback" not in err
