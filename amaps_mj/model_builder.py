@@ -90,7 +90,22 @@ RING_HOUSING_GEOM = "ring_housing"
 SLUG_GEOM = "slug_arc"
 RING_HOUSING_MESH = "ring_housing_mesh"
 SLUG_MESH = "slug_arc_mesh"
-RESERVED_NAMES = (BUS_BODY, SLUG_BODY, RING_HOUSING_GEOM, SLUG_GEOM)
+ROTOR_BODY = "rotor"
+ROTOR_JOINT = "rotor_hinge"
+ROTOR_GEOM = "rotor_disc"
+RESERVED_NAMES = (BUS_BODY, SLUG_BODY, RING_HOUSING_GEOM, SLUG_GEOM, ROTOR_BODY, ROTOR_GEOM)
+
+ROTOR_AXIAL_FRACTION = 0.8
+"""Gyrostat rotor (optional): a thin disc, axial moment J_r, transverse J_r / 2. The bus
+keeps (B - J_r/2, C - J_r/2, A), which MuJoCo accepts only while J_r <= B + C - A (the
+triangle inequality; 74.6 kg m^2 for the paper's nearly planar moments): J_r = 0.8 (B + C
+- A), at most 0.05 A. The analytic gyrostat does not depend on J_r (constant axial
+momentum h_r added to hz, A the rest of the assembly's axial moment, the rotor's
+transverse moments inside B and C). The rotor spins at about h_r / J_r (20 rad/s in
+case K at h_r = |H|/2); its angle is cyclic, so it sets no step limit."""
+ROTOR_MASS_KG = 1.0
+"""Rotor mass, kg (at the ring centre: it matters for nothing but MuJoCo's positivity
+check; in paper mode it is taken from the bus mass, so the total is unchanged)."""
 
 JOINTS = ("ball", "free")
 INERTIA_MODES = ("paper", "geometry")
@@ -250,19 +265,33 @@ def _check_options(joint: str, inertia: str) -> None:
             f"inertia must be one of {', '.join(INERTIA_MODES)}, got {inertia!r}")
 
 
+def rotor_inertia(cfg: AmapsConfig) -> tuple[float, float]:
+    """(transverse J_t, axial J_r) of the optional gyrostat rotor, kg m^2."""
+    jr = min(ROTOR_AXIAL_FRACTION * (cfg.B_kg_m2 + cfg.C_kg_m2 - cfg.A_kg_m2),
+             0.05 * cfg.A_kg_m2)
+    return 0.5 * jr, jr
+
+
 def build_spec(cfg: AmapsConfig, joint: str = "ball", inertia: str = "paper",
-               slug: bool = True, geometry: geo.BusGeometry | None = None):
+               slug: bool = True, geometry: geo.BusGeometry | None = None,
+               rotor: bool = False):
     """The AMAPS assembly as a ``mujoco.MjSpec`` (see the module docstring).
 
     ``joint``: "ball" (bus held at the ring centre) or "free"; ``inertia``: "paper" (A, B, C
     of cfg) or "geometry" (from the parts of ``geometry``, default
     :func:`amaps_mj.geometry.default_geometry`); ``slug=False`` leaves out the slug (the
-    rigid bus alone). Raises :class:`ModelBuildError` or
+    rigid bus alone). ``rotor=True`` adds the gyrostat rotor: body ``rotor`` on the
+    frictionless hinge ``rotor_hinge`` about bus z at the ring centre, moments
+    (J_t, J_t, J_r) of :func:`rotor_inertia`, and the bus gets (B - J_t, C - J_t, A) so
+    that the assembly's transverse moments stay B, C (paper inertia only; the caller
+    sets the hinge rate for the axial momentum h_r). Raises :class:`ModelBuildError` or
     :class:`amaps_mj.geometry.GeometryError` (one line) for options or geometry it refuses.
     """
     import mujoco
 
     _check_options(joint, inertia)
+    if rotor and inertia != "paper":
+        raise ModelBuildError("the gyrostat rotor is built with the paper inertia only")
     geometry = (geometry or geo.default_geometry())
     clash = sorted({p.name for p in geometry.parts} & set(RESERVED_NAMES))
     if clash:
@@ -300,6 +329,26 @@ def build_spec(cfg: AmapsConfig, joint: str = "ball", inertia: str = "paper",
         bus.ipos = [0.0, 0.0, 0.0]
         bus.iquat = [1.0, 0.0, 0.0, 0.0]
         bus.inertia = [cfg.B_kg_m2, cfg.C_kg_m2, cfg.A_kg_m2]  # on x, y, z
+        if rotor:
+            jt, jr = rotor_inertia(cfg)
+            bus.mass = geometry.total_mass_kg - ROTOR_MASS_KG
+            bus.inertia = [cfg.B_kg_m2 - jt, cfg.C_kg_m2 - jt, cfg.A_kg_m2]
+            rb = bus.add_body(name=ROTOR_BODY)
+            rb.pos = [0.0, 0.0, 0.0]
+            rb.add_joint(name=ROTOR_JOINT, type=mujoco.mjtJoint.mjJNT_HINGE,
+                         pos=[0.0, 0.0, 0.0], axis=[0.0, 0.0, 1.0])
+            rb.explicitinertial = True
+            rb.mass = ROTOR_MASS_KG
+            rb.ipos = [0.0, 0.0, 0.0]
+            rb.iquat = [1.0, 0.0, 0.0, 0.0]
+            rb.inertia = [jt, jt, jr]
+            disc = rb.add_geom(name=ROTOR_GEOM, type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                               size=[0.5, 0.05, 0.0])
+            disc.mass = 0.0
+            disc.contype = 0
+            disc.conaffinity = 0
+            disc.group = GROUP_DISPLAY
+            disc.rgba = [0.3, 0.8, 0.3, 1.0]
     else:
         bus.explicitinertial = False
 

@@ -283,7 +283,10 @@ class AmapsPhysics:
         self.inertia = inertia
         self.has_slug = bool(slug)
         self.free_initial = free_initial
-        spec = mb.build_spec(cfg, joint=joint, inertia=inertia, slug=slug)
+        # Gyrostat rotor (issue 7): only when h_r != 0, so the plain model is unchanged.
+        self.has_rotor = cfg.rotor_momentum_kg_m2_s != 0.0
+        spec = mb.build_spec(cfg, joint=joint, inertia=inertia, slug=slug,
+                             rotor=self.has_rotor)
         if slug and not any(a.name == damping.ENERGY_ACTUATOR for a in spec.actuators):
             damping.add_energy_state(spec, joint=mb.SLUG_JOINT)
         spec.option.gravity = [0.0, 0.0, 0.0]
@@ -293,6 +296,9 @@ class AmapsPhysics:
         self.data = mujoco.MjData(self.model)
         self._scratch = mujoco.MjData(self.model)
         self.layout = mb.state_layout(self.model)
+        self._rotor_dof = (int(self.model.joint(mb.ROTOR_JOINT).dofadr[0])
+                           if self.has_rotor else None)
+        self.rotor_axial_kg_m2 = mb.rotor_inertia(cfg)[1] if self.has_rotor else 0.0
         self._bus = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, mb.BUS_BODY)
         self.cfg_input = cfg
         self.mass = self._mass_properties(cfg)
@@ -336,6 +342,10 @@ class AmapsPhysics:
         off = max(abs(i_p[0, 1]), abs(i_p[0, 2]), abs(i_p[1, 2])) / i_p[2, 2]
         p = discrete_model.params_vector(cfg, "full").copy()
         p[P_A], p[P_B], p[P_C] = i_p[2, 2], i_p[0, 0], i_p[1, 1]
+        if self.has_rotor:  # the rotor's transverse moments belong to B and C (builder)
+            r = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, mb.ROTOR_BODY)
+            p[P_B] += float(m.body_inertia[r][0])
+            p[P_C] += float(m.body_inertia[r][1])
         if self.has_slug:
             ms = float(m.body_mass[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY,
                                                      mb.SLUG_BODY)])
@@ -408,6 +418,9 @@ class AmapsPhysics:
             self.bus_vel = -_rotate_to_world(q[None], u[None])[0]
         self.bus_quat = q
         self.bus_omega = w
+        if self.has_rotor:  # rotor axial momentum J_r (wz + Omega) = h_r
+            self.data.qvel[self._rotor_dof] = (self.cfg.rotor_momentum_kg_m2_s
+                                               / self.rotor_axial_kg_m2 - w[2])
         if self.has_slug:
             self.alpha = alpha
             self.alpha_dot = adot
@@ -486,24 +499,32 @@ class AmapsPhysics:
         """Dissipated energy E (J): the energy actuator's activation (0 without a slug)."""
         return float(self.data.act[self._act]) if self.has_slug else 0.0
 
-    def _formula(self, q, w, alpha, adot, v_world):
+    def _formula(self, q, w, alpha, adot, v_world, rotor_rate=None):
         if self.joint == "free":
-            return free_momentum_energy(self.mass, w, alpha, adot, _rotate_to_body(q, v_world))
-        return pivot_momentum_energy(self.mass.params, w, alpha, adot)
+            h, t = free_momentum_energy(self.mass, w, alpha, adot,
+                                        _rotate_to_body(q, v_world))
+        else:
+            h, t = pivot_momentum_energy(self.mass.params, w, alpha, adot)
+        if self.has_rotor:  # + the rotor's axial momentum; T excludes its axial energy
+            h[:, 2] += self.rotor_axial_kg_m2 * (np.atleast_2d(w)[:, 2] + rotor_rate)
+        return h, t
+
+    def _rotor_rate(self):
+        return float(self.data.qvel[self._rotor_dof]) if self.has_rotor else None
 
     @property
     def angular_momentum(self) -> np.ndarray:
         """Conserved angular momentum in bus axes, formula (ball: about the pivot; free:
         about the system mass centre), kg m^2/s."""
         h, _ = self._formula(self.bus_quat[None], self.bus_omega[None], self.alpha,
-                             self.alpha_dot, self.bus_vel[None])
+                             self.alpha_dot, self.bus_vel[None], self._rotor_rate())
         return h[0]
 
     @property
     def kinetic_energy(self) -> float:
         """Kinetic energy T, J, formula (free: including translation)."""
         _, t = self._formula(self.bus_quat[None], self.bus_omega[None], self.alpha,
-                             self.alpha_dot, self.bus_vel[None])
+                             self.alpha_dot, self.bus_vel[None], self._rotor_rate())
         return float(t[0])
 
     def mujoco_diagnostics(self, data: mujoco.MjData | None = None) -> dict:
@@ -608,6 +629,7 @@ class AmapsPhysics:
                        e_diss=act[:, self._act])
         else:
             out.update(alpha=np.zeros(n), alpha_dot=np.zeros(n), e_diss=np.zeros(n))
+        out["rotor_rate"] = qvel[:, self._rotor_dof] if self.has_rotor else None
         return out
 
     def columns(self, t: np.ndarray, rows: np.ndarray, with_mujoco: bool = True) -> dict:
@@ -615,7 +637,7 @@ class AmapsPhysics:
         free, com_*/bus_*) for states ``rows`` at times ``t``."""
         s = self.split_states(rows)
         q, w, alpha, adot = s["q"], s["w"], s["alpha"], s["alpha_dot"]
-        h, energy = self._formula(q, w, alpha, adot, s["vel"])
+        h, energy = self._formula(q, w, alpha, adot, s["vel"], s["rotor_rate"])
         cols = {
             "t_s": np.asarray(t, float),
             "theta_rad": diagnostics.nutation_angle(h),
@@ -634,6 +656,8 @@ class AmapsPhysics:
         if not with_mujoco:
             return cols
         mj_h, mj_t, com = self._mujoco_columns(rows)
+        if self.has_rotor:  # MuJoCo's T includes the rotor's constant axial energy
+            mj_t = mj_t - 0.5 * self.rotor_axial_kg_m2 * (w[:, 2] + s["rotor_rate"]) ** 2
         cols.update({"mj_hx_kg_m2_s": mj_h[:, 0], "mj_hy_kg_m2_s": mj_h[:, 1],
                      "mj_hz_kg_m2_s": mj_h[:, 2], "mj_T_J": mj_t})
         if self.joint == "free":

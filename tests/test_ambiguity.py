@@ -1,0 +1,220 @@
+"""The final-spin ambiguity sweeps: reproducibility, statistics, resume, Dask, errors."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from amaps_mj import ambiguity as amb
+from amaps_mj.cli import main
+from analytic import discrete_model, integrate
+from analytic.config import case_config
+
+# Case K runs cross the separatrix at about 20 min and are decided by about 40 min
+# (10 cycles after the crossing): about 0.02-0.05 s of wall each.
+N = 8
+SPEC = amb.SweepSpec(cfg=case_config("K"), vary=amb.parse_vary("tilt-direction,alpha0"),
+                     seed=7)
+
+
+def counts(res):
+    return res["plus_z"], res["minus_z"], res["undecided"]
+
+
+def senses(res):
+    return [(r["i"], r["sense"], r["t_sep_s"]) for r in res["records"]]
+
+
+@pytest.fixture(scope="module")
+def inline():
+    """The reference: N runs in this process (1 worker)."""
+    return amb.run_sweep(SPEC, N, workers=1)
+
+
+def test_same_seed_same_counts_with_one_and_two_workers(inline):
+    again = amb.run_sweep(SPEC, N, workers=2)
+    assert counts(again) == counts(inline)
+    # Run by run, exactly: each run is deterministic and seeded by its index alone.
+    assert senses(again) == senses(inline)
+    assert inline["plus_z"] + inline["minus_z"] + inline["undecided"] == N
+    assert inline["undecided"] == 0  # 5 h cap: every K run decides (at about 40 min)
+    # Another seed draws other initial conditions.
+    other = amb.SweepSpec(cfg=SPEC.cfg, vary=SPEC.vary, seed=8)
+    assert other.params(0) != SPEC.params(0)
+
+
+def test_draws_are_the_seed_sequence_children():
+    """Run i's generator is the i-th child of SeedSequence(seed).spawn, so N and the order
+    do not matter."""
+    child = np.random.SeedSequence(7).spawn(5)[3]
+    rng = np.random.default_rng(child)
+    expected = {"tilt-direction": rng.uniform(0, 360), "alpha0": rng.uniform(0, 360)}
+    assert SPEC.params(3) == expected
+
+
+def test_wilson_interval_against_newcombe_1998():
+    """Newcombe (1998, Stat. Med. 17: 857), Table I, method 3 (Wilson score), to the
+    table's 4 decimals (tolerance 6e-5: half a unit of the last printed digit plus
+    rounding)."""
+    table = {(81, 263): (0.2553, 0.3662), (15, 148): (0.0624, 0.1605),
+             (0, 20): (0.0, 0.1611), (1, 29): (0.0061, 0.1718)}
+    for (k, n), (lo, hi) in table.items():
+        got = amb.wilson_interval(k, n)
+        assert got[0] == pytest.approx(lo, abs=6e-5)
+        assert got[1] == pytest.approx(hi, abs=6e-5)
+
+
+def test_wilson_closed_form_all_successes_and_runs_needed():
+    """With k = n the lower bound is n / (n + z^2) (computed here independently); so
+    P(+z) >= 0.999 at 95 % needs 3838 runs without a failure."""
+    z2 = 1.959963984540054**2
+    for n in (1, 10, 3838):
+        assert amb.wilson_interval(n, n)[0] == pytest.approx(n / (n + z2), rel=1e-12)
+        assert amb.wilson_interval(n, n)[1] == 1.0
+    need = amb.runs_needed_for(0.999)
+    assert need == 3838
+    assert amb.wilson_interval(need, need)[0] >= 0.999 > amb.wilson_interval(need - 1,
+                                                                             need - 1)[0]
+
+
+def test_undecided_runs_are_counted_not_dropped():
+    """A 10 min cap ends every K run before its first separatrix crossing (about 18 min)."""
+    spec = amb.SweepSpec(cfg=SPEC.cfg, vary=SPEC.vary, seed=7, cap_s=600.0)
+    res = amb.run_sweep(spec, 4, workers=1)
+    assert res["n"] == 4 and res["undecided"] == 4 and res["plus_z"] == 0
+    assert res["p_plus"] == 0.0 and res["undecided_fraction"] == 1.0
+    assert res["ci95"] == list(amb.wilson_interval(0, 4))
+    assert res["no_crossing"] == 4 and res["t_sep_median_s"] is None
+
+
+def test_decider_rule_on_synthetic_momenta():
+    """hy zeros after the last hz zero count; an hz zero resets; 2 cycles (4 zeros) decide.
+
+    Samples t = 0..11: the first hy zero at t = 1.5 (t_sep); hy zeros at 2.5 (1), 3.5 (2);
+    the hz zero at 3.5 (same interval, counted first) resets, then hy zeros at 3.5 (1),
+    5.5 (2), 6.5 (3), 7.5 (4): decided at the sample t = 8. The hz zero at t = 0.5 comes
+    before t_sep and does not count.
+    """
+    d = amb.SenseDecider(decide_cycles=2)
+    t = np.arange(12.0)
+    hy = np.array([1, 1, -1, 1, -1, -1, 1, -1, 1, -1, 1, 1], float)
+    hz = np.array([1, -1, -1, -1, 1, 1, 1, 1, 1, 1, 1, 1], float)
+    assert not d.update({"t_s": t[:5], "hy_kg_m2_s": hy[:5], "hz_kg_m2_s": hz[:5]})
+    assert d.t_sep == pytest.approx(1.5)
+    assert d.update({"t_s": t[5:], "hy_kg_m2_s": hy[5:], "hz_kg_m2_s": hz[5:]})
+    assert d.sense == "+z" and d.t_decided == 8.0
+    assert d.hz_crossings_after_sep == 1
+
+
+def test_resume_after_interruption_gives_the_same_counts(tmp_path, inline):
+    first = amb.run_sweep(SPEC, N, workers=1, out_dir=tmp_path, stop_after=3)
+    assert first["new_runs"] == 3 and not first["complete"]
+    path = tmp_path / f"runs-{SPEC.key()}.jsonl"
+    with path.open("a") as fh:  # a record cut off by the interruption
+        fh.write('{"i": 5, "sense": "+')
+    second = amb.run_sweep(SPEC, N, workers=2, out_dir=tmp_path)
+    assert second["resumed_runs"] == 3 and second["new_runs"] == N - 3
+    assert counts(second) == counts(inline) and senses(second) == senses(inline)
+    lines = [json.loads(x) for x in path.read_text().splitlines() if x.endswith("}")]
+    assert sorted(r["i"] for r in lines) == list(range(N))
+
+
+def test_dask_local_cluster_gives_the_local_pool_counts(inline):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  protocol="tcp", host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        res = amb.run_sweep(SPEC, N, scheduler=cluster.scheduler_address)
+    assert res["workers"].startswith("dask:")
+    assert counts(res) == counts(inline) and senses(res) == senses(inline)
+
+
+def test_rotor_at_zero_size_reproduces_the_plain_model_exactly():
+    cfg = case_config("K", tilt_direction_rad=1.0)
+    plain = integrate.integrate(cfg, "full", t_end_s=300.0)
+    zero = integrate.integrate(cfg.replace(rotor_momentum_kg_m2_s=0.0), "full", t_end_s=300.0)
+    assert np.array_equal(plain.y, zero.y)
+    # And the right-hand side with h_r = 0 is the rotor-free formula wz = (hz - p_a)/A.
+    y = discrete_model.initial_state(cfg, "full")
+    p = discrete_model.params_vector(cfg, "full")
+    w, _ = discrete_model.body_rates(y, p)
+    assert w[2] == (y[2] - y[4]) / cfg.A_kg_m2
+    spec0 = amb.SweepSpec(cfg=SPEC.cfg, vary=SPEC.vary, seed=7, rotor_fraction=0.0)
+    assert spec0.run_config(2) == SPEC.cfg.replace(**{
+        "tilt_direction_rad": math.radians(SPEC.params(2)["tilt-direction"]),
+        "alpha0_rad": math.radians(SPEC.params(2)["alpha0"])})
+
+
+def test_a_large_rotor_makes_plus_z_likely():
+    """h_r/|H| = 0.5 (beyond the energy-sink threshold 0.35-0.38): every run ends +z."""
+    spec = amb.SweepSpec(cfg=SPEC.cfg, vary=SPEC.vary, seed=7, rotor_fraction=0.5)
+    res = amb.run_sweep(spec, 6, workers=2)
+    assert res["plus_z"] == 6
+
+
+def test_cli_json_contract(capsys, tmp_path):
+    assert main(["ambiguity", "--case", "K", "--n", "3", "--seed", "7", "--vary",
+                 "tilt-direction,alpha0", "--workers", "1", "--out", str(tmp_path),
+                 "--no-progress", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    for key in ("n", "plus_z", "minus_z", "undecided", "p_plus", "ci95", "t_sep_median_s",
+                "wall_s"):
+        assert key in res
+    assert res["n"] == 3 and len(res["ci95"]) == 2
+    assert len((tmp_path / f"runs-{res['key']}.jsonl").read_text().splitlines()) == 3
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--n", "0"], "--n must be at least 1"),
+    (["--n", "2", "--vary", "tilt-direction,spin"], "unknown parameter to vary 'spin'"),
+    (["--n", "2", "--scheduler", "tcp://127.0.0.1:9"], "cannot reach the Dask scheduler"),
+    (["--n", "2", "--rotor-fraction", "1.5"], "--rotor-fraction must lie in [0, 1)"),
+])
+def test_bad_arguments_exit_2_with_one_line(capsys, argv, fragment):
+    assert main(["ambiguity", "--case", "K", "--no-progress", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and fragment in err
+
+
+def test_map_png(tmp_path):
+    from amaps_mj.commands.ambiguity import make_map
+
+    res = make_map(case_config("K"), "analytic", "full", "tilt-direction", "theta0", 3, 2,
+                   0.0, 300.0, 10, 2, None, tmp_path, None, progress=False)
+    assert res["n"] == 6
+    png = tmp_path / res["png"].split("/")[-1]
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_mujoco_rotor_body_matches_the_analytic_gyrostat():
+    """The rotor hinge body (h_r/|H| = 0.3) against the analytic h_r-in-hz model, 60 s of
+    case K: |h| components agree to 1e-7 of |H| (measured 4.4e-9: RK4 at the default
+    step; the plain model meets 7e-11), MuJoCo's own momentum equals the formula's to
+    1e-12 (measured 1e-14, rounding), and the rotor's axial momentum stays h_r."""
+    mj = pytest.importorskip("amaps_mj.mujoco_engine")
+    base = case_config("K", tilt_direction_rad=1.0)
+    cfg = base.replace(rotor_momentum_kg_m2_s=0.3 * base.h_mag)
+    run = mj.simulate(cfg, model="full", t_end_s=60.0, sample_dt_s=1.0)
+    ref = integrate.integrate(cfg, "full", t_end_s=60.0, sample_dt_s=1.0, rtol=1e-12)
+    h = np.column_stack([run.columns[k] for k in ("hx_kg_m2_s", "hy_kg_m2_s",
+                                                  "hz_kg_m2_s")])
+    assert np.max(np.abs(h - ref.h_body())) / cfg.h_mag < 1e-7
+    assert run.extra_summary["mj_h_vs_formula_max_rel"] < 1e-12
+    phys = mj.AmapsPhysics(cfg)
+    jr = phys.rotor_axial_kg_m2
+    rotor_h = jr * (phys.bus_omega[2] + phys.data.qvel[phys._rotor_dof])
+    assert rotor_h == pytest.approx(cfg.rotor_momentum_kg_m2_s, rel=1e-12)
+
+
+def test_mujoco_rotor_at_zero_size_is_the_plain_model():
+    mj = pytest.importorskip("amaps_mj.mujoco_engine")
+    cfg = case_config("K")
+    plain = mj.AmapsPhysics(cfg)
+    zero = mj.AmapsPhysics(cfg.replace(rotor_momentum_kg_m2_s=0.0))
+    assert not zero.has_rotor
+    assert (zero.model.nbody, zero.model.nq, zero.model.nv) == (
+        plain.model.nbody, plain.model.nq, plain.model.nv)
+    assert np.array_equal(zero.data.qvel, plain.data.qvel)
+    assert np.array_equal(zero.data.qpos, plain.data.qpos)
