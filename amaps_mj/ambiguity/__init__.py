@@ -293,16 +293,15 @@ def run_block(spec: SweepSpec, indices: list[int]) -> list[dict]:
 
 # --------------------------------------------------------------------------- statistics
 def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """Wilson (1927) score interval for a binomial proportion k/n (95 % by default)."""
+    """Wilson (1927) score interval for a binomial proportion k/n (95 % by default),
+    from scipy.stats.binomtest; (0, 1) when there is no run."""
     if n <= 0:
         return (0.0, 1.0)
-    p = k / n
-    denom = 1.0 + z * z / n
-    centre = (p + z * z / (2 * n)) / denom
-    half = z * math.sqrt(p * (1.0 - p) / n + z * z / (4.0 * n * n)) / denom
-    lo = 0.0 if k == 0 else max(0.0, centre - half)  # exact ends: 0 and 1 in closed form
-    hi = 1.0 if k == n else min(1.0, centre + half)
-    return (lo, hi)
+    from scipy.stats import binomtest, norm
+
+    level = 2.0 * norm.cdf(z) - 1.0
+    ci = binomtest(int(k), int(n)).proportion_ci(confidence_level=level, method="wilson")
+    return (float(ci.low), float(ci.high))
 
 
 def runs_needed_for(p_lower: float, z: float = Z95) -> int:
