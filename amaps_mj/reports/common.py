@@ -192,6 +192,18 @@ def token_matches(token: str, values: Iterable[float]) -> bool:
 
 
 # --------------------------------------------------------------------------- tables
+def write_report_files(res: dict, out_dir: Path, figures: Callable, render: Callable) -> dict:
+    """Write the figures, results.json and README.md (rendered from the JSON as written,
+    the exact values a reader can check) into out_dir; return the file paths."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    names = figures(res, out_dir)
+    write_json(out_dir / "results.json", res)
+    loaded = json.loads((out_dir / "results.json").read_text(encoding="utf-8"))
+    (out_dir / "README.md").write_text(render(loaded), encoding="utf-8")
+    return {"markdown": out_dir / "README.md", "json": out_dir / "results.json",
+            "figures": [out_dir / n for n in names]}
+
+
 def md_table(header: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]

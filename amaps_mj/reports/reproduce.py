@@ -32,7 +32,7 @@ from amaps_mj.reports.common import (
     run_tasks,
     savefig,
     versions,
-    write_json,
+    write_report_files,
 )
 
 H = 3600.0
@@ -904,14 +904,5 @@ def figures(res: dict, out_dir: Path) -> list[str]:
 
 def write_report(res: dict, out_dir: Path) -> dict:
     """results.json, README.md and the PNGs into out_dir; returns the file paths."""
-    out_dir.mkdir(parents=True, exist_ok=True)
     res["derived"] = derive(res)
-    names = figures(res, out_dir)
-    write_json(out_dir / "results.json", res)
-    # Render from the JSON as written (the exact values a reader can check).
-    import json
-
-    loaded = json.loads((out_dir / "results.json").read_text(encoding="utf-8"))
-    (out_dir / "README.md").write_text(render(loaded), encoding="utf-8")
-    return {"markdown": out_dir / "README.md", "json": out_dir / "results.json",
-            "figures": [out_dir / n for n in names]}
+    return write_report_files(res, out_dir, figures, render)

@@ -41,7 +41,7 @@ from amaps_mj.reports.common import (
     run_tasks,
     savefig,
     versions,
-    write_json,
+    write_report_files,
 )
 
 INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
@@ -659,12 +659,5 @@ def figures(res: dict, out_dir: Path) -> list[str]:
 
 
 def write_report(res: dict, out_dir: Path) -> dict:
-    import json
-
-    out_dir.mkdir(parents=True, exist_ok=True)
-    names = figures(res, out_dir)
-    write_json(out_dir / "results.json", res)
-    loaded = json.loads((out_dir / "results.json").read_text(encoding="utf-8"))
-    (out_dir / "README.md").write_text(render(loaded), encoding="utf-8")
-    return {"markdown": out_dir / "README.md", "json": out_dir / "results.json",
-            "figures": [out_dir / n for n in names]}
+    """results.json, README.md and the PNGs into out_dir; returns the file paths."""
+    return write_report_files(res, out_dir, figures, render)
