@@ -153,27 +153,23 @@ def _quat_z_to(axis) -> list[float]:
     return list(q / np.linalg.norm(q))
 
 
-def tube_mesh(radius_m: float, tube_radius_m: float, phi0: float, phi1: float,
-              n_major: int, n_minor: int = 12, closed: bool = False):
-    """Vertices, normals and triangles of a tube along the circle of ``radius_m`` in the
-    x-y plane from angle phi0 to phi1 (a torus when ``closed``)."""
-    n_ring = n_major if closed else n_major + 1
-    phi = np.linspace(phi0, phi1, n_ring, endpoint=not closed)
-    psi = np.linspace(0.0, 2.0 * math.pi, n_minor, endpoint=False)
-    P, S = np.meshgrid(phi, psi, indexing="ij")
-    normals = np.stack([np.cos(S) * np.cos(P), np.cos(S) * np.sin(P), np.sin(S)], axis=-1)
-    centre = np.stack([radius_m * np.cos(P), radius_m * np.sin(P), np.zeros_like(P)], axis=-1)
-    verts = (centre + tube_radius_m * normals).reshape(-1, 3)
-    tris = []
-    n_seg = n_ring if closed else n_ring - 1
-    for i in range(n_seg):
-        i2 = (i + 1) % n_ring
-        for j in range(n_minor):
-            j2 = (j + 1) % n_minor
-            a, b = i * n_minor + j, i2 * n_minor + j
-            c, d = i2 * n_minor + j2, i * n_minor + j2
-            tris += [(a, b, c), (a, c, d)]
-    return verts, normals.reshape(-1, 3), np.array(tris, dtype=np.uint32)
+def tube_mesh_with_normals(radius_m: float, tube_radius_m: float, span_rad: float,
+                           n_major: int):
+    """The model builder's tube mesh (one generator for MuJoCo and Rerun) with outward
+    vertex normals: the unit vector from the tube's centre line (or, for the end-cap
+    centres, along the arc's tangent) to each vertex."""
+    from amaps_mj.model_builder import tube_mesh
+
+    verts, faces = tube_mesh(radius_m, tube_radius_m, span_rad, n_major)
+    s = np.mod(np.arctan2(verts[:, 1], verts[:, 0]), 2.0 * math.pi)
+    centre = radius_m * np.stack([np.cos(s), np.sin(s), np.zeros_like(s)], axis=-1)
+    normals = verts - centre
+    length = np.linalg.norm(normals, axis=1)
+    cap = length < 0.5 * tube_radius_m  # the two end-cap centres lie on the centre line
+    tangent = np.stack([-np.sin(s), np.cos(s), np.zeros_like(s)], axis=-1)
+    normals[cap] = tangent[cap] * np.where(s[cap] > 0.5 * span_rad, 1.0, -1.0)[:, None]
+    normals /= np.linalg.norm(normals, axis=1)[:, None]
+    return verts, normals, faces.astype(np.uint32)
 
 
 # ------------------------------------------------------------------ the recording
@@ -301,13 +297,13 @@ def write_recording(run, path, result: dict | None = None, geometry=None) -> Pat
                 labels=[part.name.replace("_", " ")]), static=True)
     R = float(cfg.ring_radius_m)
     r_tube = ring_tube_radius_m(cfg)
-    v, nrm, tri = tube_mesh(R, r_tube, 0.0, 2.0 * math.pi, 128, closed=True)
+    v, nrm, tri = tube_mesh_with_normals(R, r_tube, 2.0 * math.pi, 128)
     rec.log("world/bus/ring", rr.Mesh3D(vertex_positions=v, vertex_normals=nrm,
                                         triangle_indices=tri,
                                         albedo_factor=COLORS["ring"]), static=True)
     beta = float(cfg.slug_angle_rad)
-    v, nrm, tri = tube_mesh(R, SLUG_TUBE_SCALE * r_tube, 0.0, beta,
-                            max(8, int(64 * beta / math.pi)))
+    v, nrm, tri = tube_mesh_with_normals(R, SLUG_TUBE_SCALE * r_tube, beta,
+                                         max(8, int(64 * beta / math.pi)))
     rec.log("world/bus/slug/arc", rr.Mesh3D(vertex_positions=v, vertex_normals=nrm,
                                             triangle_indices=tri,
                                             albedo_factor=COLORS["slug"]), static=True)
