@@ -141,16 +141,12 @@ def rotate_wxyz(q: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def _quat_z_to(axis) -> list[float]:
-    """The xyzw quaternion turning +Z onto the unit vector ``axis``."""
+    """The xyzw quaternion turning +Z onto the unit vector ``axis`` (the model builder's
+    rotation, in Rerun's order)."""
+    from amaps_mj.model_builder import _quat_z_to as quat_z_to_wxyz
+
     a = np.asarray(axis, dtype=float)
-    a = a / np.linalg.norm(a)
-    z = np.array([0.0, 0.0, 1.0])
-    c = float(z @ a)
-    if c < -1.0 + 1e-12:
-        return [1.0, 0.0, 0.0, 0.0]
-    axis_ = np.cross(z, a)
-    q = np.array([*axis_, 1.0 + c])
-    return list(q / np.linalg.norm(q))
+    return list(quat_wxyz_to_xyzw(np.array(quat_z_to_wxyz(a / np.linalg.norm(a)))))
 
 
 def tube_mesh_with_normals(radius_m: float, tube_radius_m: float, span_rad: float,
