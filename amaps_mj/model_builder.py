@@ -81,6 +81,7 @@ from amaps_mj import geometry as geo
 from analytic import paper, units
 from analytic.config import AmapsConfig, case_config
 from analytic.errors import AmapsError
+from analytic.quaternion import quat_z_to
 
 BUS_BODY = "bus"
 SLUG_BODY = "slug"
@@ -239,24 +240,6 @@ def _add_mesh(spec, name: str, verts: np.ndarray, faces: np.ndarray):
 
 
 # ---------------------------------------------------------------------------- builder
-def _quat_z_to(axis: np.ndarray) -> list[float]:
-    """Unit quaternion (w, x, y, z) of the rotation taking +z onto the unit vector ``axis``."""
-    a = np.asarray(axis, float)
-    if a[2] >= 1.0:
-        return [1.0, 0.0, 0.0, 0.0]
-    if a[2] <= -1.0:
-        return [0.0, 1.0, 0.0, 0.0]
-    if a[2] == 0.0 and (a[0] == 0.0 or a[1] == 0.0):
-        # quarter turn: exact components sqrt(1/2)
-        h = math.sqrt(0.5)
-        k = np.cross([0.0, 0.0, 1.0], a)
-        return [h, h * float(k[0]), h * float(k[1]), 0.0]
-    k = np.cross([0.0, 0.0, 1.0], a)
-    k /= np.linalg.norm(k)
-    ang = math.acos(max(-1.0, min(1.0, float(a[2]))))
-    return [math.cos(0.5 * ang), *(math.sin(0.5 * ang) * k)]
-
-
 def _check_options(joint: str, inertia: str) -> None:
     if joint not in JOINTS:
         raise ModelBuildError(f"joint must be one of {', '.join(JOINTS)}, got {joint!r}")
@@ -359,7 +342,7 @@ def build_spec(cfg: AmapsConfig, joint: str = "ball", inertia: str = "paper",
         if isinstance(p, geo.Cylinder):
             g.type = mujoco.mjtGeom.mjGEOM_CYLINDER
             g.size = [p.radius_m, 0.5 * p.length_m, 0.0]
-            g.quat = _quat_z_to(p.axis)
+            g.quat = quat_z_to(p.axis)
             g.rgba = list(RGBA_SATELLITE)
         else:
             g.type = mujoco.mjtGeom.mjGEOM_ELLIPSOID

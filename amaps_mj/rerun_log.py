@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from analytic.errors import AmapsError
-from analytic.quaternion import rotate
+from analytic.quaternion import quat_z_to, rotate
 
 APP_ID = "amaps-mj"
 TIMELINE = "sim_time"
@@ -141,12 +141,10 @@ def rotate_wxyz(q: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def _quat_z_to(axis) -> list[float]:
-    """The xyzw quaternion turning +Z onto the unit vector ``axis`` (the model builder's
-    rotation, in Rerun's order)."""
-    from amaps_mj.model_builder import _quat_z_to as quat_z_to_wxyz
-
+    """The xyzw quaternion turning +Z onto the unit vector ``axis`` (the rotation the
+    model builder uses, in Rerun's order)."""
     a = np.asarray(axis, dtype=float)
-    return list(quat_wxyz_to_xyzw(np.array(quat_z_to_wxyz(a / np.linalg.norm(a)))))
+    return list(quat_wxyz_to_xyzw(np.array(quat_z_to(a / np.linalg.norm(a)))))
 
 
 def tube_mesh_with_normals(radius_m: float, tube_radius_m: float, span_rad: float,

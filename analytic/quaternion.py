@@ -91,3 +91,22 @@ def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     u = q[..., 1:]
     t = 2.0 * np.cross(u, v)
     return v + w * t + np.cross(u, t)
+
+
+def quat_z_to(axis: np.ndarray) -> list[float]:
+    """Unit quaternion (w, x, y, z) of the rotation taking +z onto the unit vector ``axis``;
+    quarter turns and +-z get exact components (they are written into MJCF files)."""
+    a = np.asarray(axis, float)
+    if a[2] >= 1.0:
+        return [1.0, 0.0, 0.0, 0.0]
+    if a[2] <= -1.0:
+        return [0.0, 1.0, 0.0, 0.0]
+    if a[2] == 0.0 and (a[0] == 0.0 or a[1] == 0.0):
+        # quarter turn: exact components sqrt(1/2)
+        h = math.sqrt(0.5)
+        k = np.cross([0.0, 0.0, 1.0], a)
+        return [h, h * float(k[0]), h * float(k[1]), 0.0]
+    k = np.cross([0.0, 0.0, 1.0], a)
+    k /= np.linalg.norm(k)
+    ang = math.acos(max(-1.0, min(1.0, float(a[2]))))
+    return [math.cos(0.5 * ang), *(math.sin(0.5 * ang) * k)]
