@@ -13,6 +13,7 @@ from amaps_mj.cli import main
 from amaps_mj.inertia_report import inertia_report, mujoco_mass_properties
 from analytic import units
 from analytic.config import case_config
+from analytic.quaternion import quat_z_to
 
 
 def _one_geom_inertia(part):
@@ -24,7 +25,7 @@ def _one_geom_inertia(part):
     if isinstance(part, geo.Cylinder):
         g.type = mujoco.mjtGeom.mjGEOM_CYLINDER
         g.size = [part.radius_m, 0.5 * part.length_m, 0]
-        g.quat = mb._quat_z_to(part.axis)
+        g.quat = quat_z_to(part.axis)
     else:
         g.type = mujoco.mjtGeom.mjGEOM_ELLIPSOID
         g.size = list(part.semi_axes_m)
