@@ -13,11 +13,14 @@ Definitions (stated once, used everywhere):
   circles +z or -z, so hz keeps its sign and hy changes sign. The first
   crossing time ``t_sep`` is the first zero of hy (linear interpolation between
   samples).
-- Final sense: the sign of hz at the end ("+z" if body z, the major axis, ends
-  along +H, the intended orientation; "-z" reversed), decided only when hz has
-  kept that sign through at least two zeros of hy since its own last zero,
-  i.e. the run has spent at least one cycle on the major-axis side; otherwise
-  undecided (None).
+- Final sense: the sign of hz ("+z" if body z, the major axis, ends along +H,
+  the intended orientation; "-z" reversed), decided only once hz has kept that
+  sign through ``2 * DECIDE_CYCLES`` zeros of hy (10 full nutation cycles on one
+  side of the separatrix) since its own last zero; otherwise undecided (None).
+  One cycle is not enough: in Monte Carlo runs of cases J and K the momentum
+  went back over the separatrix after up to 2.5 cycles on one side (see
+  amaps_mj/ambiguity and reports/ambiguity). :class:`SenseDecider` applies the
+  same rule to a run as it streams and stops it once decided.
 - Cycle-mean nutation: the mean of theta over each nutation cycle, the cycles
   delimited by successive local minima of theta (prominence above
   ``min_prominence_rad``), assigned to the cycle's mid time.
@@ -30,6 +33,10 @@ import math
 import numpy as np
 
 from analytic import paper
+
+DECIDE_CYCLES = 10
+"""Full nutation cycles on one side of the separatrix (two zeros of hy each) that
+decide the final sense."""
 
 
 def nutation_angle(h_body: np.ndarray) -> np.ndarray:
@@ -55,16 +62,75 @@ def separatrix_time(t: np.ndarray, h_body: np.ndarray) -> float | None:
     return float(z[0]) if z.size else None
 
 
-def final_sense(t: np.ndarray, h_body: np.ndarray) -> str | None:
-    """'+z', '-z' or None (undecided): see the module docstring for the rule."""
-    hy_zeros = zero_crossings(t, h_body[:, 1])
-    if hy_zeros.size < 2:
+def final_sense(t: np.ndarray, h_body: np.ndarray,
+                cycles: int | None = None) -> str | None:
+    """'+z', '-z' or None (undecided) at the end of a run: see the module docstring."""
+    needed = 2 * (DECIDE_CYCLES if cycles is None else cycles)
+    t_sep = separatrix_time(t, h_body)
+    if t_sep is None:
         return None
+    hy_zeros = zero_crossings(t, h_body[:, 1])
     hz_zeros = zero_crossings(t, h_body[:, 2])
-    last_hz_zero = hz_zeros[-1] if hz_zeros.size else -math.inf
-    if np.count_nonzero(hy_zeros > last_hz_zero) < 2:
+    hz_after = hz_zeros[hz_zeros >= t_sep]
+    # The count of hy zeros since the crossing, reset at every later zero of hz.
+    if hz_after.size:
+        count = np.count_nonzero(hy_zeros > hz_after[-1])
+    else:
+        count = np.count_nonzero(hy_zeros >= t_sep)
+    if count < needed:
         return None
     return "+z" if h_body[-1, 2] > 0 else "-z"
+
+
+class SenseDecider:
+    """Decides the final sense as a run streams in (the rule of the module docstring).
+
+    ``update(columns)`` takes each new block of samples (keys t_s, hy_kg_m2_s,
+    hz_kg_m2_s) and returns True once the sense is decided: an ``on_chunk`` early
+    stop for either engine.
+    """
+
+    def __init__(self, decide_cycles: int = DECIDE_CYCLES):
+        self.needed = 2 * decide_cycles
+        self.t_sep: float | None = None
+        self.sense: str | None = None
+        self.t_decided: float | None = None
+        self.hz_crossings_after_sep = 0
+        self._count = 0
+        self._last: tuple[float, float, float] | None = None
+        self.t_last = 0.0
+
+    def update(self, cols: dict) -> bool:
+        t = np.asarray(cols["t_s"], float)
+        hy = np.asarray(cols["hy_kg_m2_s"], float)
+        hz = np.asarray(cols["hz_kg_m2_s"], float)
+        if self._last is not None:
+            t = np.concatenate(([self._last[0]], t))
+            hy = np.concatenate(([self._last[1]], hy))
+            hz = np.concatenate(([self._last[2]], hz))
+        if t.size:
+            self._last = (float(t[-1]), float(hy[-1]), float(hz[-1]))
+            self.t_last = float(t[-1])
+        if self.sense is not None or t.size < 2:
+            return self.sense is not None
+        sy, sz = np.signbit(hy), np.signbit(hz)
+        for k in range(1, t.size):
+            cy, cz = sy[k] != sy[k - 1], sz[k] != sz[k - 1]
+            if cy and self.t_sep is None:
+                frac = hy[k - 1] / (hy[k - 1] - hy[k])
+                self.t_sep = float(t[k - 1] + frac * (t[k] - t[k - 1]))
+            if self.t_sep is None:
+                continue
+            if cz:
+                self._count = 0
+                self.hz_crossings_after_sep += 1
+            if cy:
+                self._count += 1
+                if self._count >= self.needed:
+                    self.sense = "-z" if sz[k] else "+z"
+                    self.t_decided = float(t[k])
+                    return True
+        return False
 
 
 def cycle_mean_nutation(t: np.ndarray, theta: np.ndarray,

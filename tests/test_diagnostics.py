@@ -30,16 +30,44 @@ def polhode_like(t, t_sep, sense):
 
 @pytest.mark.parametrize("sense", [1.0, -1.0])
 def test_separatrix_and_final_sense(sense):
-    t = np.linspace(0, 60, 6001)
+    t = np.linspace(0, 120, 12001)
     h = polhode_like(t, 30.0 + 0.5, sense)
     t_sep = dg.separatrix_time(t, h)
     assert t_sep == pytest.approx(30.5 + math.pi, abs=1e-3)  # first hy zero after t_sep
+    # (120 - 30.5) / pi = 28 zeros of hy on one side: more than the 20 (10 cycles) needed.
     assert dg.final_sense(t, h) == ("+z" if sense > 0 else "-z")
 
 
-def test_final_sense_undecided_with_less_than_a_cycle_past_the_crossing():
-    t = np.linspace(0, 40, 4001)
-    h = polhode_like(t, 35.0, 1.0)  # one hy zero only (at 35 + pi)
+def test_final_sense_needs_ten_cycles_on_one_side():
+    t = np.linspace(0, 120, 12001)
+    h = polhode_like(t, 30.5, 1.0)
+    # 28 zeros of hy since the crossing: decided for up to 14 cycles, undecided for 15.
+    assert dg.final_sense(t, h, cycles=14) == "+z"
+    assert dg.final_sense(t, h, cycles=15) is None
+    # A zero of hz late in the run (the momentum back over the separatrix) resets the count.
+    h2 = h.copy()
+    late = t > 100.0
+    h2[late, 2] = -1.0
+    assert dg.final_sense(t, h2, cycles=10) is None
+    assert dg.final_sense(t, h2, cycles=3) == "-z"  # (120 - 100) / pi = 6 zeros since
+
+
+def test_streaming_decider_agrees_with_the_batch_rule():
+    t = np.linspace(0, 120, 12001)
+    h = polhode_like(t, 30.5, -1.0)
+    dec = dg.SenseDecider(decide_cycles=10)
+    cols = {"t_s": t, "hy_kg_m2_s": h[:, 1], "hz_kg_m2_s": h[:, 2]}
+    for a in range(0, t.size, 700):
+        if dec.update({k: v[a:a + 700] for k, v in cols.items()}):
+            break
+    assert dec.sense == dg.final_sense(t, h) == "-z"
+    # Decided at the 20th zero of hy (counting the first, at t_sep).
+    assert dec.t_decided == pytest.approx(30.5 + 20 * math.pi, abs=0.02)
+
+
+def test_final_sense_undecided_with_less_than_ten_cycles_past_the_crossing():
+    t = np.linspace(0, 60, 6001)
+    h = polhode_like(t, 35.0, 1.0)  # (60 - 35) / pi = 7 zeros of hy only
     assert dg.separatrix_time(t, h) is not None
     assert dg.final_sense(t, h) is None
 

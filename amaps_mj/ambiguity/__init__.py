@@ -5,26 +5,25 @@ which one depends on the last digits of the initial state and of the integration
 (spec 5, the paper's "ambiguity"). A single run proves nothing; this module runs
 many and counts.
 
-Decision rule (refining :func:`analytic.diagnostics.final_sense`)
------------------------------------------------------------------
+Decision rule (:class:`analytic.diagnostics.SenseDecider`, shared with ``simulate``)
+-----------------------------------------------------------------------------------
 After the first zero of hy (the first separatrix crossing, ``t_sep``) the run is
 followed chunk by chunk. Every zero of hz (the momentum passing back over the
-separatrix to the other side) resets a counter; every zero of hy (one half
-nutation cycle about +z or -z) increments it. The sense is *decided* as sign(hz)
-once the counter reaches ``2 * decide_cycles`` (default 10 full cycles on one
-side), and the run stops there. diagnostics.final_sense asks for one cycle; that
-is not enough: on 500 runs of cases J and K (no rotor, random tilt direction and
-slug angle, followed to 5 h) the momentum went back over the separatrix after up
-to 2 full cycles on one side (4 hy zeros), and a one-cycle decision disagreed with
-the sign of hz at 5 h in 2 runs of 120; no run that had kept its side for 10 cycles
-ever left it (the shortest final stretch held 557 hy zeros). With the rotor
-(h_r/|H| = 0.3 and 0.36, 150 runs each of case K to 5 h) the longest excursion was
-2.5 cycles (5 hy zeros) and the shortest final stretch 393 hy zeros. So 10 cycles is
-4 to 5 times the longest excursion seen. Not decided by the time cap (default 5 h of
-motion, the transfer to apogee: an undecided run there is a failed mission) the
-run is *undecided*: counted, never dropped. P(+z) is plus_z / n with undecided runs
-counted as not +z (the conservative reading for "is the sense certain"); the
-fraction among decided runs is reported beside it.
+separatrix to the other side) resets a counter; every zero of hy (one half nutation
+cycle about +z or -z) increments it. The sense is *decided* as sign(hz) once the
+counter reaches ``2 * decide_cycles`` (default 10 full cycles on one side), and the
+run stops there. One cycle is not enough: on 500 runs of cases J and K (no rotor,
+random tilt direction and slug angle, followed to 5 h) the momentum went back over
+the separatrix after up to 2 full cycles on one side (4 hy zeros), and a one-cycle
+decision disagreed with the sign of hz at 5 h in 2 runs of 120; no run that had kept
+its side for 10 cycles ever left it (the shortest final stretch held 557 hy zeros).
+With the rotor (h_r/|H| = 0.3 and 0.36, 150 runs each of case K to 5 h) the longest
+excursion was 2.5 cycles (5 hy zeros) and the shortest final stretch 393 hy zeros.
+So 10 cycles is 4 to 5 times the longest excursion seen. Not decided by the time cap
+(default 5 h of motion, the transfer to apogee: an undecided run there is a failed
+mission) the run is *undecided*: counted, never dropped. P(+z) is plus_z / n with
+undecided runs counted as not +z (the conservative reading for "is the sense
+certain"); the fraction among decided runs is reported beside it.
 
 Reproducibility
 ---------------
@@ -58,6 +57,7 @@ from pathlib import Path
 import numpy as np
 
 from analytic.config import AmapsConfig
+from analytic.diagnostics import DECIDE_CYCLES, SenseDecider
 from analytic.errors import AmapsError
 
 Z95 = 1.959963984540054
@@ -65,7 +65,7 @@ Z95 = 1.959963984540054
 
 CAP_S_DEFAULT = 5.0 * 3600.0
 """Time cap, s of motion: the transfer to apogee (spec 1, about 5 h)."""
-DECIDE_CYCLES_DEFAULT = 10
+DECIDE_CYCLES_DEFAULT = DECIDE_CYCLES
 """Full nutation cycles on one side (2 hy zeros each) that decide the sense."""
 ANALYTIC_CHUNK_S = 150.0
 """Chunk of the analytic integration (restart point and decision latency), s."""
@@ -212,55 +212,6 @@ class SweepSpec:
 
 
 # ------------------------------------------------------------------------ the decision
-class SenseDecider:
-    """Follows hy, hz chunk by chunk and decides the final sense (module docstring rule).
-
-    ``update(columns)`` returns True once decided (the on_chunk early stop).
-    """
-
-    def __init__(self, decide_cycles: int = DECIDE_CYCLES_DEFAULT):
-        self.needed = 2 * decide_cycles
-        self.t_sep: float | None = None
-        self.sense: str | None = None
-        self.t_decided: float | None = None
-        self.hz_crossings_after_sep = 0
-        self._count = 0
-        self._last: tuple[float, float, float] | None = None
-        self.t_last = 0.0
-
-    def update(self, cols: dict) -> bool:
-        t = np.asarray(cols["t_s"], float)
-        hy = np.asarray(cols["hy_kg_m2_s"], float)
-        hz = np.asarray(cols["hz_kg_m2_s"], float)
-        if self._last is not None:
-            t = np.concatenate(([self._last[0]], t))
-            hy = np.concatenate(([self._last[1]], hy))
-            hz = np.concatenate(([self._last[2]], hz))
-        if t.size:
-            self._last = (float(t[-1]), float(hy[-1]), float(hz[-1]))
-            self.t_last = float(t[-1])
-        if self.sense is not None or t.size < 2:
-            return self.sense is not None
-        sy, sz = np.signbit(hy), np.signbit(hz)
-        for k in range(1, t.size):
-            cy, cz = sy[k] != sy[k - 1], sz[k] != sz[k - 1]
-            if cy and self.t_sep is None:
-                frac = hy[k - 1] / (hy[k - 1] - hy[k])
-                self.t_sep = float(t[k - 1] + frac * (t[k] - t[k - 1]))
-            if self.t_sep is None:
-                continue
-            if cz:
-                self._count = 0
-                self.hz_crossings_after_sep += 1
-            if cy:
-                self._count += 1
-                if self._count >= self.needed:
-                    self.sense = "-z" if sz[k] else "+z"
-                    self.t_decided = float(t[k])
-                    return True
-        return False
-
-
 # ----------------------------------------------------------------------------- one run
 def run_one(spec: SweepSpec, i: int) -> dict:
     """Run i of the sweep to a decision or the cap; one JSON-ready record."""
