@@ -56,6 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
+from amaps_mj.reports.common import pyplot, savefig
 from analytic.config import AmapsConfig
 from analytic.diagnostics import DECIDE_CYCLES, SenseDecider
 from analytic.errors import AmapsError
@@ -499,11 +500,9 @@ def neighbour_same_fraction(records: list[dict], spec: SweepSpec) -> float | Non
 
 def plot_map(records: list[dict], spec: SweepSpec, path: Path, title: str) -> Path:
     """The final sense over the grid plane of ``spec`` (PNG, Agg backend)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap
+
+    plt = pyplot()
 
     (nx, xs), (ny, ys) = spec.grid
     z = np.full((len(xs), len(ys)), np.nan)
@@ -523,19 +522,13 @@ def plot_map(records: list[dict], spec: SweepSpec, path: Path, title: str) -> Pa
                        Patch(color="#c0392b", label="-z (reversed)"),
                        Patch(color="#bbbbbb", label="undecided")],
               loc="upper right", fontsize=8, framealpha=0.9)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
+    savefig(fig, path, dpi="figure")
     return path
 
 
 def plot_rotor(curves: dict[str, list[dict]], path: Path, thresholds: dict) -> Path:
     """P(+z) against h_r/|H| with 95 % Wilson intervals, one curve per case."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=110)
     for (case, pts), off in zip(curves.items(), (-0.003, 0.003, 0.0), strict=False):
@@ -557,19 +550,13 @@ def plot_rotor(curves: dict[str, list[dict]], path: Path, thresholds: dict) -> P
                  "of where -z stops being a minimum, dotted: A/B - 1", fontsize=8)
     ax.legend(fontsize=8, loc="upper left")
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
+    savefig(fig, path, dpi="figure")
     return path
 
 
 def plot_tsep(samples: dict[str, list[float]], path: Path) -> Path:
     """Histograms of the first separatrix crossing time, one per label."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
     for label, ts in samples.items():
@@ -577,8 +564,5 @@ def plot_tsep(samples: dict[str, list[float]], path: Path) -> Path:
     ax.set_xlabel("first separatrix crossing t_sep (min)")
     ax.set_ylabel("runs")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
+    savefig(fig, path, dpi="figure")
     return path

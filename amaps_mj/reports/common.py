@@ -262,10 +262,11 @@ def provenance_lines(res: dict, regen: str) -> list[str]:
     ]
 
 
-def savefig(fig, path: Path) -> None:
-    """Save a small PNG (100 dpi) and close the figure."""
+def savefig(fig, path: Path, dpi: float | str = 100) -> None:
+    """Save a small PNG (100 dpi, or ``"figure"`` for the figure's own) and close it."""
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
     import matplotlib.pyplot as plt
 
     plt.close(fig)
