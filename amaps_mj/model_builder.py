@@ -240,6 +240,18 @@ def _add_mesh(spec, name: str, verts: np.ndarray, faces: np.ndarray):
 
 
 # ---------------------------------------------------------------------------- builder
+def _add_visual_mesh_geom(body, name: str, mesh: str, rgba) -> None:
+    """A massless, contact-free mesh geom of the damper group (display only)."""
+    import mujoco
+
+    g = body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh)
+    g.mass = 0.0
+    g.contype = 0
+    g.conaffinity = 0
+    g.group = GROUP_DAMPER
+    g.rgba = list(rgba)
+
+
 def _check_options(joint: str, inertia: str) -> None:
     if joint not in JOINTS:
         raise ModelBuildError(f"joint must be one of {', '.join(JOINTS)}, got {joint!r}")
@@ -356,13 +368,7 @@ def build_spec(cfg: AmapsConfig, joint: str = "ball", inertia: str = "paper",
     tube = geo.ring_tube_radius_m(cfg)
     v, f = tube_mesh(cfg.ring_radius_m, tube, 2.0 * math.pi, RING_SEGMENTS)
     _add_mesh(spec, RING_HOUSING_MESH, v, f)
-    housing = bus.add_geom(name=RING_HOUSING_GEOM, type=mujoco.mjtGeom.mjGEOM_MESH,
-                           meshname=RING_HOUSING_MESH)
-    housing.mass = 0.0
-    housing.contype = 0
-    housing.conaffinity = 0
-    housing.group = GROUP_DAMPER
-    housing.rgba = list(RGBA_HOUSING)
+    _add_visual_mesh_geom(bus, RING_HOUSING_GEOM, RING_HOUSING_MESH, RGBA_HOUSING)
 
     if slug:
         si = slug_inertial(cfg)
@@ -379,13 +385,7 @@ def build_spec(cfg: AmapsConfig, joint: str = "ball", inertia: str = "paper",
         v, f = tube_mesh(cfg.ring_radius_m, SLUG_VISUAL_RADIUS_FRACTION * tube,
                          cfg.slug_angle_rad, n)
         _add_mesh(spec, SLUG_MESH, v, f)
-        arc = body.add_geom(name=SLUG_GEOM, type=mujoco.mjtGeom.mjGEOM_MESH,
-                            meshname=SLUG_MESH)
-        arc.mass = 0.0
-        arc.contype = 0
-        arc.conaffinity = 0
-        arc.group = GROUP_DAMPER
-        arc.rgba = list(RGBA_SLUG)
+        _add_visual_mesh_geom(body, SLUG_GEOM, SLUG_MESH, RGBA_SLUG)
     return spec
 
 
