@@ -90,13 +90,8 @@ def trajectory(model, data, nstep):
     return np.array(out)
 
 
-@pytest.fixture(autouse=True)
-def no_callback_leak():
-    """Every test starts and ends with no passive callback and an empty registry."""
-    assert mujoco.get_mjcb_passive() is None
-    yield
-    assert mujoco.get_mjcb_passive() is None
-    assert damping.registered_models() == []
+# Every test starts and ends with no passive callback and an empty registry.
+pytestmark = pytest.mark.usefixtures("no_callback_leak")
 
 
 # ------------------------------------------------------------------ struct offsets

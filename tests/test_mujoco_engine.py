@@ -26,13 +26,8 @@ from analytic.errors import AmapsError
 CFG = case_config("K")
 
 
-@pytest.fixture(autouse=True)
-def no_callback_leak():
-    """Every test starts and ends with no passive callback and an empty registry."""
-    assert mujoco.get_mjcb_passive() is None
-    yield
-    assert mujoco.get_mjcb_passive() is None
-    assert damping.registered_models() == []
+# Every test starts and ends with no passive callback and an empty registry.
+pytestmark = pytest.mark.usefixtures("no_callback_leak")
 
 
 # --------------------------------------------------------------------- state access
