@@ -23,6 +23,23 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
+
+def _show_version(value: bool) -> None:
+    if value:
+        from amaps_mj.versions import version_text
+
+        print(version_text())
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(
+        False, "--version", callback=_show_version, is_eager=True,
+        help="Show the package, engine and library versions and exit."),
+) -> None:
+    """AMAPS testbed: MuJoCo held against analytic spacecraft attitude dynamics."""
+
 # Every module of amaps_mj.commands registers its own sub-command; modules keep
 # heavy imports (mujoco, numba, rerun) inside their functions so that start-up stays fast.
 for _info in sorted(pkgutil.iter_modules(amaps_mj.commands.__path__), key=lambda i: i.name):

@@ -34,11 +34,11 @@ from __future__ import annotations
 
 import json
 import math
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
+from amaps_mj.versions import versions as _library_versions
 from analytic.errors import AmapsError
 from analytic.quaternion import quat_z_to, rotate
 
@@ -105,21 +105,9 @@ def entity_paths(geometry=None) -> list[str]:
 
 
 def versions() -> dict[str, str]:
-    """Versions of the libraries a recording is written with."""
-    import rerun as rr
-
-    out = {"rerun_sdk": rr.__version__, "numpy": np.__version__}
-    try:
-        out["amaps_mj"] = metadata.version("amaps-mj")
-    except metadata.PackageNotFoundError:
-        out["amaps_mj"] = "unknown"
-    try:
-        import mujoco
-
-        out["mujoco"] = mujoco.__version__
-    except ImportError:
-        out["mujoco"] = "not installed"
-    return out
+    """Versions of the libraries a recording is written with (:mod:`amaps_mj.versions`)."""
+    v = _library_versions()
+    return {k: v[k] for k in ("rerun_sdk", "numpy", "amaps_mj", "mujoco")}
 
 
 # ------------------------------------------------------------------ geometry helpers

@@ -345,8 +345,7 @@ def _connect(address: str):
     try:
         from distributed import Client
     except ImportError:
-        raise AmapsError("--scheduler needs dask[distributed] (pip install "
-                         "'dask[distributed]')") from None
+        raise AmapsError("--scheduler needs Dask: pip install 'amaps-mj[dask]'") from None
     try:
         return Client(address, timeout="5s")
     except (OSError, TimeoutError, ValueError) as exc:

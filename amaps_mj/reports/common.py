@@ -16,7 +16,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import platform
 import re
 import sys
 import time
@@ -26,6 +25,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from amaps_mj.versions import versions as _library_versions
 
 
 @dataclass
@@ -212,22 +213,11 @@ def md_table(header: list[str], rows: list[list[str]]) -> str:
 
 # ------------------------------------------------------------------------- provenance
 def versions() -> dict:
-    """Versions of Python and the libraries the results depend on."""
-    import matplotlib
-    import mujoco
-    import numba
-    import scipy
-
-    try:
-        from importlib.metadata import version
-
-        cyrk = version("CyRK")
-    except Exception:  # pragma: no cover
-        cyrk = "?"
-    return {"python": platform.python_version(), "mujoco": mujoco.__version__,
-            "numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__,
-            "CyRK": cyrk, "matplotlib": matplotlib.__version__,
-            "platform": platform.platform(), "cpus": os.cpu_count()}
+    """Versions of Python and the libraries the results depend on (the keys a report has
+    always recorded; see :func:`amaps_mj.versions.versions`)."""
+    v = _library_versions()
+    return {k: v[k] for k in ("python", "mujoco", "numpy", "scipy", "numba", "CyRK",
+                              "matplotlib", "platform", "cpus")}
 
 
 def command_line() -> str:
