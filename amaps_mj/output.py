@@ -167,6 +167,11 @@ def prepare_outputs(paths: Mapping[str, str | Path | None], force: bool = False,
                               f"or another {label}")
         replaced += existing
         checked[label] = p
+    for label, p in checked.items():
+        for anc in Path(os.path.abspath(p)).parents:
+            if anc in seen:
+                raise OutputError(f"{label} {p} would need {seen[anc]} "
+                                  f"{paths[seen[anc]]} to be a folder")
     return OutputPlan(paths=checked, replaced=tuple(replaced))
 
 
@@ -197,10 +202,6 @@ class AtomicTarget:
     def begin(self) -> None:
         if self.active:
             return
-        if not self.overwrite:
-            for q in companions(self.path):
-                if q.exists():
-                    raise OutputError(f"{q} exists; give --force to replace it")
         folder = self.path.parent
         missing = []
         anc = folder
@@ -217,7 +218,12 @@ class AtomicTarget:
                               f"{exc.strerror or exc}") from None
         try:
             self._lock()
+            if not self.overwrite:  # checked under the lock: another run may have finished
+                for q in companions(self.path):
+                    if q.exists():
+                        raise OutputError(f"{q} exists; give --force to replace it")
         except BaseException:
+            self._unlock()
             self._remove_folders()
             raise
         self.active = True
@@ -484,3 +490,20 @@ def read_metadata(path: str | Path) -> dict[str, str]:
     except Exception as exc:
         raise AmapsError(f"{p} is not a readable Parquet file: {exc}") from None
     return {k.decode(): v.decode() for k, v in raw.items() if k != b"ARROW:schema"}
+
+
+def run_name(cfg) -> str:
+    """A configuration's name as a file-name part (:func:`safe_name`).
+
+    A configuration named after a Table 1 case (``K``) that differs from that case (an
+    edited TOML file, another tilt) is not that case: it becomes ``K-custom``, so it
+    never takes the case's default output name.
+    """
+    from analytic import paper
+    from analytic.config import case_config
+
+    name = str(cfg.name)
+    key = name.strip().upper()
+    if key in paper.CASES and cfg != case_config(key):
+        name = f"{name.strip()}-custom"
+    return safe_name(name)

@@ -6,6 +6,7 @@ time series to a Parquet (or CSV) file.
 
 from __future__ import annotations
 
+import json
 import math
 import platform
 import time
@@ -19,6 +20,7 @@ from amaps_mj.cli_common import (
     ConfigOption,
     JsonOption,
     emit_json,
+    err_console,
     out_console,
     resolve_config,
 )
@@ -30,18 +32,24 @@ MUJOCO_MODELS = ("full", "free")
 INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
 
 
-def _default_out(engine: str, model: str, name: str) -> Path:
-    return Path("out") / f"simulate_{engine}_{model}_{name}.parquet"
+def _default_out(engine: str, model: str, cfg) -> Path:
+    from amaps_mj.output import run_name
+
+    return Path("out") / f"simulate_{engine}_{model}_{run_name(cfg)}.parquet"
 
 
 def run_simulation(cfg, engine: str, model: str, minutes: float, sample_dt_s: float | None,
                    rtol: float, integrator: str, dt_s: float | None, inertia: str,
                    until_nutation_deg: float | None, out: Path | None, progress: bool,
-                   console, rrd: Path | None = None) -> dict:
-    """Run one simulation, stream its samples to ``out`` and return the summary dict."""
+                   console, rrd: Path | None = None, force: bool = True) -> dict:
+    """Run one simulation, stream its samples to ``out`` and return the summary dict.
+
+    ``force=False``: refuse to replace an existing ``out`` or ``rrd`` (checked again
+    under the file's lock, when the file is first written)."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from amaps_mj.output import SeriesWriter
+    from amaps_mj.output import SeriesWriter, atomic_path
+    from amaps_mj.versions import versions
     from analytic import integrate
     from analytic.diagnostics import CycleMeanMonitor
 
@@ -59,11 +67,15 @@ def run_simulation(cfg, engine: str, model: str, minutes: float, sample_dt_s: fl
     spin_period = 2.0 * math.pi / cfg.spin_rate_rad_s
     # Keep far more than one nutation cycle of samples (cycles last a few spin periods).
     monitor = CycleMeanMonitor(keep_s=200.0 * spin_period)
-    meta = {"engine": engine, "model": model, "case": cfg.name, "config_toml": cfg.to_toml()}
-    out_path = out or _default_out(engine, model, cfg.name)
+    meta = {"engine": engine, "model": model, "case": cfg.name, "config_toml": cfg.to_toml(),
+            "versions": json.dumps(versions(), sort_keys=True), "sample_dt_s": repr(sample_dt),
+            **({"integrator": "DOP853 (CyRK)", "rtol": repr(rtol)} if engine == "analytic"
+               else {"integrator": integrator, "inertia": inertia,
+                     "dt_s": "default" if dt_s is None else repr(float(dt_s))})}
+    out_path = out or _default_out(engine, model, cfg)
 
     stopped_early = {"flag": False}
-    with SeriesWriter(out_path, metadata=meta) as writer, Progress(
+    with SeriesWriter(out_path, metadata=meta, overwrite=force) as writer, Progress(
         TextColumn("[bold]{task.description}"), BarColumn(),
         TextColumn("{task.completed:.0f}/{task.total:.0f} s of motion"), TimeElapsedColumn(),
         console=console, disable=not progress, transient=True,
@@ -95,8 +107,11 @@ def run_simulation(cfg, engine: str, model: str, minutes: float, sample_dt_s: fl
                                          sample_dt_s=sample_dt, on_chunk=on_chunk)
             extra = {"integrator": run.integrator, "dt": run.dt_s, "steps": run.steps,
                      "inertia": inertia, **run.extra_summary}
+            writer.update_metadata({"dt_s": repr(float(run.dt_s))})
         wall = time.perf_counter() - wall0
+        writer.update_metadata({"steps": run.steps, "interrupted": run.interrupted})
     summary = run.summary()
+    summary["samples"] = writer.rows  # what the file holds
     result = {
         "engine": engine,
         "model": model,
@@ -121,7 +136,8 @@ def run_simulation(cfg, engine: str, model: str, minutes: float, sample_dt_s: fl
     if rrd is not None:
         from amaps_mj import rerun_log
 
-        rerun_log.write_recording(run, rrd, result)
+        with atomic_path(rrd, overwrite=force) as tmp:
+            rerun_log.write_recording(run, tmp, result)
         result["rrd"] = str(rrd)
     return result
 
@@ -191,13 +207,24 @@ def register(app: typer.Typer) -> None:
         rrd: Annotated[Path | None, typer.Option(
             help="Also write a Rerun recording to this .rrd file.", show_default=False)] = None,
         progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
+        force: Annotated[bool, typer.Option(
+            "--force", help="Replace existing --out/--rrd files (refused otherwise).")] = False,
         as_json: JsonOption = False,
     ):
         """Integrate one AMAPS run and report energy, nutation, separatrix and conservation."""
         cfg = resolve_config(case, config, theta0, default_case=None)
         console = out_console(as_json)
+        from amaps_mj.output import SERIES_SUFFIXES, prepare_outputs
+
+        # Every output path is checked before the first step; nothing is created here.
+        plan = prepare_outputs({"--out": out or _default_out(engine, model, cfg), "--rrd": rrd},
+                               force=force, suffixes={"--out": SERIES_SUFFIXES})
+        for note in plan.notes():
+            err_console.print(f"amaps-mj: {note}", markup=False)
+        out = plan.paths["--out"]
         res = run_simulation(cfg, engine, model, minutes, sample_dt, rtol, integrator, dt,
-                             inertia, until_nutation, out, progress, console, rrd=rrd)
+                             inertia, until_nutation, out, progress, console, rrd=rrd,
+                             force=force)
         if as_json:
             emit_json(res)
         else:
