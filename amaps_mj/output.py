@@ -144,11 +144,11 @@ def prepare_outputs(paths: Mapping[str, str | Path | None], force: bool = False,
         if raw is None:
             continue
         p = Path(raw)
+        if p.is_dir():
+            raise OutputError(f"{label} {p} is a folder; give a file name")
         allowed = (suffixes or {}).get(label)
         if allowed and p.suffix.lower() not in allowed:
             raise OutputError(f"{label} {p} must end in {' or '.join(allowed)}")
-        if p.is_dir():
-            raise OutputError(f"{label} {p} is a folder; give a file name")
         for q in companions(p):
             key = Path(os.path.abspath(q))
             if key in seen:
