@@ -65,14 +65,13 @@ energy flag on, integrator RK4, timestep :data:`DEFAULT_TIMESTEP_S` (callers set
 MjSpec traps handled here (and tested): a body whose ``ipos`` is unset lets its geoms
 override an explicit mass and inertia without warning, so every explicit inertial sets
 ``ipos`` and ``explicitinertial``; :meth:`mujoco.MjSpec.to_xml` writes 6 significant
-digits, so :func:`to_xml` rewrites every number from the spec with ``repr`` (shortest
-exact round trip) and mesh vertices are rounded to 6 digits before they enter the spec.
+digits unless ``compiler.savecompiled`` is off (:func:`to_xml` turns it off), and mesh
+vertices are rounded to 6 digits before they enter the spec (to_xml prints them so).
 """
 
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
 import numpy as np
@@ -438,78 +437,25 @@ def state_layout(model) -> StateLayout:
                        quat, omega, pos, vel, alpha, alpha_dot)
 
 
-# ------------------------------------------------------------------- precise XML writer
-def _num(x) -> str:
-    x = float(x)
-    if x == 0.0:
-        return "0"
-    if x.is_integer() and abs(x) < 1e15:
-        return str(int(x))
-    return repr(x)
-
-
-def _set_attr(elem, attr: str, values) -> None:
-    """Rewrite ``attr`` (if to_xml wrote it) with as many spec values as it had, exactly."""
-    if attr not in elem.attrib:
-        return
-    n = len(elem.attrib[attr].split())
-    vals = np.atleast_1d(np.asarray(values, dtype=float)).ravel()
-    elem.set(attr, " ".join(_num(v) for v in vals[:n]))
-
-
-_BODY_ATTRS = {"pos": "pos", "quat": "quat"}
-_INERTIAL_ATTRS = {"pos": "ipos", "quat": "iquat", "mass": "mass",
-                   "diaginertia": "inertia", "fullinertia": "fullinertia"}
-_JOINT_ATTRS = {"pos": "pos", "axis": "axis", "ref": "ref", "springref": "springref",
-                "damping": "damping", "armature": "armature", "stiffness": "stiffness",
-                "frictionloss": "frictionloss"}
-_GEOM_ATTRS = {"pos": "pos", "quat": "quat", "size": "size", "mass": "mass",
-               "density": "density"}
-_OPTION_ATTRS = {"timestep": "timestep", "gravity": "gravity"}
-_MESH_ATTRS = {"scale": "scale"}
-
-
+# ------------------------------------------------------------------------ XML writer
 def to_xml(spec, header: str | None = None) -> str:
-    """MJCF text of ``spec`` with every number exact (``repr``), and an optional comment.
+    """MJCF text of ``spec`` with every number exact, and an optional comment.
 
-    ``spec.to_xml()`` prints 6 significant digits; the numbers of the option, bodies,
-    inertials, joints, geoms and mesh scales are rewritten from the spec's own doubles
-    (named elements only; everything the builder makes is named; other elements, e.g.
-    actuators added later, keep to_xml's digits). The spec is compiled first (to_xml needs
-    it), so no Python passive callback may be installed at the time (ENGINE-NOTES).
-    Mesh vertices (float32 in MuJoCo) are already rounded to 6 digits by the builder and
-    print exactly. ``header`` becomes an XML comment before the root element.
+    With ``compiler.savecompiled`` off, :meth:`mujoco.MjSpec.to_xml` writes the spec's
+    own doubles with full precision (MuJoCo's default writes 6 significant digits);
+    mesh vertices (float32 in MuJoCo) are still printed with 6 digits, so the builder
+    rounds them to 6 digits before they enter the spec (:func:`_round6`). A model loaded
+    from the text equals ``spec.compile()`` in every array (tests/test_mjcf_files.py).
+    The spec is compiled first (to_xml needs it), so no Python passive callback may be
+    installed at the time. ``header`` becomes an XML comment before the root element.
     """
-    spec.compile()  # to_xml needs a compiled spec; also validates
-    root = ET.fromstring(spec.to_xml())
-    for elem in root.iter():
-        name = elem.get("name")
-        if name is None and elem.tag in ("body", "joint", "freejoint", "geom", "mesh"):
-            continue  # unnamed elements cannot be found in the spec: left at 6 digits
-        if elem.tag == "option":
-            for a, f in _OPTION_ATTRS.items():
-                _set_attr(elem, a, getattr(spec.option, f))
-        elif elem.tag == "body":
-            body = spec.body(name)
-            for a, f in _BODY_ATTRS.items():
-                _set_attr(elem, a, getattr(body, f))
-            for child in elem.findall("inertial"):
-                for a, f in _INERTIAL_ATTRS.items():
-                    _set_attr(child, a, getattr(body, f))
-        elif elem.tag in ("joint", "freejoint"):
-            j = spec.joint(name)
-            for a, f in _JOINT_ATTRS.items():
-                _set_attr(elem, a, getattr(j, f))
-        elif elem.tag == "geom":
-            g = spec.geom(name)
-            for a, f in _GEOM_ATTRS.items():
-                _set_attr(elem, a, getattr(g, f))
-        elif elem.tag == "mesh":
-            m = spec.mesh(name)
-            for a, f in _MESH_ATTRS.items():
-                _set_attr(elem, a, getattr(m, f))
-    ET.indent(root, space="  ")
-    text = ET.tostring(root, encoding="unicode") + "\n"
+    saved = spec.compiler.savecompiled
+    spec.compiler.savecompiled = False
+    try:
+        spec.compile()  # to_xml needs a compiled spec; also validates
+        text = spec.to_xml()
+    finally:
+        spec.compiler.savecompiled = saved
     if header:
         if "--" in header:
             raise ValueError("an XML comment cannot contain '--'")

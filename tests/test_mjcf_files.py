@@ -14,6 +14,18 @@ from analytic.config import case_config
 MJCF_DIR = Path(__file__).resolve().parents[1] / "mjcf"
 
 
+def model_arrays(m) -> dict[str, np.ndarray]:
+    """Every array of a compiled MjModel, by attribute name."""
+    out = {}
+    for name in dir(m):
+        if name.startswith("_"):
+            continue
+        value = getattr(m, name, None)
+        if isinstance(value, np.ndarray):
+            out[name] = value
+    return out
+
+
 @pytest.fixture(scope="module")
 def fresh():
     return mb.mjcf_files()
@@ -39,11 +51,16 @@ def test_every_file_loads_alone_and_keeps_its_numbers():
         else:
             cfg, inertia = case_config(name.split("_")[2]), "paper"
         joint = name.rsplit("_", 1)[1]
-        ref = mb.build_model(cfg, joint=joint, inertia=inertia)
-        # the numbers are written with repr: exact, well beyond 10 significant digits
-        for attr in ("body_mass", "body_inertia", "body_ipos", "body_iquat", "jnt_axis"):
-            np.testing.assert_array_equal(getattr(m, attr), getattr(ref, attr),
-                                          err_msg=f"{path.name}: {attr}")
+        spec = mb.build_spec(cfg, joint=joint, inertia=inertia)
+        spec.modelname = name  # as mjcf_files names it (the names table holds it)
+        ref = spec.compile()
+        # The file's numbers are exact: the model it loads equals the in-memory one in
+        # every array (masses, inertias, frames, options, meshes, bounding boxes), bitwise.
+        ours, theirs = model_arrays(m), model_arrays(ref)
+        assert set(ours) == set(theirs) and len(ours) > 100
+        differ = [k for k in sorted(ours) if not np.array_equal(ours[k], theirs[k],
+                                                                equal_nan=True)]
+        assert not differ, f"{path.name}: {differ}"
         slug = m.body(mb.SLUG_BODY).id
         assert m.body_mass[slug] == cfg.slug_mass_kg
         if inertia == "paper":
