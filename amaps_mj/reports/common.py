@@ -8,7 +8,7 @@ JSON file and check that each number in it is a formatted JSON value
 
 Parallel runs: :func:`run_tasks` maps picklable top-level functions over keyword sets on a
 ``ProcessPoolExecutor`` (both cores by default), with one rich progress bar weighted by
-each task's estimated cost.
+each task's estimated cost (elapsed time and an ETA from the cost done so far).
 """
 
 from __future__ import annotations
@@ -52,7 +52,13 @@ def run_tasks(tasks: list[Task], workers: int | None = None, progress: bool = Tr
 
     workers = 1 runs in this process (no pool), useful for debugging.
     """
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.progress import (
+        BarColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     workers = default_workers() if workers is None else max(1, int(workers))
     order = sorted(tasks, key=lambda t: -t.cost)
@@ -60,7 +66,8 @@ def run_tasks(tasks: list[Task], workers: int | None = None, progress: bool = Tr
     out: dict = {}
     with Progress(TextColumn("[bold]{task.description}"), BarColumn(),
                   TextColumn("{task.fields[done]}/{task.fields[n]} runs"),
-                  TimeElapsedColumn(), console=console, disable=not progress,
+                  TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+                  console=console, disable=not progress,
                   transient=False) as bar:
         tid = bar.add_task(description, total=total, done=0, n=len(order))
         if workers == 1:
@@ -262,9 +269,11 @@ def provenance_lines(res: dict, regen: str) -> list[str]:
     ]
 
 
-def savefig(fig, path: Path, dpi: float | str = 100) -> None:
-    """Save a small PNG (100 dpi, or ``"figure"`` for the figure's own) and close it."""
-    fig.tight_layout()
+def savefig(fig, path: Path, dpi: float | str = 100, tight: bool = True) -> None:
+    """Save a small PNG (100 dpi, or ``"figure"`` for the figure's own) and close it;
+    ``tight=False`` keeps a layout the caller already set (e.g. room for a figure legend)."""
+    if tight:
+        fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi)
     import matplotlib.pyplot as plt
@@ -273,10 +282,14 @@ def savefig(fig, path: Path, dpi: float | str = 100) -> None:
 
 
 def pyplot():
-    """matplotlib.pyplot with the Agg backend (no display)."""
+    """matplotlib.pyplot with the Agg backend (no display) and the testbed's figure style
+    (:mod:`amaps_mj.reports.style`)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from amaps_mj.reports import style
+
+    style.apply()
     return plt

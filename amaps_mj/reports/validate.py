@@ -623,36 +623,112 @@ def findings_text(res) -> list[str]:
 
 
 # ================================================================================ figures
+ERROR_AXES = {
+    # key: (panel title, y-axis label: the error's definition and unit)
+    "w": ("angular velocity", "max |w - w_ref| / |w(0)|  (-)"),
+    "attitude": ("attitude", "max rotation angle q to q_ref (rad)"),
+    "T_drift": ("kinetic energy drift", "max |T / T0 - 1|  (-)"),
+    "h_drift": ("angular momentum drift", "max | |h| / |h0| - 1 |  (-)"),
+    "T": ("kinetic energy", "max |T - T_ref| / T0  (-)"),
+    "theta": ("nutation angle theta", "max |theta - theta_ref| (rad)"),
+    "alpha": ("slug angle alpha", "max |alpha - alpha_ref| (rad)"),
+    "energy_balance": ("energy balance", "max |T + E - T0| / T0  (-)"),
+}
+"""Axis text of each error (the definitions of the module docstring)."""
+ERROR_CLIP = 1e-17
+"""Errors of exactly 0 are drawn at this value (log axes)."""
+
+
+def _integrator_labels(res) -> dict:
+    """Legend names; implicitfast says so when its states equal Euler's bit for bit."""
+    same = res["derived"]["same"]
+    eq = all(all(same[k]["implicitfast_eq_euler"]) and same[k]["implicitfast_eq_euler"]
+             for k in ("rigid", "damped"))
+    return {i: i + (" (bitwise = Euler here)" if i == "implicitfast" and eq else "")
+            for i in INTEGRATORS}
+
+
 def figures(res: dict, out_dir: Path) -> list[str]:
+    from amaps_mj.reports import style
+
     plt = pyplot()
     names = []
-    marks = {"RK4": "o-", "Euler": "s-", "implicit": "^-", "implicitfast": "x--"}
+    s = res["settings"]
+    th = res["thresholds"]
+    ref = res["runs"]["reference_floor"]
+    labels = _integrator_labels(res)
+    r0 = _rows(res, "rigid", "RK4")[0]
+    titles = {
+        "rigid": (f"MuJoCo rigid bus (ball joint, no slug) against the exact torque-free "
+                  f"solution: max error over {fmt(s['rigid_periods'], 3)} nutation periods "
+                  f"({fmt(r0['t_end_s'], 3)} s), w0 = {fmt(s['rigid_w0_rad_s'], 2)} rad/s"),
+        "damped": (f"MuJoCo full model (ball joint, Blasius callback) against analytic "
+                   f"full (rtol {fmt(s['reference_rtol'], 1, 'e')}): max error over "
+                   f"{fmt(s['damped_window_s'], 3)} s, case {s['damped_case']}"),
+    }
+    rounding = fmt(th["rounding_floor"]["value"], 1, "e")
+    floor_label = {"rigid": f"error floor (rounding, {rounding})",
+                   "damped": f"error floor (reference's own error, at least {rounding})"}
     for kind, keys, name in (("rigid", RIGID_KEYS, "rigid_errors.png"),
                              ("damped", DAMPED_KEYS, "damped_errors.png")):
         n = len(keys)
         cols = 4
         rows_ = math.ceil(n / cols)
-        fig, axes = plt.subplots(rows_, cols, figsize=(3.2 * cols, 3.0 * rows_))
+        fig, axes = plt.subplots(rows_, cols, figsize=(style.SIZE_CELL[0] * cols,
+                                                       style.SIZE_CELL[1] * rows_ + 0.9))
         axes = np.atleast_1d(axes).ravel()
         for ax, k in zip(axes, keys, strict=False):
             for integ in INTEGRATORS:
                 rr = _rows(res, kind, integ)
-                ax.loglog([r["dt_s"] for r in rr], [max(_err(r, k), 1e-17) for r in rr],
-                          marks[integ], label=integ, ms=4)
-            ax.set_title(k), ax.set_xlabel("dt (s)"), ax.grid(alpha=0.3, which="both")
+                ax.loglog([r["dt_s"] for r in rr], [max(_err(r, k), ERROR_CLIP) for r in rr],
+                          label=labels[integ], **style.INTEGRATOR_STYLE[integ])
+            floor = th["rounding_floor"]["value"]
+            if kind == "damped" and k in ref["errors"]:
+                floor = max(floor, ref["errors"][k])
+            style.reference_line(ax, floor_label[kind], y=floor)
+            if kind == "rigid" and k in ("w", "attitude"):
+                rk = _rows(res, kind, "RK4")
+                ax.loglog([r["dt_s"] for r in rk], [r["phase_bound"] for r in rk],
+                          color="0.45", ls="--", lw=1.0, zorder=1.6,
+                          label="RK4 a-priori phase bound")
+            title, ylabel = ERROR_AXES[k]
+            ax.set_title(title), ax.set_xlabel("step dt (s)"), ax.set_ylabel(ylabel)
+            ax.grid(alpha=0.3, which="both")
         for ax in axes[n:]:
             ax.axis("off")
-        axes[0].legend(fontsize=7)
-        savefig(fig, out_dir / name)
+        handles, names_ = {}, []
+        for ax in axes[:n]:
+            for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+                handles.setdefault(lab, h)
+        names_ = list(handles)
+        if n < len(axes):  # a free cell: the legend goes there
+            axes[n].legend([handles[x] for x in names_], names_, loc="center",
+                           fontsize=8, title="MuJoCo integrator / reference")
+            fig.suptitle(titles[kind], fontsize=10)
+            savefig(fig, out_dir / name)
+        else:
+            fig.suptitle(titles[kind], fontsize=10)
+            fig.legend([handles[x] for x in names_], names_, loc="lower center",
+                       ncol=len(names_), fontsize=8, frameon=False)
+            fig.tight_layout(rect=(0, 0.07, 1, 1))
+            savefig(fig, out_dir / name, tight=False)
         names.append(name)
-    fig, ax = plt.subplots(figsize=(5.5, 4))
+    fig, ax = plt.subplots(figsize=(style.SIZE_ONE[0] + 2.5, style.SIZE_ONE[1]))
     for integ in INTEGRATORS:
         rr = _rows(res, "damped", integ)
         ax.loglog([r["wall_s"] for r in rr], [r["errors"]["energy_balance"] for r in rr],
-                  marks[integ], label=integ)
-    ax.axhline(res["thresholds"]["energy_balance_target"]["value"], color="k", ls=":")
-    ax.set_xlabel("wall time (s)"), ax.set_ylabel("energy balance error")
-    ax.grid(alpha=0.3, which="both"), ax.legend(fontsize=8)
+                  label=labels[integ], **style.INTEGRATOR_STYLE[integ])
+    target = th["energy_balance_target"]["value"]
+    style.reference_line(ax, f"target {fmt(target, 2, 'e')}: the largest balance\nerror "
+                         "the reproduce report accepts", y=target)
+    ax.set_xlabel(f"wall time of the {fmt(s['damped_window_s'], 3)} s damped window, "
+                  "one core (s)")
+    ax.set_ylabel("energy balance error max |T + E - T0| / T0  (-)")
+    ax.set_title(f"Cost per accuracy, MuJoCo full model, case {s['damped_case']} "
+                 "(one point per step dt)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(title="MuJoCo integrator / reference", loc="upper left",
+              bbox_to_anchor=(1.01, 1.0))
     savefig(fig, out_dir / "cost.png")
     names.append("cost.png")
     return names
