@@ -820,42 +820,81 @@ def discussion(res: dict) -> list[str]:
 
 
 # ================================================================================ figures
+FIG7_POINTS = (
+    # (key in the paper's Fig. 7 claims, case, t min, legend text)
+    ("A_30min_percent", "A", 30.0, "paper"),
+    ("B_80min_lost_percent", "B", 80.0, "paper"),
+    ("C_80min_lost_percent", "C", 80.0, "paper"),
+    ("A_82min_percent_extrapolated", "A", 82.0, "paper's extrapolation"),
+)
+"""The paper's Fig. 7 numbers drawn on both energy measures (the paper does not say which
+measure it plots; the claims table compares each figure with both)."""
+
+
 def figures(res: dict, out_dir: Path) -> list[str]:
     """Write the PNGs; returns their names."""
+    from amaps_mj.reports import style
+
     plt = pyplot()
     s = res["settings"]
+    th0 = fmt(s["theta0_default_deg"], 3)
     names = []
-    # Fig. 7 analogue.
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    styles = {("analytic", "paper"): "-", ("analytic", "full"): "--",
-              ("mujoco", "full"): ":"}
-    colors = {"A": "C0", "B": "C1", "C": "C2"}
+    # Fig. 7 analogue: colour = case, line style = engine, paper points annotated.
+    fig, axes = plt.subplots(1, 2, figsize=(2 * style.SIZE_PANEL[0] + 2.6,
+                                            style.SIZE_PANEL[1] + 0.4))
+    engines = [e for e in (("analytic", "paper"), ("analytic", "full"), ("mujoco", "full"))
+               if any(_run(res, *e, c) is not None for c in "ABC")]
+    t_max = max(tm for _, _, tm, _ in FIG7_POINTS)
     for c in "ABC":
-        for e, ls in styles.items():
+        for e in engines:
             r = _run(res, *e, c)
             if r is None or "series" not in r:
                 continue
             ser = r["series"]
             t = np.asarray(ser["energy_t_s"]) / 60.0
-            sel = t <= 80.0 + 1e-9
-            axes[0].plot(t[sel], np.asarray(ser["energy_drop_pct"])[sel], ls,
-                         color=colors[c], label=f"{c} {LABEL[e]}")
-            axes[1].plot(t[sel], np.asarray(ser["energy_lost_pct"])[sel], ls,
-                         color=colors[c], label=f"{c} {LABEL[e]}")
-    for c, k in (("B", "B_80min_lost_percent"), ("C", "C_80min_lost_percent")):
-        axes[1].plot([80.0], [res["paper"]["fig7"][k]], "o", color=colors[c],
-                     label=f"{c} paper")
-    axes[0].plot([30.0], [res["paper"]["fig7"]["A_30min_percent"]], "o", color="C0",
-                 label="A paper")
-    axes[0].set_title("(T0 - T)/T0"), axes[1].set_title("(T0 - T)/(T0 - T_final)")
+            sel = t <= t_max + 1e-9
+            sel &= t > 0.0  # log axis
+            kw = style.engine_style(e, c, "ABC".index(c))
+            axes[0].plot(t[sel], np.asarray(ser["energy_drop_pct"])[sel], **kw)
+            axes[1].plot(t[sel], np.asarray(ser["energy_lost_pct"])[sel], **kw)
     for ax in axes:
-        ax.set_xlabel("t (min)"), ax.set_ylabel("%"), ax.grid(alpha=0.3)
-    axes[1].legend(fontsize=7, ncol=2)
-    savefig(fig, out_dir / "fig7_energy.png")
+        for key, c, tm, _what in FIG7_POINTS:
+            v = res["paper"]["fig7"][key]
+            extrap = key.endswith("extrapolated")
+            ax.plot([tm], [v], "o", ms=7, color=style.CASE_STYLE[c]["color"],
+                    mfc="none" if extrap else style.CASE_STYLE[c]["color"], mew=1.5, zorder=6)
+            ax.annotate(f"paper {c}: {fmt(v, 3)} % at {fmt(tm, 3)} min"
+                        + (" (extrap.)" if extrap else ""), (tm, v),
+                        xytext=(0, 7) if extrap else (-6, 0), textcoords="offset points",
+                        ha="right", va="bottom" if extrap else "center", fontsize=7.5,
+                        color=style.CASE_STYLE[c]["color"])
+        ax.set_yscale("log")
+        ax.set_ylim(top=3.0 * max(res["paper"]["fig7"][k] for k, *_ in FIG7_POINTS))
+        ax.set_xlabel("time t (min)"), ax.grid(alpha=0.3, which="both")
+    axes[0].set_title("energy drop")
+    axes[0].set_ylabel("(T0 - T) / T0  (%)")
+    axes[1].set_title("share of the energy to be lost")
+    axes[1].set_ylabel("(T0 - T) / (T0 - T_final)  (%)")
+    handles = [style.proxy(color=style.CASE_STYLE[c]["color"], lw=2.5, label=f"case {c}")
+               for c in "ABC"]
+    handles += [style.proxy(**{**style.engine_style(e, "A"), "color": "0.3",
+                               "markevery": None, "label": style.ENGINE_STYLE[e]["label"]})
+                for e in engines]
+    handles += [style.proxy(color="0.3", marker="o", ls="none", ms=7, label="paper, Fig. 7"),
+                style.proxy(color="0.3", marker="o", ls="none", ms=7, mfc="none", mew=1.5,
+                            label="paper's extrapolation")]
+    fig.legend(handles=handles, loc="center right", title=f"theta0 = {th0} deg")
+    fig.suptitle("Energy lost to the damper, cases A-C (the paper's Fig. 7)", fontsize=10)
+    fig.tight_layout(rect=(0, 0, 0.78, 1))
+    savefig(fig, out_dir / "fig7_energy.png", tight=False)
     names.append("fig7_energy.png")
 
+    done = s["theta_mean_done_deg"]
+    done_label = (f"{fmt(done, 2)} deg: stabilization criterion "
+                  "(cycle mean below it)")
     # Fig. 8 analogue: envelope of case K, first hours and the whole run, and case E.
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+    fig, axes = plt.subplots(1, 3, figsize=(3 * style.SIZE_PANEL[0] + 0.6,
+                                            style.SIZE_PANEL[1] + 0.7))
     panels = [("K", "early"), ("K", "cycle"), ("E" if "E" in s["cases"] else "A", "early")]
     for ax, (c, which) in zip(axes, panels, strict=True):
         r = _run(res, "analytic", "full", c)
@@ -863,40 +902,57 @@ def figures(res: dict, out_dir: Path) -> list[str]:
         t = np.asarray(ser[f"{which}_t_s"]) / H
         if len(ser[f"{which}_max_deg"]):
             ax.fill_between(t, ser[f"{which}_min_deg"], ser[f"{which}_max_deg"], color="C0",
-                            alpha=0.3, label="theta envelope (per cycle)")
-        ax.plot(t, ser[f"{which}_mean_deg"], "C3", label="cycle mean")
+                            alpha=0.3, label="theta range within each nutation cycle")
+        ax.plot(t, ser[f"{which}_mean_deg"], "C3", label="cycle mean of theta")
         if r["t_sep_h"] is not None:
-            ax.axvline(r["t_sep_h"], color="k", ls="--", lw=0.8, label="first crossing")
-        ax.axhline(s["theta_mean_done_deg"], color="g", ls=":", lw=0.8)
-        ax.set_title(f"case {c}, analytic full, theta0 {fmt(s['theta0_default_deg'], 3)} deg"
+            style.reference_line(ax, "first separatrix crossing", x=r["t_sep_h"], ls="--")
+        style.reference_line(ax, done_label, y=done, color="g")
+        ax.set_title(f"case {c}, analytic full, theta0 {th0} deg"
                      + (f", first {fmt(EARLY_H, 2)} h" if which == "early" else ""))
-        ax.set_xlabel("t (h)"), ax.set_ylabel("theta (deg)"), ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    savefig(fig, out_dir / "fig8_theta_envelope.png")
+        ax.set_xlabel("time t (h)"), ax.set_ylabel("nutation angle theta (deg)")
+        ax.grid(alpha=0.3)
+    handles = {}
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(lab, h)
+    fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=len(handles),
+               frameon=False, fontsize=8)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    savefig(fig, out_dir / "fig8_theta_envelope.png", tight=False)
     names.append("fig8_theta_envelope.png")
 
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    for i, c in enumerate(s["cases"]):
-        r = _run(res, "analytic", "full", c)
-        ser = r["series"]
-        ax.plot(np.asarray(ser["cycle_t_s"]) / H, ser["cycle_mean_deg"], color=f"C{i % 10}",
-                ls="-" if i < 10 else "--", label=c)
-    ax.axhline(s["theta_mean_done_deg"], color="k", ls=":", lw=0.8)
-    ax.set_xlabel("t (h)"), ax.set_ylabel("cycle-mean theta (deg)"), ax.grid(alpha=0.3)
-    ax.legend(ncol=6, fontsize=7)
+    # The full transition, every case: colour, line style and staggered markers per case.
+    fig, ax = plt.subplots(figsize=(style.SIZE_ONE[0] + 1.8, style.SIZE_ONE[1]))
+    for c in s["cases"]:
+        ser = _run(res, "analytic", "full", c)["series"]
+        ax.plot(np.asarray(ser["cycle_t_s"]) / H, ser["cycle_mean_deg"], label=f"case {c}",
+                **style.case_style(c))
+    style.reference_line(ax, done_label.replace(": ", ":\n"), y=done)
+    ax.set_xlabel("time t (h)"), ax.set_ylabel("cycle-mean nutation angle theta (deg)")
+    ax.set_title(f"Spin-axis transition, analytic full model, theta0 = {th0} deg; theta = "
+                 "90 deg: spin about the minor axis,\ntowards 0 deg: about the major axis "
+                 "+z (intended), towards 180 deg: about -z (reversed)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
     savefig(fig, out_dir / "transition.png")
     names.append("transition.png")
 
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = plt.subplots(figsize=(style.SIZE_ONE[0], style.SIZE_ONE[1]))
     ths = s["theta0_deg"]
-    for i, c in enumerate(s["cases"]):
+    for c in s["cases"]:
         v = [_get(_run(res, "analytic", "full", c, t), "t_sep_h") for t in ths]
         xs = [90.0 - t for t, y in zip(ths, v, strict=True) if y is not None]
         ys = [y for y in v if y is not None]
         if ys:
-            ax.loglog(xs, ys, marker="o", color=f"C{i % 10}", ls="-" if i < 10 else "--", label=c)
-    ax.set_xlabel("90 deg - theta0 (deg)"), ax.set_ylabel("first crossing (h)")
-    ax.grid(alpha=0.3, which="both"), ax.legend(ncol=4, fontsize=7)
+            st = style.CASE_STYLE[c]
+            ax.loglog(xs, ys, marker=st["marker"], color=st["color"], ls=st["ls"],
+                      label=f"case {c}")
+    ax.set_xlabel("initial angle of H from the minor axis, 90 deg - theta0 (deg)")
+    ax.set_ylabel("first separatrix crossing t_sep (h)")
+    ax.set_title(f"Analytic full model; a missing point: no crossing within "
+                 f"{fmt(s['analytic_t_end_h'], 3)} h")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
     savefig(fig, out_dir / "theta0_sensitivity.png")
     names.append("theta0_sensitivity.png")
     return names

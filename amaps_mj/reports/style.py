@@ -47,17 +47,18 @@ CASE_STYLE = {c: {"color": _COLOURS[i], "marker": _MARKERS[i], "ls": _LINES[i % 
 """Per Table 1 case: colour, marker, line style."""
 
 ENGINE_STYLE = {
-    ("analytic", "paper"): {"ls": "-", "lw": 2.6, "alpha": 0.55, "zorder": 2,
-                            "label": "analytic, paper model (Pxy neglected)"},
-    ("analytic", "full"): {"ls": "--", "lw": 1.6, "alpha": 1.0, "zorder": 3,
-                           "label": "analytic, full model"},
-    ("mujoco", "full"): {"ls": ":", "lw": 1.6, "alpha": 1.0, "zorder": 4,
-                         "label": "MuJoCo, bus pinned (ball joint)"},
-    ("mujoco", "free"): {"ls": "-.", "lw": 1.2, "alpha": 1.0, "zorder": 5,
-                         "label": "MuJoCo, free flight"},
+    ("analytic", "paper"): {"ls": "-", "lw": 3.0, "alpha": 0.45, "zorder": 2,
+                            "marker": None, "label": "analytic, paper model (Pxy neglected)"},
+    ("analytic", "full"): {"ls": "--", "lw": 1.5, "alpha": 1.0, "zorder": 3,
+                           "marker": None, "label": "analytic, full model"},
+    ("mujoco", "full"): {"ls": "none", "lw": 1.0, "alpha": 1.0, "zorder": 4,
+                         "marker": "x", "label": "MuJoCo, bus pinned (ball joint)"},
+    ("mujoco", "free"): {"ls": "none", "lw": 1.0, "alpha": 1.0, "zorder": 5,
+                         "marker": "+", "label": "MuJoCo, free flight"},
 }
-"""Per (engine, model): line style, width and drawing order. The widest, palest line is
-drawn first so the engines that agree with it stay visible on top of it."""
+"""Per (engine, model): line style, width, marker and drawing order. The widest, palest
+line is drawn first so that the engines agreeing with it stay visible on top of it; the
+MuJoCo runs are sparse markers, because they lie on the analytic full curve."""
 
 INTEGRATOR_STYLE = {
     "RK4": {"color": "#1f77b4", "marker": "o", "ls": "-", "ms": 5, "zorder": 3},
@@ -89,6 +90,22 @@ def case_style(case: str, i: int = 0, markers: int = 12) -> dict:
     k = "ABCDEFGHIJK".index(case)
     return {"color": st["color"], "ls": st["ls"], "marker": st["marker"],
             "markevery": (step * (k / 11.0), step), "ms": 4.5}
+
+
+def engine_style(engine: tuple[str, str], case: str, k: int = 0, markers: int = 14) -> dict:
+    """Plot keywords of one (engine, model) curve of one case: colour from the case, line
+    style and markers from the engine. The k-th curve's dashes and markers are shifted, so
+    that two cases on the same curve show alternating dashes and markers of both colours."""
+    st = ENGINE_STYLE[engine]
+    out = {"color": CASE_STYLE[case]["color"], "lw": st["lw"], "alpha": st["alpha"],
+           "zorder": st["zorder"], "ls": st["ls"]}
+    if st["ls"] == "--":
+        out["ls"] = (2.5 * k, (4.0, 3.5))
+    if st["marker"]:
+        step = 1.0 / markers
+        out.update(marker=st["marker"], ms=6, mew=1.3,
+                   markevery=(step * ((k % 3) / 3.0 + 0.2), step))
+    return out
 
 
 def reference_line(ax, label: str, y: float | None = None, x: float | None = None,
