@@ -528,27 +528,32 @@ def plot_map(records: list[dict], spec: SweepSpec, path: Path, title: str) -> Pa
 
 def plot_rotor(curves: dict[str, list[dict]], path: Path, thresholds: dict) -> Path:
     """P(+z) against h_r/|H| with 95 % Wilson intervals, one curve per case."""
+    from amaps_mj.reports import style
+
     plt = pyplot()
 
-    fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=110)
-    for (case, pts), off in zip(curves.items(), (-0.003, 0.003, 0.0), strict=False):
+    fig, ax = plt.subplots(figsize=(8.5, 4.5), dpi=110)
+    offsets = (-0.003, 0.003, 0.0)  # spread the cases' error bars apart along x
+    for (case, pts), off in zip(curves.items(), offsets, strict=False):
         f = np.array([p["rotor_fraction"] for p in pts]) + off
         pp = np.array([p["p_plus"] for p in pts])
         lo = np.array([p["ci95"][0] for p in pts])
         hi = np.array([p["ci95"][1] for p in pts])
         yerr = np.clip([pp - lo, hi - pp], 0.0, None)  # rounding may leave -1e-17
-        ax.errorbar(f, pp, yerr=yerr, fmt="o-", capsize=3, ms=4,
-                    label=f"case {case}")
+        st = style.CASE_STYLE.get(case, {"color": None, "marker": "o", "ls": "-"})
+        ax.errorbar(f, pp, yerr=yerr, fmt=st["marker"], ls=st["ls"], color=st["color"],
+                    capsize=3, ms=5, label=f"case {case} (95 % Wilson interval)")
     th = next(iter(thresholds.values()))  # cases J and K share the ring: one band
-    ax.axvspan(th["with_slug_min"], th["with_slug_max"], color="0.85", zorder=0)
-    ax.axvline(th["rigid_A_over_B_minus_1"], color="0.5", ls=":", lw=1)
-    ax.axhline(0.999, color="k", ls="--", lw=0.8)
-    ax.set_xlabel("rotor momentum h_r / |H|")
-    ax.set_ylabel("P(+z)  (95 % Wilson interval)")
+    style.reference_band(ax, th["with_slug_min"], th["with_slug_max"],
+                         "energy-sink estimate: -z stops being an energy minimum")
+    style.reference_line(ax, "rigid-body threshold h_r/|H| = A/B - 1",
+                         x=th["rigid_A_over_B_minus_1"], color="0.4")
+    style.reference_line(ax, "P(+z) = 0.999: the certification level", y=0.999, ls="--")
+    ax.set_xlabel("gyrostat rotor momentum (about body +z) over the total, h_r / |H|  (-)")
+    ax.set_ylabel("probability of the intended final sense, P(+z)  (-)")
     ax.set_ylim(0.0, 1.02)
-    ax.set_title("Final sense against the gyrostat rotor; shaded: energy-sink estimate "
-                 "of where -z stops being a minimum, dotted: A/B - 1", fontsize=8)
-    ax.legend(fontsize=8, loc="upper left")
+    ax.set_title("Final sense against a gyrostat rotor (one point per sweep of random runs)")
+    ax.legend(loc="lower right")
     ax.grid(alpha=0.3)
     savefig(fig, path, dpi="figure")
     return path
@@ -556,13 +561,24 @@ def plot_rotor(curves: dict[str, list[dict]], path: Path, thresholds: dict) -> P
 
 def plot_tsep(samples: dict[str, list[float]], path: Path) -> Path:
     """Histograms of the first separatrix crossing time, one per label."""
+    from amaps_mj.reports import style
+
     plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
-    for label, ts in samples.items():
-        ax.hist(np.asarray(ts) / 60.0, bins=40, alpha=0.6, label=label)
-    ax.set_xlabel("first separatrix crossing t_sep (min)")
-    ax.set_ylabel("runs")
-    ax.legend(fontsize=8)
+    allt = np.concatenate([np.asarray(ts, float) for ts in samples.values()] or [[]]) / 60.0
+    bins = np.histogram_bin_edges(allt, bins=40) if allt.size else 40  # shared bins
+    colours = [st["color"] for st in style.CASE_STYLE.values()]
+    hatches = ("//", "\\\\", "..", "xx")
+    for k, (label, ts) in enumerate(samples.items()):
+        t = np.asarray(ts, float) / 60.0
+        c = colours[k % len(colours)]
+        ax.hist(t, bins=bins, color=c, alpha=0.35, hatch=hatches[k % len(hatches)],
+                edgecolor=c, label=f"{label} ({t.size} runs)")
+        ax.hist(t, bins=bins, histtype="step", color=c, lw=1.5)
+    ax.set_xlabel("first separatrix crossing time t_sep (min)")
+    ax.set_ylabel("runs per bin")
+    ax.set_title("First separatrix crossing, over the runs of each sweep")
+    ax.legend()
     savefig(fig, path, dpi="figure")
     return path
