@@ -5,7 +5,9 @@ reproduce: the paper's Table 2, Fig. 7, Fig. 8 and the full transition (default
 validate: the MuJoCo integrator matrix against exact and analytic references
 (default ``reports/validation``; ``--quick``: fewer steps, shorter windows).
 Each writes ``README.md`` (the report), PNG figures and ``results.json`` into
-``--out``; ``--quick`` runs in well under 2 minutes, the full sets use both cores.
+``--out``; ``--quick`` runs in well under 2 minutes (default folder
+``out/reports-quick/<folder>``; a committed full-report folder is refused), the full sets
+use both cores. ``--json`` prints one summary object on stdout (human lines to stderr).
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ from typing import Annotated
 
 import typer
 
-from amaps_mj.cli_common import console
+from amaps_mj.cli_common import JsonOption, emit_json, out_console
+from amaps_mj.reports.common import QUICK_ROOT, json_summary, report_out_dir
 from analytic.errors import AmapsError
 
 REPORTS = {
@@ -26,27 +29,38 @@ REPORTS = {
     "validate": ("validate", "reports/validation",
                  "Validate MuJoCo's integrators against exact and analytic references."),
 }
+COMMITTED = tuple(folder for _, folder, _ in REPORTS.values())
+"""The committed full reports: a --quick run never writes into them."""
 
 
 def _register_report(app: typer.Typer, name: str, module: str, default_out: str,
                      help_text: str) -> None:
+    quick_out = QUICK_ROOT / Path(default_out).name
+    out_option = typer.Option(
+        None, help=f"Folder for README.md, PNGs and JSON (default {default_out}; with --quick "
+             f"{quick_out}: a committed report folder is refused).", show_default=False)
+
     def report_command(
-        out: Annotated[Path, typer.Option(help="Folder for README.md, PNGs and JSON.")] = Path(
-            default_out),
+        out: Path | None = out_option,
         quick: Annotated[bool, typer.Option(
             "--quick", help="A reduced set (for tests and a first look).")] = False,
         workers: Annotated[int | None, typer.Option(
             help="Worker processes (default: 2, both cores).")] = None,
         progress: Annotated[bool, typer.Option(help="Show progress bars.")] = True,
+        as_json: JsonOption = False,
     ):
         if workers is not None and workers < 1:
             raise AmapsError(f"--workers must be at least 1, got {workers}")
+        out_dir = report_out_dir(out, quick, default_out, COMMITTED)
+        con = out_console(as_json)
         report = importlib.import_module(f"amaps_mj.reports.{module}")
-        res = report.compute(quick=quick, workers=workers, progress=progress, console=console)
-        files = report.write_report(res, out)
-        console.print(f"{name} ({res['mode']}): {res['wall_s']:.1f} s; report "
-                      f"{files['markdown']}, data {files['json']}, "
-                      f"{len(files['figures'])} figures in {out}/", markup=False)
+        res = report.compute(quick=quick, workers=workers, progress=progress, console=con)
+        files = report.write_report(res, out_dir)
+        con.print(f"{name} ({res['mode']}): {res['wall_s']:.1f} s; report "
+                  f"{files['markdown']}, data {files['json']}, "
+                  f"{len(files['figures'])} figures in {out_dir}/", markup=False)
+        if as_json:
+            emit_json(json_summary(name, res, files, report.key_results(res)))
 
     app.command(name, help=help_text)(report_command)
 

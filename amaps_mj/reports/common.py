@@ -27,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from analytic.errors import AmapsError
+
 
 @dataclass
 class Task:
@@ -209,6 +211,73 @@ def write_report_files(res: dict, out_dir: Path, figures: Callable, render: Call
     (out_dir / "README.md").write_text(render(loaded), encoding="utf-8")
     return {"markdown": out_dir / "README.md", "json": out_dir / "results.json",
             "figures": [out_dir / n for n in names]}
+
+
+# ---------------------------------------------------------------------- output folders
+QUICK_ROOT = Path("out/reports-quick")
+"""Where a ``--quick`` run writes by default: ``out/reports-quick/<folder>``, never into
+the committed full reports."""
+
+
+def _repo_root() -> Path | None:
+    """The source checkout holding this package (an editable install), if any."""
+    root = Path(__file__).resolve().parents[2]
+    return root if (root / "pyproject.toml").is_file() and (root / "reports").is_dir() else None
+
+
+def committed_report_dirs(folders: Iterable[str]) -> list[Path]:
+    """The committed full-report folders (e.g. 'reports/paper'), resolved both against the
+    working directory and against the source checkout."""
+    bases = [Path.cwd()] + ([r] if (r := _repo_root()) is not None else [])
+    return [(b / f).resolve() for f in folders for b in bases]
+
+
+def _holds_full_report(path: Path) -> bool:
+    try:
+        res = json.loads((path / "results.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(res, dict) and res.get("mode") == "full"
+
+
+def report_out_dir(out: Path | None, quick: bool, default: str,
+                   committed: Iterable[str]) -> Path:
+    """The folder a report writes to, checked before the first run.
+
+    Full runs default to ``default`` (a committed report folder). A ``--quick`` run
+    defaults to ``QUICK_ROOT / Path(default).name`` and is refused (one AmapsError line)
+    when ``out`` is, or lies inside, a committed report folder, or holds the results.json
+    of a full run: a quick run never overwrites a full report."""
+    if out is None:
+        return QUICK_ROOT / Path(default).name if quick else Path(default)
+    if not quick:
+        return out
+    target = out.resolve()
+    for d in committed_report_dirs(committed):
+        if target == d or d in target.parents:
+            raise AmapsError(f"--quick does not write into the committed full report folder "
+                             f"{out}; leave out --out (quick default: "
+                             f"{QUICK_ROOT / Path(default).name}) or choose another folder")
+    if _holds_full_report(out):
+        raise AmapsError(f"--quick does not overwrite the full report in {out} "
+                         "(its results.json is a full run); choose another --out")
+    return out
+
+
+def json_summary(name: str, res: dict, files: dict, key_results: dict) -> dict:
+    """The ``--json`` summary of a report run: what ran, where the files are, key results."""
+    runs = res["runs"]
+    kinds: dict[str, int] = {}
+    for k in runs:
+        kinds[k.split("/")[0]] = kinds.get(k.split("/")[0], 0) + 1
+    return {"report": name, "mode": res["mode"], "command": res["command"],
+            "wall_s": res["wall_s"], "workers": res["workers"],
+            "runs": {"total": len(runs), "by_kind": kinds},
+            "settings": res["settings"],
+            "files": {"out_dir": str(Path(files["markdown"]).parent),
+                      "markdown": str(files["markdown"]), "json": str(files["json"]),
+                      "figures": [str(f) for f in files["figures"]]},
+            "results": key_results, "versions": res["versions"]}
 
 
 def md_table(header: list[str], rows: list[list[str]]) -> str:

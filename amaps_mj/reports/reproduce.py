@@ -452,8 +452,8 @@ def render(res: dict, out_dir: Path | None = None) -> str:
     cases = s["cases"]
     th0 = s["theta0_default_deg"]
     L = [f"# Reproducing the AMAPS paper ({res['mode']} run)", ""]
-    L += provenance_lines(res, "amaps-mj reproduce --out reports/paper"
-                          + (" --quick" if res["mode"] == "quick" else ""))
+    L += provenance_lines(res, "amaps-mj reproduce " + (
+        "--quick" if res["mode"] == "quick" else "--out reports/paper"))
     L += ["", "## Set-up", "",
           f"- Initial state (spec 4, the default, not fitted): H = C w0 along inertial Z, "
           f"body z tilted theta0 = {fmt(th0, 3)} deg from H about body x, slug at alpha0 = "
@@ -962,3 +962,24 @@ def write_report(res: dict, out_dir: Path) -> dict:
     """results.json, README.md and the PNGs into out_dir; returns the file paths."""
     res["derived"] = derive(res)
     return write_report_files(res, out_dir, figures, render)
+
+
+def key_results(res: dict) -> dict:
+    """The ``--json`` summary's results: per case (analytic full at the default tilt) the
+    30-min drop, first crossing and final sense; how many paper figures each energy
+    measure reaches inside the tilt range; the largest energy balance of any run used."""
+    d = res.get("derived") or derive(res)
+    cases = {}
+    for c in res["settings"]["cases"]:
+        r = _run(res, "analytic", "full", c)
+        cases[c] = {k: r.get(k) for k in ("drop_30min_pct", "lost_30min_pct", "t_sep_h",
+                                          "final_sense", "t_mean10_h")}
+    cl = d.get("claims", [])
+    bal = [r["energy_balance_rel"] for k, r in res["runs"].items()
+           if k.startswith(("analytic/", "mujoco/"))]
+    return {"analytic_full": cases,
+            "paper_figures": {"n": len(cl),
+                              "reached_by_drop": sum(bool(r["drop_in_range"]) for r in cl),
+                              "reached_by_lost": sum(bool(r["lost_in_range"]) for r in cl)},
+            "energy_balance_max_rel": max(bal) if bal else None,
+            "energy_balance_accepted": res["settings"]["energy_balance_max"]}

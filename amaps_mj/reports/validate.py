@@ -477,8 +477,8 @@ def render(res: dict) -> str:
     th = res["thresholds"]
     ref = res["runs"]["reference_floor"]
     L = [f"# Validating MuJoCo against exact and analytic references ({res['mode']} run)", ""]
-    L += provenance_lines(res, "amaps-mj validate --out reports/validation"
-                          + (" --quick" if res["mode"] == "quick" else ""))
+    L += provenance_lines(res, "amaps-mj validate " + (
+        "--quick" if res["mode"] == "quick" else "--out reports/validation"))
     L += ["", f"Checks: **{d['n_pass']} pass, {d['n_fail']} fail**, {d['n_na']} not assessed "
           "(error at the floor).", ""]
     # Rigid
@@ -737,3 +737,14 @@ def figures(res: dict, out_dir: Path) -> list[str]:
 def write_report(res: dict, out_dir: Path) -> dict:
     """results.json, README.md and the PNGs into out_dir; returns the file paths."""
     return write_report_files(res, out_dir, figures, render)
+
+
+def key_results(res: dict) -> dict:
+    """The ``--json`` summary's results: pass/fail counts, the failed checks, the finest
+    assessed order of each error per integrator, and the cost at the target accuracy."""
+    d = res["derived"]
+    return {"checks": {"pass": d["n_pass"], "fail": d["n_fail"], "not_assessed": d["n_na"],
+                       "failed": [c["what"] for c in d["checks"] if c["result"] == "FAIL"]},
+            "orders": {k: v["order"] for k, v in d["orders"].items()},
+            "cost_wall_s_at_target": {i: c.get("wall_s") for i, c in d["cost"].items()},
+            "energy_balance_target": res["thresholds"]["energy_balance_target"]["value"]}
