@@ -229,3 +229,39 @@ def _copy_with_globals(fn, extra):
     g = dict(fn.__globals__)
     g.update(extra)
     return types.FunctionType(fn.__code__, g, fn.__name__, fn.__defaults__, fn.__closure__)
+
+
+# ------------------------------------------------------ vectorized forms (numpy arrays)
+def slug_terms_array(alpha, p: np.ndarray):
+    """(Ix, Iy, Iz, Pxy) arrays, kg m^2: the thin-ring slug terms (docs/model.md, state
+    and equations) at the angles ``alpha`` (rad, any shape), for a parameter vector ``p``
+    (:func:`params_vector` layout). The numpy twin of the scalar kernel of the
+    right-hand side, for whole sample blocks."""
+    alpha = np.atleast_1d(np.asarray(alpha, float))
+    scale, beta = p[P_SCALE], p[P_BETA]
+    s2a, s2ab = np.sin(2.0 * alpha), np.sin(2.0 * (alpha + beta))
+    ix = scale * (2.0 * beta - s2ab + s2a)
+    iy = scale * (2.0 * beta + s2ab - s2a)
+    iz = np.full_like(alpha, 4.0 * scale * beta)
+    pxy = scale * (np.cos(2.0 * alpha) - np.cos(2.0 * (alpha + beta)))
+    return ix, iy, iz, pxy
+
+
+def pivot_momentum_energy(p: np.ndarray, w: np.ndarray, alpha, alpha_dot):
+    """(h (N, 3) body axes kg m^2/s, T (N,) J) of the ``full`` model (Pxy kept, rotor
+    excluded) from body rates ``w`` (N, 3) rad/s, slug angle (rad) and rate (rad/s):
+
+        h = [(B + Ix) wx - Pxy wy, (C + Iy) wy - Pxy wx, A wz + Iz (wz + alpha-dot)]
+        T = [(B + Ix) wx^2 + (C + Iy) wy^2 + A wz^2 + Iz (wz + alpha-dot)^2] / 2 - Pxy wx wy
+
+    (docs/model.md, state and equations): the momentum about the ring centre held fixed
+    (the pivot) and the kinetic energy, the inverse of the rates of the right-hand side.
+    """
+    w = np.atleast_2d(w)
+    ix, iy, iz, pxy = slug_terms_array(alpha, p)
+    wx, wy, wz = w[:, 0], w[:, 1], w[:, 2]
+    jxx, jyy = p[P_B] + ix, p[P_C] + iy
+    sz = wz + alpha_dot
+    h = np.stack([jxx * wx - pxy * wy, jyy * wy - pxy * wx, p[P_A] * wz + iz * sz], axis=-1)
+    t = 0.5 * (jxx * wx * wx + jyy * wy * wy + p[P_A] * wz * wz + iz * sz * sz) - pxy * wx * wy
+    return h, t

@@ -24,6 +24,7 @@ import numpy as np
 from analytic import diagnostics, discrete_model
 from analytic.config import AmapsConfig, ConfigError
 from analytic.discrete_model import IDX_ALPHA, IDX_E, IDX_H, IDX_Q, N_STATE
+from analytic.run import Run
 
 DEFAULT_RTOL = 1e-12
 """Default relative tolerance: 24 h of case K cost about 0.2 s at this level, so the
@@ -48,7 +49,8 @@ class SampleBlock:
 
 def sample_columns(cfg: AmapsConfig, t: np.ndarray, y: np.ndarray,
                    p: np.ndarray) -> dict[str, np.ndarray]:
-    """The output columns for states y (N, 10) at times t (N,), SI units."""
+    """The output columns (:data:`analytic.run.COLUMNS`) for states y (N, 10) at times t
+    (N,), SI units."""
     comp = discrete_model.compiled()
     n = t.size
     w = np.empty((n, 3))
@@ -73,31 +75,8 @@ def sample_columns(cfg: AmapsConfig, t: np.ndarray, y: np.ndarray,
     }
 
 
-@dataclass
-class Trajectory:
-    """A finished run: configuration, fidelity, the sampled columns and the raw states."""
-
-    cfg: AmapsConfig
-    fidelity: str
-    rtol: float
-    columns: dict[str, np.ndarray]
-    y: np.ndarray
-    steps: int
-    wall_s: float
-    interrupted: bool = False
-
-    @property
-    def t(self) -> np.ndarray:
-        return self.columns["t_s"]
-
-    def h_body(self) -> np.ndarray:
-        return self.y[:, IDX_H]
-
-    def summary(self) -> dict:
-        c = self.columns
-        return diagnostics.summarize(c["t_s"], self.y[:, IDX_H], c["T_J"], c["e_diss_J"],
-                                     c["alpha_dot_rad_s"], c["reynolds"],
-                                     self.cfg.energy_final_J)
+Trajectory = Run
+"""The analytic engine's old name of :class:`analytic.run.Run` (kept for callers)."""
 
 
 def _tolerances(cfg: AmapsConfig, y0: np.ndarray, p: np.ndarray, rtol: float):
@@ -111,12 +90,13 @@ def integrate(cfg: AmapsConfig, fidelity: str = "full", t_end_s: float = 1800.0,
               sample_dt_s: float | None = None, rtol: float = DEFAULT_RTOL,
               chunk_s: float = DEFAULT_CHUNK_S, y0: np.ndarray | None = None,
               on_chunk: Callable[[dict[str, np.ndarray]], bool | None] | None = None,
-              ) -> Trajectory:
+              ) -> Run:
     """Integrate the model from t = 0 to t_end_s (s), sampling every sample_dt_s (s).
 
     ``on_chunk(columns)`` is called with each new block of samples; returning True
     stops the run there (early stop). KeyboardInterrupt also stops it, keeping the
-    samples computed so far (``Trajectory.interrupted``).
+    samples computed so far (``Run.interrupted``). The columns are
+    :data:`analytic.run.COLUMNS`; ``Run.states`` the raw states (N, 10).
     """
     if not (t_end_s > 0.0 and math.isfinite(t_end_s)):
         raise ConfigError(f"run length must be positive, got {t_end_s!r} s")
@@ -170,6 +150,7 @@ def integrate(cfg: AmapsConfig, fidelity: str = "full", t_end_s: float = 1800.0,
         interrupted = True
     t = np.concatenate(blocks_t)
     ys = np.concatenate(blocks_y)
-    return Trajectory(cfg=cfg, fidelity=fidelity, rtol=rtol,
-                      columns=sample_columns(cfg, t, ys, p), y=ys, steps=steps,
-                      wall_s=time.perf_counter() - wall0, interrupted=interrupted)
+    return Run(engine="analytic", model=fidelity, cfg=cfg,
+               columns=sample_columns(cfg, t, ys, p), steps=steps,
+               wall_s=time.perf_counter() - wall0, interrupted=interrupted,
+               options={"rtol": rtol}, states=ys)

@@ -13,7 +13,7 @@
    MuJoCo's own diagnostics per sample) against bare ``mj_step(nstep=N)`` on the same
    model with the same callback, the same number of steps. Target: at most 15 % over.
    At the default step (54 steps per sample) and at the step of 2 (4 to 5 per sample).
-4. The free-vs-ball difference over 30 min (amaps_mj.mujoco_engine.free_vs_ball), for the
+4. The free-vs-ball difference over 30 min (amaps_mj.reports.free_vs_ball), for the
    record.
 
 Every timing is the minimum of ``--repeats`` runs, interleaved between variants (the
@@ -38,6 +38,8 @@ import numpy as np
 
 from amaps_mj import damping
 from amaps_mj import mujoco_engine as me
+from amaps_mj.engines.mujoco_c import run_loop
+from amaps_mj.reports.free_vs_ball import free_vs_ball
 from analytic import integrate
 from analytic.config import case_config
 
@@ -147,11 +149,11 @@ def loop_overhead(cfg, dt: float, t_end: float, repeats: int) -> dict:
             best_bare = min(best_bare, time.perf_counter() - t)
             ph.set_initial_state()
             t = time.perf_counter()
-            ph.run(t_end, every)
+            run_loop(ph, t_end, every)
             best_loop = min(best_loop, time.perf_counter() - t)
             ph.set_initial_state()
             t = time.perf_counter()
-            ph.run(t_end, every, diagnostics_columns=False)
+            run_loop(ph, t_end, every, diagnostics_columns=False)
             best_nodiag = min(best_nodiag, time.perf_counter() - t)
     return {"dt_s": ph.dt, "steps": n, "steps_per_sample": every, "bare_mj_step_s": best_bare,
             "simulate_loop_s": best_loop, "loop_without_mujoco_diagnostics_s": best_nodiag,
@@ -273,7 +275,7 @@ def main() -> None:
         print(f"loop at dt {o['dt_s']:.5f} s ({o['steps_per_sample']} steps/sample): "
               f"{100 * o['overhead']:+.1f} % over bare mj_step (without MuJoCo diagnostics "
               f"{100 * o['overhead_without_mujoco_diagnostics']:+.1f} %)", flush=True)
-    fvb = me.free_vs_ball(cfg, 1800.0)
+    fvb = free_vs_ball(cfg, 1800.0)
     res = {"case": CASE, "mujoco": mujoco.__version__, "python": platform.python_version(),
            "repeats": args.repeats, "per_step": per_step, "balance_step": scan,
            "six_hours": six, "loop_overhead": overhead, "free_vs_ball": fvb,

@@ -36,6 +36,7 @@ import numpy as np
 import pytest
 
 from amaps_mj import mujoco_engine as me
+from amaps_mj.engines.mujoco_c import run_loop
 from analytic import rigid_exact as rx
 from analytic.config import case_config
 
@@ -76,7 +77,7 @@ def rigid_run(name, theta0_deg, integrator, dt, n_periods, joint="ball"):
     sol = rx.RigidSolution([ph.cfg.B_kg_m2, ph.cfg.C_kg_m2, ph.cfg.A_kg_m2], ph.bus_omega,
                            ph.bus_quat)
     every = max(1, round(sol.period / 20.0 / dt))
-    run = ph.run(n_periods * sol.period, every, diagnostics_columns=False)
+    run = run_loop(ph, n_periods * sol.period, every, diagnostics_columns=False)
     col = run.columns
     t = col["t_s"]
     w = np.column_stack([col["wx_rad_s"], col["wy_rad_s"], col["wz_rad_s"]])

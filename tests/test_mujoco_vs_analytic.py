@@ -27,6 +27,7 @@ import numpy as np
 import pytest
 
 from amaps_mj import mujoco_engine as me
+from amaps_mj.reports.free_vs_ball import free_vs_ball
 from analytic import integrate
 from analytic.config import case_config
 
@@ -161,9 +162,9 @@ def test_free_flight_keeps_the_mass_centre_and_reports_the_difference():
     """Regression test 3. The free model's system mass centre stays at the origin; its
     angular momentum about the mass centre and its energy balance hold as in the ball
     model (same reasons, same bounds). The free-vs-ball difference is a physical effect
-    the paper ignores: :func:`amaps_mj.mujoco_engine.free_vs_ball` reports it, this test
+    the paper ignores: :func:`amaps_mj.reports.free_vs_ball.free_vs_ball` reports it, this test
     prints it and asserts nothing about its size."""
-    rep = me.free_vs_ball(CFG, 1800.0, sample_dt_s=0.5)
+    rep = free_vs_ball(CFG, 1800.0, sample_dt_s=0.5)
     print("\nfree vs ball, case K, 30 min:", rep)
     # The mass centre starts at the origin at rest (to rounding, 1e-16 m). A real motion
     # of it (a missing reaction, a wrong initial velocity) would be of the size of the bus

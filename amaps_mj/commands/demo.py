@@ -2,8 +2,9 @@
 
 Runs case K for 30 min of motion with the analytic engine in both fidelities
 (paper: Pxy neglected; full: rigid slug) and the ball-jointed MuJoCo model with
-the native Blasius callback (RK4), writes a Rerun recording of the MuJoCo run,
-prints the runs side by side and says where the files are.
+the native Blasius callback (RK4), all at their engines' default options (the
+registry's), writes a Rerun recording of the last run, prints the runs side by
+side and says where the files are.
 """
 
 from __future__ import annotations
@@ -16,6 +17,12 @@ import typer
 
 from amaps_mj.cli_common import console
 
+DEMO_RUNS = (("analytic", "paper"), ("analytic", "full"), ("mujoco", "full"))
+"""(engine, model) of the demo, in order; the last one is also recorded for Rerun. Runs of
+an engine that is not available are skipped."""
+REFERENCE = ("analytic", "full")
+"""The run the recorded one is compared with."""
+
 
 def register(app: typer.Typer) -> None:
     @app.command("demo")
@@ -26,18 +33,27 @@ def register(app: typer.Typer) -> None:
             "out/demo"),
     ):
         """Run one case with every available engine and compare them."""
-        from amaps_mj.commands.simulate import run_simulation
+        from amaps_mj.commands.simulate import run_with_progress
+        from amaps_mj.engines import available_engines
+        from amaps_mj.simulation import SimulationOptions
         from analytic.config import case_config
 
         cfg = case_config(case)
-        runs = [("analytic", "paper"), ("analytic", "full"), ("mujoco", "full")]
-        rrd = out / f"mujoco_full_{cfg.name}.rrd"
+        have = available_engines()
+        runs = [(e, m) for e, m in DEMO_RUNS if e in have]
+        for e, m in DEMO_RUNS:
+            if e not in have:
+                console.print(f"skipped {e}/{m}: the {e} engine is not available "
+                              "(see amaps-mj engines)", markup=False)
+        recorded = runs[-1]
+        rrd = out / f"{recorded[0]}_{recorded[1]}_{cfg.name}.rrd"
         results = []
         for engine, model in runs:
-            results.append(run_simulation(
-                cfg, engine, model, minutes, None, 1e-12, "RK4", None, "paper", None,
-                out / f"{engine}_{model}_{cfg.name}.parquet", True, console,
-                rrd=rrd if engine == "mujoco" else None))
+            opts = SimulationOptions(
+                engine=engine, model=model, minutes=minutes,
+                out=out / f"{engine}_{model}_{cfg.name}.parquet",
+                rrd=rrd if (engine, model) == recorded else None)
+            results.append(run_with_progress(cfg, opts, console))
         console.print(f"Case {cfg.name}, theta0 = {math.degrees(cfg.theta0_rad):g} deg, "
                       f"{minutes:g} min of motion:", markup=False)
         header = (f"  {'engine/model':18} {'(T0-T)/T0':>10} {'lost':>8} {'theta end':>10} "
@@ -52,18 +68,33 @@ def register(app: typer.Typer) -> None:
                 f"{(f'{sep:.0f}' if sep is not None else '-'):>9} "
                 f"{r['final_sense'] or '-':>6} {r['h_drift_rel']:10.1e} "
                 f"{r['energy_balance_rel']:10.1e} {r['wall_s']:7.2f}", markup=False)
-        mj, an = results[2], results[1]
+        ref = next((r for r, key in zip(results, runs, strict=True) if key == REFERENCE),
+                   None)
+        rec = results[-1]
 
         def when(r):
             return "not reached" if r["separatrix_time_s"] is None else (
                 f"{r['separatrix_time_s']:.2f} s")
 
-        drop_mj, drop_an = 100 * mj["energy_drop_fraction"], 100 * an["energy_drop_fraction"]
-        console.print(
-            f"MuJoCo (ball joint, RK4, dt {mj['dt']:.4g} s) vs analytic full: energy drop "
-            f"{drop_mj:.3f} % vs {drop_an:.3f} %, first crossing "
-            f"{when(mj)} vs {when(an)} "
-            "(past the crossing the two agree in statistics, not in phase).", markup=False)
+        if ref is not None and rec is not ref:
+            how = ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                            for k, v in _options(rec).items())
+            console.print(
+                f"{rec['engine']}/{rec['model']} ({how}) vs {REFERENCE[0]}/{REFERENCE[1]}: "
+                f"energy drop {100 * rec['energy_drop_fraction']:.3f} % vs "
+                f"{100 * ref['energy_drop_fraction']:.3f} %, first crossing "
+                f"{when(rec)} vs {when(ref)} "
+                "(past the crossing the two agree in statistics, not in phase).", markup=False)
         console.print(f"Time series written to {out}/ (Parquet; one file per run).",
                       markup=False)
         console.print(f"Rerun recording: {rrd}  (replay: amaps-mj replay {rrd})", markup=False)
+
+
+def _options(res: dict) -> dict:
+    """The engine options a run used, read back from its summary."""
+    import dataclasses
+
+    from amaps_mj.engines import registry
+
+    names = [f.name for f in dataclasses.fields(registry[res["engine"]].options)]
+    return {k: res[k] for k in names if res.get(k) is not None}

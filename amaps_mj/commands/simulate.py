@@ -1,14 +1,12 @@
-"""``amaps-mj simulate``: one run of the analytic or the MuJoCo engine.
+"""``amaps-mj simulate``: one run of any registered engine (``amaps-mj engines``).
 
 Prints a summary (or one JSON object with ``--json``) and streams the sampled
-time series to a Parquet (or CSV) file.
+time series to a Parquet (or CSV) file; the run itself is
+:func:`amaps_mj.simulation.run_simulation`.
 """
 
 from __future__ import annotations
 
-import math
-import platform
-import time
 from pathlib import Path
 from typing import Annotated
 
@@ -22,108 +20,6 @@ from amaps_mj.cli_common import (
     out_console,
     resolve_config,
 )
-from analytic.errors import AmapsError
-
-ENGINES = ("analytic", "mujoco")
-ANALYTIC_MODELS = ("paper", "full")
-MUJOCO_MODELS = ("full", "free")
-INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
-
-
-def _default_out(engine: str, model: str, name: str) -> Path:
-    return Path("out") / f"simulate_{engine}_{model}_{name}.parquet"
-
-
-def run_simulation(cfg, engine: str, model: str, minutes: float, sample_dt_s: float | None,
-                   rtol: float, integrator: str, dt_s: float | None, inertia: str,
-                   until_nutation_deg: float | None, out: Path | None, progress: bool,
-                   console, rrd: Path | None = None) -> dict:
-    """Run one simulation, stream its samples to ``out`` and return the summary dict."""
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-    from amaps_mj.output import SeriesWriter
-    from analytic import integrate
-    from analytic.diagnostics import CycleMeanMonitor
-
-    if not (minutes > 0 and math.isfinite(minutes)):
-        raise AmapsError(f"--minutes must be positive, got {minutes!r}")
-    if engine not in ENGINES:
-        raise AmapsError(f"unknown engine {engine!r}; choose {' or '.join(ENGINES)}")
-    models = ANALYTIC_MODELS if engine == "analytic" else MUJOCO_MODELS
-    if model not in models:
-        raise AmapsError(f"--model {model!r} is not a model of the {engine} engine; choose "
-                         f"one of {', '.join(models)}")
-    t_end = 60.0 * minutes
-    sample_dt = integrate.default_sample_dt(cfg) if sample_dt_s is None else sample_dt_s
-    threshold = None if until_nutation_deg is None else math.radians(until_nutation_deg)
-    spin_period = 2.0 * math.pi / cfg.spin_rate_rad_s
-    # Keep far more than one nutation cycle of samples (cycles last a few spin periods).
-    monitor = CycleMeanMonitor(keep_s=200.0 * spin_period)
-    meta = {"engine": engine, "model": model, "case": cfg.name, "config_toml": cfg.to_toml()}
-    out_path = out or _default_out(engine, model, cfg.name)
-
-    stopped_early = {"flag": False}
-    with SeriesWriter(out_path, metadata=meta) as writer, Progress(
-        TextColumn("[bold]{task.description}"), BarColumn(),
-        TextColumn("{task.completed:.0f}/{task.total:.0f} s of motion"), TimeElapsedColumn(),
-        console=console, disable=not progress, transient=True,
-    ) as bar:
-        task = bar.add_task(f"{engine} {model} case {cfg.name}", total=t_end)
-
-        def on_chunk(cols) -> bool:
-            writer.write(cols)
-            bar.update(task, completed=float(cols["t_s"][-1]))
-            if threshold is not None:
-                mean = monitor.update(cols["t_s"], cols["theta_rad"])
-                if mean is not None and mean < threshold:
-                    stopped_early["flag"] = True
-                    return True
-            return False
-
-        wall0 = time.perf_counter()
-        if engine == "analytic":
-            run = integrate.integrate(cfg, model, t_end_s=t_end, sample_dt_s=sample_dt,
-                                      rtol=rtol, on_chunk=on_chunk)
-            extra = {"rtol": rtol, "steps": run.steps}
-        else:
-            try:
-                from amaps_mj import mujoco_engine
-            except ImportError:
-                raise AmapsError("the MuJoCo engine is not available in this build") from None
-            run = mujoco_engine.simulate(cfg, model=model, integrator=integrator, dt_s=dt_s,
-                                         inertia=inertia, t_end_s=t_end,
-                                         sample_dt_s=sample_dt, on_chunk=on_chunk)
-            extra = {"integrator": run.integrator, "dt": run.dt_s, "steps": run.steps,
-                     "inertia": inertia, **run.extra_summary}
-        wall = time.perf_counter() - wall0
-    summary = run.summary()
-    result = {
-        "engine": engine,
-        "model": model,
-        "case": cfg.name,
-        "minutes": minutes,
-        "minutes_run": summary["t_end_s"] / 60.0,
-        "theta0_deg": math.degrees(cfg.theta0_rad),
-        "tilt_direction_deg": math.degrees(cfg.tilt_direction_rad),
-        "initial_state": ("H = C w0 along inertial Z, body z tilted theta0 from H "
-                          f"(tilt direction {math.degrees(cfg.tilt_direction_rad):g} deg), "
-                          f"slug at alpha0 = {cfg.alpha0_rad:g} rad, "
-                          f"alpha-dot0 = {cfg.alpha_dot0_rad_s:g} rad/s"),
-        **extra,
-        **summary,
-        "stopped_at_nutation": stopped_early["flag"],
-        "interrupted": run.interrupted,
-        "out": str(out_path),
-        "sample_dt_s": sample_dt,
-        "wall_s": wall,
-        "python": platform.python_version(),
-    }
-    if rrd is not None:
-        from amaps_mj import rerun_log
-
-        rerun_log.write_recording(run, rrd, result)
-        result["rrd"] = str(rrd)
-    return result
 
 
 def print_summary(res: dict, console) -> None:
@@ -160,7 +56,8 @@ def print_summary(res: dict, console) -> None:
 def register(app: typer.Typer) -> None:
     @app.command("simulate")
     def simulate_command(
-        engine: Annotated[str, typer.Option(help="analytic or mujoco.")] = "analytic",
+        engine: Annotated[str, typer.Option(
+            help="An engine of `amaps-mj engines`: analytic or mujoco.")] = "analytic",
         model: Annotated[str, typer.Option(
             help="analytic: paper (Pxy neglected) or full (rigid slug); mujoco: full "
                  "(ball joint) or free (free flight).")] = "full",
@@ -171,14 +68,21 @@ def register(app: typer.Typer) -> None:
         theta0: Annotated[float | None, typer.Option(
             "--theta0", help="Initial tilt of body z from H, deg (default 89).",
             show_default=False)] = None,
-        rtol: Annotated[float, typer.Option(help="Relative tolerance (analytic engine).")] = 1e-12,
-        integrator: Annotated[str, typer.Option(
-            help="MuJoCo integrator: RK4, Euler, implicit, implicitfast.")] = "RK4",
-        dt: Annotated[float | None, typer.Option(
-            "--dt", help="MuJoCo time step, s (default: see the MuJoCo engine).",
+        rtol: Annotated[float | None, typer.Option(
+            help="Relative tolerance (analytic engine; default 1e-12).",
             show_default=False)] = None,
-        inertia: Annotated[str, typer.Option(
-            help="MuJoCo bus inertia: paper (A, B, C set) or geometry.")] = "paper",
+        integrator: Annotated[str | None, typer.Option(
+            help="MuJoCo integrator: RK4 (default), Euler, implicit, implicitfast.",
+            show_default=False)] = None,
+        dt: Annotated[float | None, typer.Option(
+            "--dt", help="MuJoCo time step, s (default: the step-size rule).",
+            show_default=False)] = None,
+        omega_dt: Annotated[float | None, typer.Option(
+            "--omega-dt", help="MuJoCo time step as Omega dt, rad (instead of --dt).",
+            show_default=False)] = None,
+        inertia: Annotated[str | None, typer.Option(
+            help="MuJoCo bus inertia: paper (A, B, C set; default) or geometry.",
+            show_default=False)] = None,
         sample_dt: Annotated[float | None, typer.Option(
             "--sample-dt", help="Sampling interval, s (default 1/20 of the spin period).",
             show_default=False)] = None,
@@ -193,12 +97,37 @@ def register(app: typer.Typer) -> None:
         progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
         as_json: JsonOption = False,
     ):
-        """Integrate one AMAPS run and report energy, nutation, separatrix and conservation."""
+        """Integrate one AMAPS run and report energy, nutation, separatrix and conservation.
+
+        An option of another engine (--rtol with mujoco, --dt with analytic) is refused."""
+        from amaps_mj.simulation import SimulationOptions
+
         cfg = resolve_config(case, config, theta0, default_case=None)
         console = out_console(as_json)
-        res = run_simulation(cfg, engine, model, minutes, sample_dt, rtol, integrator, dt,
-                             inertia, until_nutation, out, progress, console, rrd=rrd)
+        opts = SimulationOptions(
+            engine=engine, model=model, minutes=minutes, sample_dt_s=sample_dt,
+            until_nutation_deg=until_nutation, out=out, rrd=rrd,
+            engine_options={"rtol": rtol, "integrator": integrator, "dt_s": dt,
+                            "omega_dt_rad": omega_dt, "inertia": inertia})
+        res = run_with_progress(cfg, opts, console, progress)
         if as_json:
             emit_json(res)
         else:
             print_summary(res, console)
+
+
+def run_with_progress(cfg, opts, console, progress: bool = True) -> dict:
+    """:func:`amaps_mj.simulation.run_simulation` under a rich progress bar."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from amaps_mj.simulation import run_simulation
+
+    with Progress(
+        TextColumn("[bold]{task.description}"), BarColumn(),
+        TextColumn("{task.completed:.0f}/{task.total:.0f} s of motion"), TimeElapsedColumn(),
+        console=console, disable=not progress, transient=True,
+    ) as bar:
+        task = bar.add_task(f"{opts.engine} {opts.model} case {cfg.name}",
+                            total=60.0 * opts.minutes)
+        return run_simulation(cfg, opts,
+                              progress=lambda t: bar.update(task, completed=t))

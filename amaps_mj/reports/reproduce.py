@@ -187,50 +187,34 @@ def run_metrics(cfg, c: dict, series: bool | str) -> dict:
     return out
 
 
-def analytic_task(case: str, fidelity: str, theta0_deg: float, t_end_s: float,
-                  series: bool | str) -> dict:
-    """One analytic run (DOP853 at the engine's default rtol), summarized."""
-    from analytic.config import case_config
-    from analytic.integrate import DEFAULT_RTOL, integrate
-
-    cfg = case_config(case, theta0_rad=math.radians(theta0_deg))
-    traj = integrate(cfg, fidelity, t_end_s=t_end_s, rtol=DEFAULT_RTOL)
-    out = run_metrics(cfg, traj.columns, series)
-    out.update(engine="analytic", model=fidelity, rtol=DEFAULT_RTOL, wall_s=traj.wall_s,
-               steps=traj.steps)
-    return out
-
-
-def mujoco_step(cfg, joint: str) -> tuple[float, float]:
-    """(dt s, Omega rad/s): Omega dt = MUJOCO_OMEGA_DT_RAD, shortened to an integer divisor
-    of the default sampling interval."""
-    from amaps_mj.mujoco_engine import AmapsPhysics
-    from analytic.integrate import default_sample_dt
-
-    ph = AmapsPhysics(cfg, joint=joint, integrator="RK4")
-    sdt = default_sample_dt(cfg)
-    dt = sdt / math.ceil(sdt * ph.rate_bound / MUJOCO_OMEGA_DT_RAD)
-    return dt, ph.rate_bound
-
-
-def mujoco_task(case: str, model: str, theta0_deg: float, t_end_s: float,
-                series: bool) -> dict:
-    """One MuJoCo RK4 run (ball or free joint), summarized."""
-    from amaps_mj import mujoco_engine as me
+def engine_task(engine: str, model: str, case: str, theta0_deg: float, t_end_s: float,
+                series: bool | str, options: dict, report_keys: dict) -> dict:
+    """One run of a registered engine at the given options, summarized (run_metrics), with
+    the options it used and the engine's summary entries ``report_keys`` (result key ->
+    extra_summary key)."""
+    from amaps_mj.engines import get_engine
     from analytic.config import case_config
 
     cfg = case_config(case, theta0_rad=math.radians(theta0_deg))
-    dt, omega = mujoco_step(cfg, me.MODELS[model])
-    run = me.simulate(cfg, model=model, integrator="RK4", dt_s=dt, t_end_s=t_end_s)
+    run = get_engine(engine).run(cfg, model, t_end_s=t_end_s, **options)
     out = run_metrics(run.cfg, run.columns, series)
-    x = run.extra_summary
-    out.update(engine="mujoco", model=model, integrator="RK4", dt_s=dt,
-               omega_dt_rad=dt * omega, wall_s=run.wall_s, steps=run.steps,
-               mj_energy_balance_rel=x.get("mj_energy_balance_rel"),
-               mj_h_vs_formula_max_rel=x.get("mj_h_vs_formula_max_rel"),
-               bus_translation_max_m=x.get("bus_translation_max_m"),
-               com_excursion_max_m=x.get("com_excursion_max_m"))
+    out.update(engine=engine, model=model, **run.options, wall_s=run.wall_s, steps=run.steps)
+    out.update({k: run.extra_summary.get(v) for k, v in report_keys.items()})
     return out
+
+
+RUNS = {
+    "analytic": ({}, {}),
+    "mujoco": ({"integrator": "RK4", "omega_dt_rad": MUJOCO_OMEGA_DT_RAD},
+               {"omega_dt_rad": "dt_times_rate_bound_rad",
+                "mj_energy_balance_rel": "mj_energy_balance_rel",
+                "mj_h_vs_formula_max_rel": "mj_h_vs_formula_max_rel",
+                "bus_translation_max_m": "bus_translation_max_m",
+                "com_excursion_max_m": "com_excursion_max_m"}),
+}
+"""Engine -> (its options in this report, the summary entries kept). Analytic: DOP853 at
+the engine's default rtol; MuJoCo: RK4 at Omega dt = MUJOCO_OMEGA_DT_RAD, shortened to an
+integer divisor of the default sampling interval."""
 
 
 def sink_task(case: str, t_end_s: float) -> dict:
@@ -278,6 +262,14 @@ def equilibrium_task(case: str) -> dict:
 
 
 # ================================================================================ compute
+def _engine_run(engine: str, model: str, case: str, th: float, t_end_s: float, series,
+                cost: float) -> Task:
+    options, keys = RUNS[engine]
+    return Task(f"{engine}/{model}/{case}/{th:g}", engine_task,
+                dict(engine=engine, model=model, case=case, theta0_deg=th, t_end_s=t_end_s,
+                     series=series, options=options, report_keys=keys), cost)
+
+
 def plan(quick: bool) -> tuple[dict, list[Task]]:
     """The settings and the tasks of a run."""
     s = dict(QUICK if quick else FULL)
@@ -289,20 +281,15 @@ def plan(quick: bool) -> tuple[dict, list[Task]]:
         for fid in ("paper", "full"):
             for th in s["theta0_deg"]:
                 cost = 0.3 + 1.2 * w0 / 60.0 * s["analytic_t_end_s"] / (24 * H)
-                tasks.append(Task(f"analytic/{fid}/{case}/{th:g}", analytic_task,
-                                  dict(case=case, fidelity=fid, theta0_deg=th,
-                                       t_end_s=s["analytic_t_end_s"],
-                                       series=(th == paper.DEFAULT_THETA0_DEG) and (
-                                           "cycles" if fid == "full" else True)), cost))
+                tasks.append(_engine_run("analytic", fid, case, th, s["analytic_t_end_s"],
+                                         (th == paper.DEFAULT_THETA0_DEG) and (
+                                             "cycles" if fid == "full" else True), cost))
     mj_cases = MUJOCO_CASES_QUICK if quick else s["cases"]
     for case in mj_cases:
         for model in ("full", "free"):
             cost = 0.5 + 5.0 * s["mujoco_t_end_s"] / (6 * H)
-            tasks.append(Task(f"mujoco/{model}/{case}/{paper.DEFAULT_THETA0_DEG:g}",
-                              mujoco_task, dict(case=case, model=model,
-                                                theta0_deg=paper.DEFAULT_THETA0_DEG,
-                                                t_end_s=s["mujoco_t_end_s"], series=True),
-                              cost))
+            tasks.append(_engine_run("mujoco", model, case, paper.DEFAULT_THETA0_DEG,
+                                     s["mujoco_t_end_s"], True, cost))
     for case in s["sink_cases"]:
         tasks.append(Task(f"sink/{case}", sink_task,
                           dict(case=case, t_end_s=s["sink_t_end_s"]), 3.0))

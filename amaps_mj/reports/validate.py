@@ -115,20 +115,27 @@ THRESHOLDS = {
 }
 
 
+REFERENCE_ENGINE = "analytic"
+"""The registry's engine the damped runs are held against (DOP853 far below their error)."""
+ENGINE_UNDER_TEST = "mujoco"
+"""The registry's engine validated here (its integrators and steps are the sweep)."""
+
+
 # =============================================================== workers (picklable)
 def rigid_task(integrator: str, dt: float, n_periods: int) -> dict:
     """MuJoCo rigid bus (ball joint) against the exact torque-free solution."""
-    from amaps_mj import mujoco_engine as me
+    from amaps_mj import physics
+    from amaps_mj.engines.mujoco_c import run_loop
     from analytic import rigid_exact as rx
     from analytic.config import case_config
 
     cfg = case_config("K", theta0_rad=math.radians(THETA0_DEG), spin_rate_rad_s=1.0)
-    ph = me.AmapsPhysics(cfg, joint="ball", slug=False, integrator=integrator, dt_s=dt)
+    ph = physics.AmapsPhysics(cfg, joint="ball", slug=False, integrator=integrator, dt_s=dt)
     sol = rx.RigidSolution([ph.cfg.B_kg_m2, ph.cfg.C_kg_m2, ph.cfg.A_kg_m2], ph.bus_omega,
                            ph.bus_quat)
     every = max(1, round(sol.period / 20.0 / dt))
     t0 = time.perf_counter()
-    run = ph.run(n_periods * sol.period, every, diagnostics_columns=False)
+    run = run_loop(ph, n_periods * sol.period, every, diagnostics_columns=False)
     wall = time.perf_counter() - t0
     c = run.columns
     t = c["t_s"]
@@ -157,11 +164,12 @@ def _digest(a: np.ndarray) -> str:
 
 
 def _reference(case: str, window: float, rtol: float):
+    from amaps_mj.engines import get_engine
     from analytic.config import case_config
-    from analytic.integrate import integrate
 
     cfg = case_config(case, theta0_rad=math.radians(THETA0_DEG))
-    return integrate(cfg, "full", t_end_s=window, sample_dt_s=SAMPLE_DT_S, rtol=rtol).columns
+    return get_engine(REFERENCE_ENGINE).run(cfg, "full", t_end_s=window,
+                                            sample_dt_s=SAMPLE_DT_S, rtol=rtol).columns
 
 
 def _compare(a: dict, b: dict) -> dict:
@@ -188,13 +196,14 @@ def _compare(a: dict, b: dict) -> dict:
 def reference_floor_task(case: str, window: float) -> dict:
     """The analytic reference's own error: rtol 1e-13 against 1e-14, and the first
     separatrix crossing (to place the window before it)."""
+    from amaps_mj.engines import get_engine
     from analytic.config import case_config
-    from analytic.integrate import integrate
 
     ref = _reference(case, window, 1e-14)
     coarse = _reference(case, window, 1e-13)
     cfg = case_config(case, theta0_rad=math.radians(THETA0_DEG))
-    long = integrate(cfg, "full", t_end_s=max(3000.0, 4 * window), rtol=1e-12).summary()
+    long = get_engine(REFERENCE_ENGINE).run(cfg, "full", t_end_s=max(3000.0, 4 * window),
+                                            rtol=1e-12).summary()
     return {"errors": _compare(coarse, ref), "t_sep_s": long["separatrix_time_s"],
             "window_s": window, "window_over_t_sep": (window / long["separatrix_time_s"]
                                                       if long["separatrix_time_s"] else None)}
@@ -202,12 +211,13 @@ def reference_floor_task(case: str, window: float) -> dict:
 
 def damped_task(case: str, integrator: str, dt: float, window: float) -> dict:
     """MuJoCo full model (ball joint, Blasius callback) against analytic full."""
-    from amaps_mj import mujoco_engine as me
+    from amaps_mj.engines import get_engine
     from analytic.config import case_config
 
     cfg = case_config(case, theta0_rad=math.radians(THETA0_DEG))
-    run = me.simulate(cfg, "full", integrator, dt_s=dt, t_end_s=window,
-                      sample_dt_s=SAMPLE_DT_S)
+    run = get_engine(ENGINE_UNDER_TEST).run(cfg, "full", t_end_s=window,
+                                            sample_dt_s=SAMPLE_DT_S, integrator=integrator,
+                                            dt_s=dt)
     ref = _reference(case, window, 1e-14)
     c = run.columns
     errs = _compare(c, ref)
@@ -234,7 +244,7 @@ def findings_task() -> dict:
     import mujoco
 
     from amaps_mj import damping
-    from amaps_mj import mujoco_engine as me
+    from amaps_mj import physics as me
     from analytic.config import case_config
 
     out = {"mujoco_version": mujoco.__version__}

@@ -1,0 +1,61 @@
+"""The analytic engine: the discrete-parameter model integrated by a compiled DOP853
+(:func:`analytic.integrate.integrate`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from types import MappingProxyType
+
+from amaps_mj.engines.base import (
+    OnChunk,
+    check_model,
+    make_options,
+    modules_available,
+    package_versions,
+)
+from amaps_mj.engines.base import option as _option
+from analytic.config import AmapsConfig
+from analytic.run import Run
+
+DEFAULT_RTOL = 1e-12
+"""The same value as :data:`analytic.integrate.DEFAULT_RTOL` (a test keeps them equal; not
+imported, so that listing engines does not load the integrator)."""
+
+
+@dataclass(frozen=True)
+class AnalyticOptions:
+    rtol: float = _option(DEFAULT_RTOL, "--rtol", "relative tolerance of DOP853 (every "
+                          "state component; absolute tolerance rtol times its scale)")
+
+
+class AnalyticEngine:
+    name = "analytic"
+    description = ("the paper's discrete-parameter model, DOP853 (CyRK, C++) on a "
+                   "numba-compiled right-hand side")
+    models = MappingProxyType({
+        "full": "rigid slug (Pxy kept in h and T)",
+        "paper": "the paper's equations (Pxy neglected in h and T)"})
+    options = AnalyticOptions
+    install_hint = "pip install 'numba>=0.60' 'CyRK>=0.20,<0.21'"
+
+    def available(self) -> bool:
+        return modules_available("numba", "CyRK")
+
+    def optional_columns(self, model: str) -> tuple[str, ...]:
+        return ()
+
+    def versions(self) -> dict[str, str]:
+        return package_versions("numpy", "scipy", "numba", "CyRK")
+
+    def run(self, cfg: AmapsConfig, model: str, *, t_end_s: float,
+            sample_dt_s: float | None = None, on_chunk: OnChunk | None = None,
+            **options) -> Run:
+        from analytic.integrate import integrate
+
+        check_model(self, model)
+        opts = make_options(self, **options)
+        return integrate(cfg, model, t_end_s=t_end_s, sample_dt_s=sample_dt_s,
+                         rtol=opts.rtol, on_chunk=on_chunk)
+
+
+ENGINE = AnalyticEngine()

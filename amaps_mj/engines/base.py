@@ -1,0 +1,142 @@
+"""The engine protocol and the helpers every engine module shares.
+
+An engine is one object (one module) with a name, the models it offers, a frozen
+dataclass of its options (each with a default and a command-line flag), an availability
+check with an install hint, the optional column groups it adds (:mod:`analytic.run`) and
+``run(cfg, model, *, t_end_s, sample_dt_s, on_chunk, **options) -> Run``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+from collections.abc import Callable, Mapping
+from importlib import metadata
+from typing import Any, Protocol, runtime_checkable
+
+from analytic.config import AmapsConfig
+from analytic.errors import AmapsError
+from analytic.run import Run
+
+OnChunk = Callable[[dict], bool | None]
+"""on_chunk(columns) gets the t = 0 sample first, then each chunk; True stops the run."""
+
+
+class EngineError(AmapsError):
+    """An engine asked for something it cannot do (one-line message)."""
+
+
+class EngineUnavailable(EngineError):
+    """An engine whose optional dependency is missing (the message names the install)."""
+
+
+def option(default, flag: str, help: str):
+    """A field of an engine's options dataclass: its default, command-line flag and help."""
+    return dataclasses.field(default=default, metadata={"flag": flag, "help": help})
+
+
+@runtime_checkable
+class Engine(Protocol):
+    """What the registry holds (one object per engine module)."""
+
+    name: str
+    """The ``--engine`` name."""
+    description: str
+    """One line: what integrates what."""
+    models: Mapping[str, str]
+    """Model name -> one-line description, the first the default."""
+    options: type
+    """A frozen dataclass of the engine's options, each made with :func:`option`."""
+    install_hint: str
+    """What to install when :meth:`available` is False."""
+
+    def available(self) -> bool:
+        """True when the engine's dependencies import (checked without importing them)."""
+        ...
+
+    def optional_columns(self, model: str) -> tuple[str, ...]:
+        """The optional column groups (:data:`analytic.run.OPTIONAL_COLUMNS`) of a model."""
+        ...
+
+    def versions(self) -> dict[str, str]:
+        """Versions of the packages the engine runs on (for ``simulate --json``)."""
+        ...
+
+    def run(self, cfg: AmapsConfig, model: str, *, t_end_s: float,
+            sample_dt_s: float | None = None, on_chunk: OnChunk | None = None,
+            **options: Any) -> Run:
+        """Run ``model`` from the configuration's initial state for t_end_s, s."""
+        ...
+
+
+# --------------------------------------------------------------------------- helpers
+def modules_available(*modules: str) -> bool:
+    """True when every module can be found (without importing it)."""
+    return all(importlib.util.find_spec(m) is not None for m in modules)
+
+
+def package_versions(*distributions: str) -> dict[str, str]:
+    """Installed versions of distributions (missing ones left out)."""
+    out = {}
+    for d in distributions:
+        try:
+            out[d] = metadata.version(d)
+        except metadata.PackageNotFoundError:
+            pass
+    return out
+
+
+def flag(engine: Engine, name: str) -> str:
+    """The command-line flag of an option field."""
+    for f in dataclasses.fields(engine.options):
+        if f.name == name:
+            return f.metadata.get("flag", f"--{name}")
+    return f"--{name.replace('_', '-')}"
+
+
+def check_model(engine: Engine, model: str) -> None:
+    """Refuse a model the engine does not offer, in one line."""
+    if model not in engine.models:
+        raise EngineError(f"--model {model!r} is not a model of the {engine.name} engine; "
+                          f"choose one of {', '.join(engine.models)}")
+
+
+def make_options(engine: Engine, **given: Any):
+    """The engine's options dataclass from the given options (None = the default).
+
+    An option that does not belong to the engine is refused in one line (an option meant
+    for another engine is never silently ignored).
+    """
+    names = [f.name for f in dataclasses.fields(engine.options)]
+    unknown = [k for k in given if k not in names]
+    if unknown:
+        theirs = ", ".join(flag(engine, n) for n in names) or "none"
+        raise EngineError(f"{', '.join(_flag_of_any(k) for k in unknown)} does not apply to "
+                          f"the {engine.name} engine (its options: {theirs})")
+    return engine.options(**{k: v for k, v in given.items() if v is not None})
+
+
+def _flag_of_any(name: str) -> str:
+    """The flag an option has in whichever registered engine declares it."""
+    from amaps_mj.engines import registry
+
+    for e in registry.values():
+        if name in {f.name for f in dataclasses.fields(e.options)}:
+            return flag(e, name)
+    return f"option {name!r}"
+
+
+def describe(engine: Engine) -> dict:
+    """The engine as plain data (``amaps-mj engines --json``)."""
+    ok = engine.available()
+    return {
+        "name": engine.name,
+        "description": engine.description,
+        "available": ok,
+        "install_hint": None if ok else engine.install_hint,
+        "models": {m: {"description": d, "optional_columns": list(engine.optional_columns(m))}
+                   for m, d in engine.models.items()},
+        "options": [{"name": f.name, "flag": f.metadata.get("flag", f"--{f.name}"),
+                     "default": f.default, "help": f.metadata.get("help", "")}
+                    for f in dataclasses.fields(engine.options)],
+    }

@@ -1,0 +1,316 @@
+"""The MuJoCo engine: the AMAPS model of :mod:`amaps_mj.model_builder`, stepped by MuJoCo's C
+library (:class:`amaps_mj.physics.AmapsPhysics` wraps the model; the step-size rule is
+:mod:`amaps_mj.step_size`).
+
+Models: ``full``, the bus on a ball joint at the ring centre (obeys the analytic ``full``
+model exactly); ``free``, the bus on a free joint (the momentum about the system mass
+centre is the conserved one).
+
+Run loop
+--------
+``mj_step(m, d, nstep=k)`` with k = round(sample_dt / dt) steps per sample runs in
+MuJoCo's C loop; after each call the state (time, qpos, qvel, act) is captured with
+``mj_getState``. Every ``chunk_s`` of motion the captured rows become columns (numpy,
+vectorized; MuJoCo's diagnostics need one mj_forward + mj_subtreeVel per sample on a
+scratch MjData) and go to ``on_chunk``. t_s is the step count times dt (MuJoCo's
+``data.time`` is the same sum, with rounding). The run ends at the first step at or after
+t_end_s. Cost per sample about 6 us beside the steps (7 us per RK4 step for case K):
++3 % over bare mj_step at the default step (benchmarks/bench_mujoco.py).
+
+After each chunk the loop checks MuJoCo's warnings (``data.warning[i].number``: a
+non-finite position, velocity or acceleration, on which MuJoCo resets the state and goes
+on from time 0) and that every captured value is finite; on either it stops with one
+:class:`MujocoEngineError` naming what went wrong and the sample interval it went wrong
+in, instead of streaming NaNs or a silently restarted run.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from amaps_mj import step_size
+from amaps_mj.engines.base import (
+    OnChunk,
+    check_model,
+    make_options,
+    modules_available,
+    package_versions,
+)
+from amaps_mj.engines.base import option as _option
+from analytic.config import AmapsConfig
+from analytic.run import Run
+
+if TYPE_CHECKING:
+    from amaps_mj.physics import AmapsPhysics
+
+MODEL_JOINTS = {"full": "ball", "free": "free"}
+"""The engine's model name -> the builder's joint."""
+
+DEFAULT_CHUNK_S = 120.0
+"""Seconds of motion per chunk (one on_chunk call, one progress update, one check)."""
+
+_WARNING_TEXT = {
+    "mjWARN_INERTIA": "a body inertia is not physical",
+    "mjWARN_CONTACTFULL": "the contact buffer is full",
+    "mjWARN_CNSTRFULL": "the constraint buffer is full",
+    "mjWARN_BADQPOS": "the position became non-finite or huge",
+    "mjWARN_BADQVEL": "the velocity became non-finite or huge",
+    "mjWARN_BADQACC": "the acceleration became non-finite or huge",
+    "mjWARN_BADCTRL": "a control became non-finite or huge",
+}
+
+
+@dataclass(frozen=True)
+class MujocoOptions:
+    integrator: str = _option("RK4", "--integrator",
+                              "MuJoCo integrator: RK4, Euler, implicit, implicitfast")
+    dt_s: float | None = _option(None, "--dt", "time step, s (default: the step-size rule, "
+                                 "an integer divisor of the sampling interval)")
+    omega_dt_rad: float | None = _option(
+        None, "--omega-dt", "time step as Omega dt, rad (Omega the rate bound), shortened "
+        "to an integer divisor of the sampling interval; instead of --dt")
+    inertia: str = _option("paper", "--inertia",
+                           "bus inertia: paper (A, B, C set) or geometry")
+
+
+class MujocoEngine:
+    name = "mujoco"
+    description = "the model built as MJCF, stepped by MuJoCo's C library (mj_step)"
+    models = MappingProxyType({
+        "full": "bus on a ball joint at the ring centre (the analytic full model)",
+        "free": "bus on a free joint (free flight about the system mass centre)"})
+    options = MujocoOptions
+    install_hint = "pip install 'mujoco>=4.0.1,<5'"
+
+    def available(self) -> bool:
+        return modules_available("mujoco")
+
+    def optional_columns(self, model: str) -> tuple[str, ...]:
+        return ("mj_diagnostics", "free_flight") if model == "free" else ("mj_diagnostics",)
+
+    def versions(self) -> dict[str, str]:
+        return package_versions("mujoco", "numpy", "numba")
+
+    def run(self, cfg: AmapsConfig, model: str, *, t_end_s: float,
+            sample_dt_s: float | None = None, on_chunk: OnChunk | None = None,
+            **options) -> Run:
+        check_model(self, model)
+        o = make_options(self, **options)
+        return simulate(cfg, model, o.integrator, o.dt_s, o.inertia, t_end_s=t_end_s,
+                        sample_dt_s=sample_dt_s, on_chunk=on_chunk,
+                        omega_dt_rad=o.omega_dt_rad)
+
+
+ENGINE = MujocoEngine()
+
+
+# -------------------------------------------------------------------------- run loop
+@dataclass
+class SampledRun:
+    """Raw result of :func:`run_loop`."""
+
+    columns: dict[str, np.ndarray]
+    states: np.ndarray
+    steps: int
+    wall_s: float
+    interrupted: bool
+
+
+def _warnings(d) -> list[int]:
+    return [int(d.warning[i].number) for i in range(len(d.warning))]
+
+
+def check_chunk(physics, before: list[int], t: np.ndarray, rows: np.ndarray,
+                t_prev: float) -> None:
+    """Raise :class:`MujocoEngineError` when MuJoCo warned during the chunk or a captured
+    value is not finite (module docstring). ``t`` the sample times (s) of ``rows``,
+    ``t_prev`` the time of the sample before them."""
+    import mujoco
+
+    from amaps_mj.physics import MujocoEngineError
+
+    after = _warnings(physics.data)
+    finite = np.isfinite(rows).all(axis=1)
+    # After a bad state MuJoCo resets the data (time back to 0) and carries on.
+    restarted = rows[:, 0] < t - 0.5 * physics.dt
+    bad = ~finite | restarted
+    warned = [i for i, (a, b) in enumerate(zip(before, after, strict=True)) if b > a]
+    if not warned and not bad.any():
+        return
+    i = int(np.argmax(bad)) if bad.any() else len(t) - 1
+    t_a = t_prev if i == 0 else float(t[i - 1])
+    names = [mujoco.mjtWarning(k).name for k in warned]
+    what = "; ".join(f"{_WARNING_TEXT.get(n, n)} ({n}, {after[k] - before[k]} times)"
+                     for n, k in zip(names, warned, strict=True))
+    if not what:
+        what = "the state became non-finite"
+    raise MujocoEngineError(
+        f"the MuJoCo run failed between t = {t_a:.6g} s and {float(t[i]):.6g} s: {what}; "
+        f"{physics.integrator} at dt = {physics.dt:.4g} s (Omega dt = "
+        f"{physics.dt * physics.rate_bound:.3g} rad) is likely too large a step")
+
+
+def run_loop(physics, t_end_s: float, sample_every: int, chunk_s: float = DEFAULT_CHUNK_S,
+             on_chunk: Callable[[dict], bool | None] | None = None,
+             diagnostics_columns: bool = True) -> SampledRun:
+    """Step ``physics`` (an :class:`amaps_mj.physics.AmapsPhysics`) from its current state
+    (time 0) for t_end_s, sampling every sample_every steps (module docstring).
+
+    Call inside ``physics.damping()``. on_chunk(columns) gets the t = 0 sample first, then
+    each chunk; True stops. KeyboardInterrupt stops too, keeping the samples so far.
+    """
+    import mujoco
+
+    from amaps_mj.physics import STATE_SIG
+
+    m, d = physics.model, physics.data
+    dt = physics.dt
+    k = max(1, int(sample_every))
+    n_steps_total = max(1, math.ceil(t_end_s / dt * (1.0 - 1e-12)))
+    per_chunk = max(1, round(chunk_s / (k * dt)))
+    size = mujoco.mj_stateSize(m, STATE_SIG)
+    first = physics.state_vector()[None]
+    blocks = [first]
+    blocks_t = [np.zeros(1)]
+    cols = [physics.columns(blocks_t[0], first, diagnostics_columns)]
+    if on_chunk is not None:
+        on_chunk(cols[0])
+    steps = 0
+    interrupted = False
+    stop = False
+    wall0 = time.perf_counter()
+    buf = np.empty((per_chunk, size))
+    while steps < n_steps_total and not stop:
+        n = 0
+        idx = []
+        before = _warnings(d)
+        try:
+            while n < per_chunk and steps < n_steps_total:
+                s = min(k, n_steps_total - steps)
+                mujoco.mj_step(m, d, nstep=s)
+                steps += s
+                mujoco.mj_getState(m, d, buf[n], STATE_SIG)
+                idx.append(steps)
+                n += 1
+        except KeyboardInterrupt:
+            interrupted = True
+        if n:
+            rows = buf[:n].copy()
+            t = np.asarray(idx, float) * dt
+            check_chunk(physics, before, t, rows, float(blocks_t[-1][-1]))
+            c = physics.columns(t, rows, diagnostics_columns)
+            blocks.append(rows)
+            blocks_t.append(t)
+            cols.append(c)
+            try:
+                if on_chunk is not None and on_chunk(c):
+                    stop = True
+            except KeyboardInterrupt:
+                interrupted = True
+        if interrupted:
+            break
+    wall = time.perf_counter() - wall0
+    columns = {key: np.concatenate([c[key] for c in cols]) for key in cols[0]}
+    return SampledRun(columns=columns, states=np.concatenate(blocks), steps=steps,
+                      wall_s=wall, interrupted=interrupted)
+
+
+# -------------------------------------------------------------------------- simulate
+def mujoco_side_summary(physics: AmapsPhysics, c: dict) -> dict:
+    """MuJoCo-side diagnostics of sampled columns (the extra_summary entries)."""
+    h = np.column_stack([c["hx_kg_m2_s"], c["hy_kg_m2_s"], c["hz_kg_m2_s"]])
+    out = {"dt_rate_bound_rad_s": physics.rate_bound,
+           "dt_times_rate_bound_rad": physics.dt * physics.rate_bound,
+           "dt_limit_s": physics.dt_limit_s,
+           "dt_rule": step_size.rule_text(physics.integrator),
+           "bus_moments_kg_m2": {"A": physics.cfg.A_kg_m2, "B": physics.cfg.B_kg_m2,
+                                 "C": physics.cfg.C_kg_m2},
+           "bus_inertia_offdiag_rel": physics.mass.bus_offdiag_rel}
+    if "mj_T_J" in c:
+        mj_h = np.column_stack([c["mj_hx_kg_m2_s"], c["mj_hy_kg_m2_s"], c["mj_hz_kg_m2_s"]])
+        h0 = float(np.linalg.norm(h[0]))
+        mj_mag = np.linalg.norm(mj_h, axis=1)
+        t0 = float(c["T_J"][0])
+        out.update({
+            "mj_h_vs_formula_max_rel": float(np.max(np.linalg.norm(mj_h - h, axis=1)) / h0),
+            "mj_h_drift_rel": float(np.max(np.abs(mj_mag - mj_mag[0])) / mj_mag[0]),
+            "mj_T_vs_formula_max_rel": float(np.max(np.abs(c["mj_T_J"] - c["T_J"])) / t0),
+            "mj_energy_balance_rel": float(np.max(np.abs(
+                c["mj_T_J"] + c["e_diss_J"] - c["mj_T_J"][0])) / t0),
+        })
+    if "com_x_m" in c:
+        com = np.column_stack([c["com_x_m"], c["com_y_m"], c["com_z_m"]])
+        bus = np.column_stack([c["bus_x_m"], c["bus_y_m"], c["bus_z_m"]])
+        out.update({"com_excursion_max_m": float(np.max(np.linalg.norm(com, axis=1))),
+                    "bus_translation_max_m": float(np.max(np.linalg.norm(bus - bus[0],
+                                                                         axis=1))),
+                    "bus_offset_max_m": float(np.max(np.linalg.norm(bus, axis=1)))})
+    return out
+
+
+
+
+def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
+             dt_s: float | None = None, inertia: str = "paper", t_end_s: float = 1800.0,
+             sample_dt_s: float | None = None,
+             on_chunk: Callable[[dict], bool | None] | None = None,
+             chunk_s: float = DEFAULT_CHUNK_S, free_initial: str = "momentum",
+             native: bool = True, omega_dt_rad: float | None = None) -> Run:
+    """Run the MuJoCo model ``full`` (ball) or ``free`` from the analytic initial state.
+
+    Samples every round(sample_dt_s / dt) steps (default sample_dt: 1/20 of the spin
+    period, as the analytic engine); ``on_chunk(columns)`` as in
+    :func:`analytic.integrate.integrate` (True stops; Ctrl-C keeps the samples).
+    ``omega_dt_rad``: the step as Omega dt (:func:`amaps_mj.step_size.default_dt_s`),
+    instead of ``dt_s``. A run that goes wrong (MuJoCo warns, or a value is not finite)
+    stops with one :class:`MujocoEngineError` (module docstring).
+    """
+    from amaps_mj.physics import AmapsPhysics, MujocoEngineError
+    from analytic.integrate import default_sample_dt
+
+    if model not in MODEL_JOINTS:
+        raise MujocoEngineError(f"unknown MuJoCo model {model!r}; choose one of "
+                                f"{', '.join(MODEL_JOINTS)}")
+    if dt_s is not None and omega_dt_rad is not None:
+        raise MujocoEngineError("give the step as --dt or as --omega-dt, not both")
+    if not (t_end_s > 0.0 and math.isfinite(t_end_s)):
+        raise MujocoEngineError(f"run length must be positive, got {t_end_s!r} s")
+    sample_dt = default_sample_dt(cfg) if sample_dt_s is None else float(sample_dt_s)
+    if not sample_dt > 0.0:
+        raise MujocoEngineError(f"sample interval must be positive, got {sample_dt!r} s")
+    physics = AmapsPhysics(cfg, joint=MODEL_JOINTS[model], inertia=inertia,
+                           integrator=integrator, dt_s=dt_s, sample_dt_s=sample_dt,
+                           free_initial=free_initial, omega_dt_rad=omega_dt_rad)
+    every = max(1, round(sample_dt / physics.dt))
+    with physics.damping(native=native):
+        raw = run_loop(physics, t_end_s, every, chunk_s=chunk_s, on_chunk=on_chunk)
+    extra = mujoco_side_summary(physics, raw.columns)
+    extra.update({"dt": physics.dt,  # the step under its first simulate --json name
+                  "sample_dt_effective_s": every * physics.dt,
+                  "native_callback": bool(native),
+                  "steps_per_wall_s": raw.steps / raw.wall_s if raw.wall_s > 0 else None,
+                  "initial_state_mujoco": _initial_note(physics)})
+    return Run(engine=ENGINE.name, model=model, cfg=physics.cfg, columns=raw.columns,
+               steps=raw.steps, wall_s=raw.wall_s, interrupted=raw.interrupted,
+               options={"integrator": integrator, "dt_s": physics.dt, "inertia": inertia},
+               extra_summary=extra)
+
+
+def _initial_note(physics: AmapsPhysics) -> str:
+    base = ("qpos/qvel from analytic.discrete_model.initial_state(full) of the compiled bus "
+            "moments: bus quaternion and alpha from the state, ")
+    if physics.joint == "ball":
+        return base + "bus rates and alpha-dot from body_rates(); bus pinned at the origin"
+    how = ("bus rates solved so that the angular momentum about the system mass centre "
+           "equals h(0)" if physics.free_initial == "momentum"
+           else "bus rates from body_rates() (the ball model's)")
+    return base + how + "; system mass centre at rest at the world origin"
+
+

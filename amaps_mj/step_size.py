@@ -1,0 +1,113 @@
+"""The MuJoCo engine's step-size rule: a rate bound, a limit per integrator, a default.
+
+Rate bound. The kinetic energy never grows (dissipation only), and T >= lambda |qdot|^2/2
+with lambda the smallest eigenvalue of the joint-space inertia (bus rates and alpha-dot).
+That matrix is the locked inertia's x-y block (>= C, the slug adds a positive
+semi-definite part) beside the z block [[A + Iz, Iz], [Iz, Iz]], so
+
+    Omega = sqrt(2 T0 / lambda),   lambda = min(C, ((A + 2 Iz) - sqrt(A^2 + 4 Iz^2)) / 2)
+
+bounds sqrt(|w|^2 + alpha-dot^2) for the whole run (free: lambda minus M rho_max^2, the
+largest reduction of the inertia about G). Omega is proportional to w0 (T0 ~ C w0^2/2):
+1.71 w0 for R = 4.35 ft, beta = 5 (D, E, I, J, K), 3.58 w0 for R = 3.26 ft (A, F, G, H),
+8.04 w0 for the small slugs of B and C (the bound is loose there: it lets all the energy
+go into the slug).
+
+Limit (refused with :class:`StepSizeError`): Omega dt <= DT_LIMIT_RAD[integrator].
+
+* RK4, 1 rad. Its stability interval on the imaginary axis is |lambda dt| < 2 sqrt 2 =
+  2.83 and no mode of the model is faster than Omega: 1 rad keeps a factor 2.8 (6.3 steps
+  per revolution at Omega). Measured on case K over 600 s: the energy balance errs by
+  4.4e-7 per revolution (2 pi / Omega) at Omega dt = 0.8 and 1.3e-5 at 1.6, fifth order.
+* Euler, implicitfast, implicit (first order), 0.01 rad. Measured on case K over 600 s:
+  the energy balance errs by 3e-4 per revolution at 0.01 and 1.7e-3 at 0.03, and Euler
+  diverges (NaN) at 0.1; implicit stays bounded but is 2 % off at 0.01 to 0.1 (it damps
+  the gyroscopic terms). A larger step gives answers wrong in the first digit.
+
+Default: Omega dt = DT_DEFAULT_RAD[integrator] (RK4 0.01 rad: energy balance ~1e-13 over
+600 s of case K; first order 1e-3 rad: about 2e-5 per revolution in case K, the price of
+a first-order method at an affordable step), then shortened so that an integer number of
+steps fits in the sampling interval (the samples fall on the analytic engine's time
+grid). Case K with the default sampling: 5.82 ms.
+"""
+
+from __future__ import annotations
+
+import math
+
+from analytic.errors import AmapsError
+
+INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
+"""MuJoCo's integrators, by the names of its XML option."""
+
+DT_LIMIT_RAD = {"RK4": 1.0, "Euler": 0.01, "implicit": 0.01, "implicitfast": 0.01}
+"""Largest accepted Omega dt, rad (module docstring: stability for RK4, accuracy for the
+first-order integrators)."""
+
+DT_DEFAULT_RAD = {"RK4": 0.01, "Euler": 1e-3, "implicit": 1e-3, "implicitfast": 1e-3}
+"""Default Omega dt, rad (module docstring)."""
+
+
+class StepSizeError(AmapsError):
+    """A time step the rule refuses (one-line message)."""
+
+
+def lambda_min_kg_m2(a_kg_m2: float, c_kg_m2: float, iz_kg_m2: float,
+                     free_reduction_kg_m2: float = 0.0) -> float:
+    """lambda = min(C, ((A + 2 Iz) - sqrt(A^2 + 4 Iz^2)) / 2) - M rho_max^2, kg m^2
+    (module docstring; ``free_reduction_kg_m2`` = M rho_max^2, 0 for the ball joint)."""
+    lam = c_kg_m2
+    if iz_kg_m2 > 0.0:
+        lam = min(lam, 0.5 * ((a_kg_m2 + 2.0 * iz_kg_m2)
+                              - math.sqrt(a_kg_m2 * a_kg_m2 + 4.0 * iz_kg_m2 * iz_kg_m2)))
+    return lam - free_reduction_kg_m2
+
+
+def rate_bound_rad_s(kinetic_energy_J: float, lambda_kg_m2: float) -> float:
+    """Omega = sqrt(2 T0 / lambda), rad/s: the largest rate the initial energy allows."""
+    return math.sqrt(2.0 * kinetic_energy_J / lambda_kg_m2)
+
+
+def default_dt_s(integrator: str, rate_bound: float, sample_dt_s: float | None = None,
+                 omega_dt_rad: float | None = None) -> float:
+    """The default step, s: Omega dt = DT_DEFAULT_RAD (or ``omega_dt_rad``), shortened to
+    an integer divisor of sample_dt."""
+    rad = DT_DEFAULT_RAD[integrator] if omega_dt_rad is None else float(omega_dt_rad)
+    if not (rad > 0.0 and math.isfinite(rad)):
+        raise StepSizeError(f"--omega-dt must be positive, got {omega_dt_rad!r} rad")
+    dt = rad / rate_bound
+    if sample_dt_s is not None and sample_dt_s > 0.0:
+        dt = sample_dt_s / math.ceil(sample_dt_s / dt * (1.0 - 1e-12))
+    return dt
+
+
+def dt_limit_s(integrator: str, rate_bound: float) -> float:
+    """The largest accepted step, s: DT_LIMIT_RAD / Omega."""
+    return DT_LIMIT_RAD[integrator] / rate_bound
+
+
+def check_dt(dt_s: float, integrator: str, rate_bound: float) -> float:
+    """``dt_s`` as a float if the rule accepts it; else :class:`StepSizeError`."""
+    dt_s = float(dt_s)
+    if not (dt_s > 0.0 and math.isfinite(dt_s)):
+        raise StepSizeError(f"--dt must be positive, got {dt_s!r} s")
+    limit = dt_limit_s(integrator, rate_bound)
+    if dt_s > limit * (1.0 + 1e-12):
+        raise StepSizeError(
+            f"--dt {dt_s:g} s is too large for this spin: {integrator} needs "
+            f"Omega dt <= {DT_LIMIT_RAD[integrator]:g} rad with Omega = "
+            f"{rate_bound:.4g} rad/s (the largest rate the initial energy allows), "
+            f"i.e. dt <= {limit:.4g} s ("
+            + ("RK4 is stable for Omega dt < 2.83; 1 rad keeps a margin of 2.8"
+               if integrator == "RK4" else
+               "a first-order integrator's energy error reaches 1e-3 per revolution "
+               "near 0.03 rad, and Euler diverges at 0.1 rad")
+            + "); give a smaller --dt or omit it for the default")
+    return dt_s
+
+
+def rule_text(integrator: str) -> str:
+    """The rule in one line (the ``dt_rule`` entry of a run's summary)."""
+    return (f"Omega dt <= {DT_LIMIT_RAD[integrator]:g} rad "
+            f"(default {DT_DEFAULT_RAD[integrator]:g} rad), Omega = "
+            "sqrt(2 T0 / lambda_min) bounds the body and slug rates")
