@@ -36,7 +36,8 @@ class Column(NamedTuple):
 COLUMNS: tuple[Column, ...] = (
     Column("t_s", "s", "float64", "time since the start of the run"),
     Column("theta_rad", "rad", "float64",
-           "nutation angle theta = arccos(hz / |h|) between body z and the angular momentum"),
+           "nutation angle theta = arccos(hz / h_mag) between body z and the angular "
+           "momentum"),
     Column("T_J", "J", "float64",
            "kinetic energy T (the rotor's constant axial energy excluded)"),
     Column("e_diss_J", "J", "float64", "energy dissipated by the slug friction so far"),
@@ -48,8 +49,9 @@ COLUMNS: tuple[Column, ...] = (
     Column("hx_kg_m2_s", "kg m^2/s", "float64", "angular momentum h, body x component"),
     Column("hy_kg_m2_s", "kg m^2/s", "float64", "angular momentum h, body y component"),
     Column("hz_kg_m2_s", "kg m^2/s", "float64", "angular momentum h, body z component"),
-    Column("h_mag_kg_m2_s", "kg m^2/s", "float64", "|h| (conserved: its drift is an error)"),
-    Column("reynolds", "1", "float64", "slug Reynolds number R D |alpha-dot| / nu"),
+    Column("h_mag_kg_m2_s", "kg m^2/s", "float64",
+           "magnitude of h (conserved: its drift is an error)"),
+    Column("reynolds", "1", "float64", "slug Reynolds number R D abs(alpha-dot) / nu"),
     Column("qw", "1", "float64", "attitude quaternion (body to inertial), scalar part"),
     Column("qx", "1", "float64", "attitude quaternion, x part"),
     Column("qy", "1", "float64", "attitude quaternion, y part"),

@@ -123,7 +123,8 @@ class SampledRun:
     interrupted: bool
 
 
-def _warnings(d) -> list[int]:
+def warning_counts(d) -> list[int]:
+    """MuJoCo's warning counters of an MjData (data.warning[i].number), in mjtWarning order."""
     return [int(d.warning[i].number) for i in range(len(d.warning))]
 
 
@@ -136,7 +137,7 @@ def check_chunk(physics, before: list[int], t: np.ndarray, rows: np.ndarray,
 
     from amaps_mj.physics import MujocoEngineError
 
-    after = _warnings(physics.data)
+    after = warning_counts(physics.data)
     finite = np.isfinite(rows).all(axis=1)
     # After a bad state MuJoCo resets the data (time back to 0) and carries on.
     restarted = rows[:, 0] < t - 0.5 * physics.dt
@@ -144,8 +145,9 @@ def check_chunk(physics, before: list[int], t: np.ndarray, rows: np.ndarray,
     warned = [i for i, (a, b) in enumerate(zip(before, after, strict=True)) if b > a]
     if not warned and not bad.any():
         return
+    # The first bad sample bounds the time; a reset in the chunk's first step leaves none.
     i = int(np.argmax(bad)) if bad.any() else len(t) - 1
-    t_a = t_prev if i == 0 else float(t[i - 1])
+    t_a = t_prev if (i == 0 or not bad.any()) else float(t[i - 1])
     names = [mujoco.mjtWarning(k).name for k in warned]
     what = "; ".join(f"{_WARNING_TEXT.get(n, n)} ({n}, {after[k] - before[k]} times)"
                      for n, k in zip(names, warned, strict=True))
@@ -154,7 +156,7 @@ def check_chunk(physics, before: list[int], t: np.ndarray, rows: np.ndarray,
     raise MujocoEngineError(
         f"the MuJoCo run failed between t = {t_a:.6g} s and {float(t[i]):.6g} s: {what}; "
         f"{physics.integrator} at dt = {physics.dt:.4g} s (Omega dt = "
-        f"{physics.dt * physics.rate_bound:.3g} rad) is likely too large a step")
+        f"{physics.dt * physics.rate_bound:.3g} rad; a too large step is the usual cause)")
 
 
 def run_loop(physics, t_end_s: float, sample_every: int, chunk_s: float = DEFAULT_CHUNK_S,
@@ -190,7 +192,7 @@ def run_loop(physics, t_end_s: float, sample_every: int, chunk_s: float = DEFAUL
     while steps < n_steps_total and not stop:
         n = 0
         idx = []
-        before = _warnings(d)
+        before = warning_counts(d)
         try:
             while n < per_chunk and steps < n_steps_total:
                 s = min(k, n_steps_total - steps)

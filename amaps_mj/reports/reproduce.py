@@ -42,7 +42,7 @@ of time for spin axis transformation is required to reduce the mean value of the
 10 deg'; below it the slug model no longer holds (spec 5), so later times are not claimed."""
 MUJOCO_OMEGA_DT_RAD = 0.1
 """MuJoCo RK4 step for the long runs, as Omega dt (Omega the engine's rate bound,
-mujoco_engine docstring). benchmarks/results/mujoco.md measured an energy balance of 8.6e-7
+amaps_mj.step_size). benchmarks/results/mujoco.md measured an energy balance of 8.6e-7
 over 6 h of case K at Omega dt = 0.268 rad with fifth-order convergence, so 0.1 rad is
 expected near (0.1/0.268)^5 * 8.6e-7 = 6e-9; each run's measured balance is in the tables."""
 ENERGY_BALANCE_MAX = 1e-6
