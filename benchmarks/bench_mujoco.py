@@ -36,8 +36,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from amaps_mj import damping
-from amaps_mj import mujoco_engine as me
+from amaps_mj import damping, physics
+from amaps_mj.engines import mujoco_c
 from amaps_mj.engines.mujoco_c import run_loop
 from amaps_mj.reports.free_vs_ball import free_vs_ball
 from analytic import integrate
@@ -51,7 +51,7 @@ BALANCE_TARGET = 1e-6
 def per_step_costs(cfg, steps: int, repeats: int, integrator: str = "RK4") -> dict:
     """Cost of one mj_step (C loop) with no, the native and a Python callback; the
     minimum over ``repeats`` interleaved timings of ``steps`` steps each."""
-    ph = me.AmapsPhysics(cfg, integrator=integrator,
+    ph = physics.AmapsPhysics(cfg, integrator=integrator,
                          sample_dt_s=integrate.default_sample_dt(cfg))
     m, d = ph.model, ph.data
     state0 = np.empty(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION))
@@ -91,7 +91,7 @@ def balance_scan(cfg, hours: float, target: float) -> dict:
     while passes < 2 and k < 40:
         k += 1
         dt = sample / k
-        run = me.simulate(cfg, "full", "RK4", dt, t_end_s=hours * 3600.0, sample_dt_s=sample)
+        run = mujoco_c.simulate(cfg, "full", "RK4", dt, t_end_s=hours * 3600.0, sample_dt_s=sample)
         s = run.summary()
         ok = s["energy_balance_rel"] < target
         rows.append({"k": k, "dt_s": dt, "omega_dt_rad": dt * run.extra_summary[
@@ -115,7 +115,7 @@ def time_six_hours(cfg, dt: float, hours: float, repeats: int) -> dict:
     run = ana = None
     for _ in range(repeats):
         t = time.perf_counter()
-        run = me.simulate(cfg, "full", "RK4", dt, t_end_s=t_end, sample_dt_s=sample)
+        run = mujoco_c.simulate(cfg, "full", "RK4", dt, t_end_s=t_end, sample_dt_s=sample)
         best_mj = min(best_mj, time.perf_counter() - t)
         t = time.perf_counter()
         ana = integrate.integrate(cfg, "full", t_end_s=t_end, sample_dt_s=sample, rtol=1e-10)
@@ -137,7 +137,7 @@ def time_six_hours(cfg, dt: float, hours: float, repeats: int) -> dict:
 def loop_overhead(cfg, dt: float, t_end: float, repeats: int) -> dict:
     """simulate's loop against bare mj_step(nstep) on the same model and callback."""
     sample = integrate.default_sample_dt(cfg)
-    ph = me.AmapsPhysics(cfg, dt_s=dt, sample_dt_s=sample)
+    ph = physics.AmapsPhysics(cfg, dt_s=dt, sample_dt_s=sample)
     every = max(1, round(sample / ph.dt))
     n = math.ceil(t_end / ph.dt * (1.0 - 1e-12))
     best_bare, best_loop, best_nodiag = math.inf, math.inf, math.inf
@@ -268,7 +268,7 @@ def main() -> None:
     six = time_six_hours(cfg, dt, HOURS, args.repeats)
     print(f"{HOURS:g} h: MuJoCo {six['mujoco_wall_s']:.2f} s at dt {dt:.5f} s, analytic "
           f"{six['analytic_wall_s']:.2f} s", flush=True)
-    default_dt = me.AmapsPhysics(cfg, sample_dt_s=integrate.default_sample_dt(cfg)).dt
+    default_dt = physics.AmapsPhysics(cfg, sample_dt_s=integrate.default_sample_dt(cfg)).dt
     overhead = [loop_overhead(cfg, default_dt, 1800.0, args.repeats),
                 loop_overhead(cfg, dt, HOURS * 3600.0, args.repeats)]
     for o in overhead:

@@ -1,6 +1,6 @@
-"""The MuJoCo engine wrapper (amaps_mj.mujoco_engine): state access, initial state, the
-time-step rule, the run loop, the command line, and regression test 4 (the MuJoCo
-integrators behave as documented on the AMAPS model).
+"""The MuJoCo engine (amaps_mj.physics, amaps_mj.step_size, amaps_mj.engines.mujoco_c):
+state access, initial state, the time-step rule, the run loop, the command line, and
+regression test 4 (the MuJoCo integrators behave as documented on the AMAPS model).
 
 Case K unless stated; short runs (seconds of motion) except where a test says why.
 """
@@ -14,10 +14,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from amaps_mj import damping
+from amaps_mj import damping, physics, step_size
 from amaps_mj import model_builder as mb
-from amaps_mj import mujoco_engine as me
 from amaps_mj.cli import main
+from amaps_mj.engines import mujoco_c
 from amaps_mj.output import read_series
 from analytic import discrete_model, integrate
 from analytic.config import case_config
@@ -33,7 +33,7 @@ pytestmark = pytest.mark.usefixtures("no_callback_leak")
 # --------------------------------------------------------------------- state access
 @pytest.mark.parametrize("joint", ["ball", "free"])
 def test_named_state_matches_the_layout(joint):
-    ph = me.AmapsPhysics(CFG, joint=joint, dt_s=0.01)
+    ph = physics.AmapsPhysics(CFG, joint=joint, dt_s=0.01)
     lay = mb.state_layout(ph.model)
     assert np.array_equal(ph.bus_quat, ph.data.qpos[lay.bus_quat])
     assert np.array_equal(ph.bus_omega, ph.data.qvel[lay.bus_omega])
@@ -62,7 +62,7 @@ def test_initial_state_is_spec_section_4(joint, theta0_deg, tilt_deg, alpha0):
     initial-state algebra (a 3x3 solve for free)."""
     cfg = CFG.replace(theta0_rad=math.radians(theta0_deg),
                       tilt_direction_rad=math.radians(tilt_deg), alpha0_rad=alpha0)
-    ph = me.AmapsPhysics(cfg, joint=joint, dt_s=0.01)
+    ph = physics.AmapsPhysics(cfg, joint=joint, dt_s=0.01)
     diag = ph.mujoco_diagnostics()
     np.testing.assert_allclose(diag["h_world"], [0.0, 0.0, cfg.h_mag], rtol=0,
                                atol=1e-12 * cfg.h_mag)
@@ -95,7 +95,7 @@ def test_formulas_match_mujoco_after_steps():
     with a moving slug. 1e-12 relative: the builder's slug inertial equals the thin-ring
     formulas to 1e-12 (tests/test_model_builder.py), the rest is rounding."""
     for joint in ("ball", "free"):
-        ph = me.AmapsPhysics(CFG, joint=joint, dt_s=0.01)
+        ph = physics.AmapsPhysics(CFG, joint=joint, dt_s=0.01)
         with ph.damping():
             ph.step(3000)
         assert abs(ph.alpha_dot) > 0.01  # the slug is moving
@@ -106,7 +106,7 @@ def test_formulas_match_mujoco_after_steps():
 
 
 def test_paper_inertia_is_the_configurations():
-    ph = me.AmapsPhysics(CFG, dt_s=0.01)
+    ph = physics.AmapsPhysics(CFG, dt_s=0.01)
     assert (ph.cfg.A_kg_m2, ph.cfg.B_kg_m2, ph.cfg.C_kg_m2) == (CFG.A_kg_m2, CFG.B_kg_m2,
                                                                   CFG.C_kg_m2)
     assert ph.mass.bus_offdiag_rel == 0.0
@@ -114,7 +114,7 @@ def test_paper_inertia_is_the_configurations():
 
 
 def test_geometry_inertia_runs_with_its_own_moments():
-    ph = me.AmapsPhysics(CFG, inertia="geometry", dt_s=0.01)
+    ph = physics.AmapsPhysics(CFG, inertia="geometry", dt_s=0.01)
     c = ph.cfg
     assert c.A_kg_m2 > c.B_kg_m2 > c.C_kg_m2
     assert c.A_kg_m2 != CFG.A_kg_m2
@@ -130,7 +130,7 @@ def test_rate_bound_is_below_the_joint_space_inertia_and_bounds_the_rates():
     """Omega = sqrt(2 T0 / lambda) with lambda = min(C, z-block eigenvalue): checked against
     the smallest eigenvalue of MuJoCo's own joint-space inertia (mj_fullM) over alpha, and
     against the largest sqrt(|w|^2 + alpha-dot^2) of a 10 min run."""
-    ph = me.AmapsPhysics(CFG, dt_s=0.01)
+    ph = physics.AmapsPhysics(CFG, dt_s=0.01)
     p = ph.mass.params
     iz = 4.0 * p[discrete_model.P_SCALE] * p[discrete_model.P_BETA]
     lam = min(p[discrete_model.P_C],
@@ -149,7 +149,7 @@ def test_rate_bound_is_below_the_joint_space_inertia_and_bounds_the_rates():
     # lambda is a lower bound of the true smallest eigenvalue (the slug's x-y part is
     # positive semi-definite); 1e-12 relative for rounding in the eigenvalue solver.
     assert lam <= lam_mj * (1 + 1e-12)
-    run = me.simulate(CFG, "full", t_end_s=600.0, sample_dt_s=0.5)
+    run = mujoco_c.simulate(CFG, "full", t_end_s=600.0, sample_dt_s=0.5)
     c = run.columns
     rates = np.sqrt(c["wx_rad_s"] ** 2 + c["wy_rad_s"] ** 2 + c["wz_rad_s"] ** 2
                     + c["alpha_dot_rad_s"] ** 2)
@@ -159,47 +159,48 @@ def test_rate_bound_is_below_the_joint_space_inertia_and_bounds_the_rates():
 
 def test_default_step_rule():
     sample = integrate.default_sample_dt(CFG)
-    ph = me.AmapsPhysics(CFG, sample_dt_s=sample)
+    ph = physics.AmapsPhysics(CFG, sample_dt_s=sample)
     dt = ph.dt
     steps = sample / dt
     assert steps == pytest.approx(round(steps), abs=1e-9)  # an integer number per sample
-    assert ph.rate_bound * dt <= me.DT_DEFAULT_RAD["RK4"]
+    assert ph.rate_bound * dt <= step_size.DT_DEFAULT_RAD["RK4"]
     # the largest such step: one step fewer per sample would exceed the default angle
-    assert ph.rate_bound * sample / (round(steps) - 1) > me.DT_DEFAULT_RAD["RK4"]
+    assert ph.rate_bound * sample / (round(steps) - 1) > step_size.DT_DEFAULT_RAD["RK4"]
     assert dt == pytest.approx(0.0058178, rel=1e-4)  # case K, stated in the docstring
-    euler = me.AmapsPhysics(CFG, integrator="Euler")
-    assert euler.dt * euler.rate_bound == pytest.approx(me.DT_DEFAULT_RAD["Euler"], rel=1e-12)
+    euler = physics.AmapsPhysics(CFG, integrator="Euler")
+    assert euler.dt * euler.rate_bound == pytest.approx(step_size.DT_DEFAULT_RAD["Euler"],
+                                                        rel=1e-12)
 
 
-@pytest.mark.parametrize("integrator", me.INTEGRATORS)
+@pytest.mark.parametrize("integrator", step_size.INTEGRATORS)
 def test_too_large_a_step_is_refused_with_the_limit(integrator):
-    ph = me.AmapsPhysics(CFG, integrator=integrator)
-    limit = me.DT_LIMIT_RAD[integrator] / ph.rate_bound
-    me.AmapsPhysics(CFG, integrator=integrator, dt_s=limit)  # the limit itself is accepted
+    ph = physics.AmapsPhysics(CFG, integrator=integrator)
+    limit = step_size.DT_LIMIT_RAD[integrator] / ph.rate_bound
+    physics.AmapsPhysics(CFG, integrator=integrator, dt_s=limit)  # the limit itself is accepted
     with pytest.raises(AmapsError, match=r"too large for this spin.*Omega dt <= ") as exc:
-        me.AmapsPhysics(CFG, integrator=integrator, dt_s=1.01 * limit)
-    assert f"{me.DT_LIMIT_RAD[integrator]:g} rad" in str(exc.value)
+        physics.AmapsPhysics(CFG, integrator=integrator, dt_s=1.01 * limit)
+    assert f"{step_size.DT_LIMIT_RAD[integrator]:g} rad" in str(exc.value)
     assert "\n" not in str(exc.value)
     with pytest.raises(AmapsError, match="positive"):
-        me.AmapsPhysics(CFG, integrator=integrator, dt_s=0.0)
+        physics.AmapsPhysics(CFG, integrator=integrator, dt_s=0.0)
 
 
 def test_bad_options_are_refused():
     with pytest.raises(AmapsError, match="unknown integrator"):
-        me.simulate(CFG, "full", "rk4", t_end_s=1.0)
+        mujoco_c.simulate(CFG, "full", "rk4", t_end_s=1.0)
     with pytest.raises(AmapsError, match="unknown MuJoCo model"):
-        me.simulate(CFG, "paper", t_end_s=1.0)
+        mujoco_c.simulate(CFG, "paper", t_end_s=1.0)
     with pytest.raises(AmapsError, match="run length"):
-        me.simulate(CFG, "full", t_end_s=-1.0)
+        mujoco_c.simulate(CFG, "full", t_end_s=-1.0)
     with pytest.raises(AmapsError):
-        me.simulate(CFG, "full", inertia="cad", t_end_s=1.0)
+        mujoco_c.simulate(CFG, "full", inertia="cad", t_end_s=1.0)
 
 
 # ---------------------------------------------------------------------------- the run
 def test_columns_have_the_analytic_keys_and_mujoco_diagnostics():
     ana = integrate.integrate(CFG, "full", t_end_s=1.0, sample_dt_s=0.5).columns
     for model in ("full", "free"):
-        run = me.simulate(CFG, model, t_end_s=2.0, sample_dt_s=0.5)
+        run = mujoco_c.simulate(CFG, model, t_end_s=2.0, sample_dt_s=0.5)
         assert set(ana) <= set(run.columns)
         assert {"mj_hx_kg_m2_s", "mj_hy_kg_m2_s", "mj_hz_kg_m2_s", "mj_T_J"} <= set(run.columns)
         assert ({"com_x_m", "bus_x_m"} <= set(run.columns)) == (model == "free")
@@ -217,7 +218,7 @@ def test_on_chunk_streams_and_stops():
         seen.append(cols["t_s"].copy())
         return cols["t_s"][-1] >= 20.0
 
-    run = me.simulate(CFG, "full", t_end_s=100.0, sample_dt_s=1.0, chunk_s=10.0,
+    run = mujoco_c.simulate(CFG, "full", t_end_s=100.0, sample_dt_s=1.0, chunk_s=10.0,
                       on_chunk=on_chunk)
     assert seen[0].tolist() == [0.0]  # the initial sample first, as the analytic engine
     assert [s[-1] for s in seen[1:]] == pytest.approx([10.0, 20.0])
@@ -234,7 +235,7 @@ def test_keyboard_interrupt_keeps_the_samples():
         if calls["n"] == 3:
             raise KeyboardInterrupt
 
-    run = me.simulate(CFG, "full", t_end_s=100.0, sample_dt_s=1.0, chunk_s=10.0,
+    run = mujoco_c.simulate(CFG, "full", t_end_s=100.0, sample_dt_s=1.0, chunk_s=10.0,
                       on_chunk=on_chunk)
     assert run.interrupted
     assert run.columns["t_s"][-1] == pytest.approx(20.0)  # the chunk being reported is kept
@@ -243,15 +244,15 @@ def test_keyboard_interrupt_keeps_the_samples():
 
 def test_native_and_python_callbacks_give_identical_runs():
     """damping.py evaluates the law with the same correctly rounded operations in both."""
-    a = me.simulate(CFG, "full", t_end_s=30.0, sample_dt_s=0.5, native=True).columns
-    b = me.simulate(CFG, "full", t_end_s=30.0, sample_dt_s=0.5, native=False).columns
+    a = mujoco_c.simulate(CFG, "full", t_end_s=30.0, sample_dt_s=0.5, native=True).columns
+    b = mujoco_c.simulate(CFG, "full", t_end_s=30.0, sample_dt_s=0.5, native=False).columns
     for key in a:
         assert np.array_equal(a[key], b[key]), key
 
 
 # ------------------------------------------------------- regression test 4: integrators
 def _trajectory(joint, integrator, slug=True, n=500, dt=0.002):
-    ph = me.AmapsPhysics(CFG, joint=joint, integrator=integrator, dt_s=dt, slug=slug)
+    ph = physics.AmapsPhysics(CFG, joint=joint, integrator=integrator, dt_s=dt, slug=slug)
     out = []
     with ph.damping():
         for _ in range(n):
@@ -306,7 +307,7 @@ def test_callback_force_is_explicit_in_the_implicit_integrators_pinned(integrato
     h = 0.005
     runs = {}
     for with_cb in (False, True):
-        ph = me.AmapsPhysics(CFG, integrator=integrator, dt_s=h)
+        ph = physics.AmapsPhysics(CFG, integrator=integrator, dt_s=h)
         ph.alpha_dot = 0.5
         mujoco.mj_forward(ph.model, ph.data)
         q0 = damping.blasius_law(ph.alpha_dot, ph.cfg.blasius_K)[0]
@@ -338,7 +339,7 @@ def test_energy_drifts_as_documented_on_the_damped_model():
     bounds, over 2 min at 5 ms). Observed after 2 min at 5 ms: +1.5e-3, -1.4e-3, 3e-14."""
     out = {}
     for integ in ("Euler", "implicitfast", "implicit", "RK4"):
-        c = me.simulate(CFG, "full", integ, 0.005, t_end_s=120.0).columns
+        c = mujoco_c.simulate(CFG, "full", integ, 0.005, t_end_s=120.0).columns
         bal = (c["T_J"] + c["e_diss_J"] - c["T_J"][0]) / c["T_J"][0]
         dh = c["h_mag_kg_m2_s"] / c["h_mag_kg_m2_s"][0] - 1.0
         out[integ] = (bal, dh)

@@ -35,7 +35,7 @@ import math
 import numpy as np
 import pytest
 
-from amaps_mj import mujoco_engine as me
+from amaps_mj import physics
 from amaps_mj.engines.mujoco_c import run_loop
 from analytic import rigid_exact as rx
 from analytic.config import case_config
@@ -73,7 +73,7 @@ def rigid_run(name, theta0_deg, integrator, dt, n_periods, joint="ball"):
     a, b, c = INERTIA_SETS[name]
     cfg = BASE.replace(A_kg_m2=a, B_kg_m2=b, C_kg_m2=c, theta0_rad=math.radians(theta0_deg),
                        spin_rate_rad_s=1.0)
-    ph = me.AmapsPhysics(cfg, joint=joint, slug=False, integrator=integrator, dt_s=dt)
+    ph = physics.AmapsPhysics(cfg, joint=joint, slug=False, integrator=integrator, dt_s=dt)
     sol = rx.RigidSolution([ph.cfg.B_kg_m2, ph.cfg.C_kg_m2, ph.cfg.A_kg_m2], ph.bus_omega,
                            ph.bus_quat)
     every = max(1, round(sol.period / 20.0 / dt))

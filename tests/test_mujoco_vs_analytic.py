@@ -26,7 +26,8 @@ import math
 import numpy as np
 import pytest
 
-from amaps_mj import mujoco_engine as me
+from amaps_mj import physics
+from amaps_mj.engines import mujoco_c
 from amaps_mj.reports.free_vs_ball import free_vs_ball
 from analytic import integrate
 from analytic.config import case_config
@@ -61,7 +62,7 @@ def reference():
 
 
 def mujoco(dt, t_end=WINDOW_S, sample_dt=SAMPLE_DT_S):
-    return me.simulate(CFG, "full", "RK4", dt, t_end_s=t_end, sample_dt_s=sample_dt)
+    return mujoco_c.simulate(CFG, "full", "RK4", dt, t_end_s=t_end, sample_dt_s=sample_dt)
 
 
 def test_initial_state_is_the_analytic_one(reference):
@@ -88,7 +89,7 @@ def test_rk4_converges_to_the_analytic_full_model_at_fourth_order(reference):
     """
     ref, e_ref = reference
     runs = {dt: mujoco(dt).columns for dt in RK4_STEPS}
-    dt_def = me.AmapsPhysics(CFG).default_dt(SAMPLE_DT_S)
+    dt_def = physics.AmapsPhysics(CFG).default_dt(SAMPLE_DT_S)
     runs[dt_def] = mujoco(dt_def).columns
     runs[dt_def / 2] = mujoco(dt_def / 2).columns
     errs = {dt: {k: max_err(c, ref, k) for k in KEYS} for dt, c in runs.items()}
@@ -184,7 +185,7 @@ def test_free_model_momentum_formula_matches_mujoco():
     translation) against MuJoCo's subtree momentum and energy flag, and the initial state:
     L_G(0) = h(0) of the analytic engine (free_initial="momentum"). 1e-12: rounding only
     (the same state through two implementations; the builder's inertials to 1e-12)."""
-    run = me.simulate(CFG, "free", "RK4", None, t_end_s=120.0, sample_dt_s=SAMPLE_DT_S)
+    run = mujoco_c.simulate(CFG, "free", "RK4", None, t_end_s=120.0, sample_dt_s=SAMPLE_DT_S)
     x = run.extra_summary
     assert x["mj_h_vs_formula_max_rel"] < 1e-12
     assert x["mj_T_vs_formula_max_rel"] < 1e-12
@@ -192,7 +193,7 @@ def test_free_model_momentum_formula_matches_mujoco():
     h = run.h_body()[0]
     assert np.max(np.abs(h - h0)) <= 1e-12 * CFG.h_mag
     # rates: the free model's differ from the ball model's by M rho x (w x rho)-terms
-    rates = me.simulate(CFG, "free", "RK4", None, t_end_s=1.0, sample_dt_s=SAMPLE_DT_S,
+    rates = mujoco_c.simulate(CFG, "free", "RK4", None, t_end_s=1.0, sample_dt_s=SAMPLE_DT_S,
                         free_initial="rates")
     ball = mujoco(None, t_end=1.0)
     for key in ("wx_rad_s", "wy_rad_s", "wz_rad_s"):

@@ -87,3 +87,28 @@ def test_non_finite_rows_without_a_warning_are_caught():
     with pytest.raises(AmapsError, match=r"between t = 0.01 s and 0.015 s: the state became "
                                          r"non-finite"):
         check_chunk(ph, warning_counts(ph.data), t, rows, 0.0)
+
+
+def test_the_vectorized_momentum_and_energy_invert_the_models_rates(rng):
+    """analytic.discrete_model.pivot_momentum_energy (what the MuJoCo side computes its h
+    and T with) is the inverse of the right-hand side's rates: from random full-model
+    states, rates by body_rates, back to h = y[0:3] and T = kinetic_energy(y). Tolerance:
+    a 2x2 solve and its product, inertia ratios below 10, so a few ulps of |h| and T."""
+    from analytic import discrete_model as dm
+
+    p = dm.params_vector(CFG, "full")
+    ys = np.array([dm.initial_state(CFG, "full") for _ in range(50)])
+    ys[:, 0:3] = rng.normal(size=(50, 3)) * CFG.h_mag
+    ys[:, dm.IDX_ALPHA] = rng.uniform(-np.pi, np.pi, 50)
+    ys[:, dm.IDX_P] = rng.normal(size=50) * CFG.slug_Iz_kg_m2 * CFG.spin_rate_rad_s
+    rates = [dm.body_rates(y, p) for y in ys]
+    w = np.array([r[0] for r in rates])
+    adot = np.array([r[1] for r in rates])
+    h, t = dm.pivot_momentum_energy(p, w, ys[:, dm.IDX_ALPHA], adot)
+    scale = np.linalg.norm(ys[:, 0:3], axis=1)[:, None]
+    np.testing.assert_allclose(h / scale, ys[:, 0:3] / scale, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(t, [dm.kinetic_energy(y, p) for y in ys], rtol=1e-13)
+    ix, iy, iz, pxy = dm.slug_terms_array(ys[:, dm.IDX_ALPHA], p)
+    ref = CFG.slug_moments(ys[:, dm.IDX_ALPHA])
+    for a, b in zip((ix, iy, iz, pxy), ref, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * CFG.slug_Iz_kg_m2)
