@@ -192,7 +192,7 @@ def test_simulate_json_names_the_engine_versions_and_step(capsys, tmp_path):
 # ------------------------------------------------------------- a third engine (stub)
 @dataclass(frozen=True)
 class StubOptions:
-    n_per_sample: int = engines.base.option(1, "--stub-n", "unused: an option of the stub")
+    n_per_sample: int = engines.base.option(1, None, "an option without a flag of its own")
 
 
 class RigidStubEngine:
@@ -219,7 +219,8 @@ class RigidStubEngine:
         from analytic.rigid_exact import RigidSolution
 
         check_model(self, model)
-        make_options(self, **options)
+        opts = make_options(self, **options)
+        assert isinstance(opts.n_per_sample, int)
         y0 = discrete_model.initial_state(cfg, "full")
         inertia = np.array([cfg.B_kg_m2, cfg.C_kg_m2, cfg.A_kg_m2])
         sol = RigidSolution(inertia, y0[:3] / inertia, y0[6:10])
@@ -238,7 +239,7 @@ class RigidStubEngine:
         if on_chunk is not None:
             on_chunk(cols)
         return Run(engine=self.name, model=model, cfg=cfg, columns=cols, steps=0,
-                   wall_s=0.0, options={})
+                   wall_s=0.0, options=dataclasses.asdict(opts))
 
 
 def test_a_third_engine_is_one_object_and_one_registry_entry(capsys, monkeypatch, tmp_path):
@@ -252,13 +253,16 @@ def test_a_third_engine_is_one_object_and_one_registry_entry(capsys, monkeypatch
     out = tmp_path / "stub.parquet"
     res = run_json(capsys, ["simulate", "--engine", stub.name, "--model", "rigid", "--case",
                             "K", "--minutes", "1", "--json", "--no-progress", "--out",
-                            str(out)])
-    assert res["engine"] == stub.name and out.is_file()
+                            str(out), "-O", "n_per_sample=3"])
+    assert res["engine"] == stub.name and out.is_file() and res["n_per_sample"] == 3
     # Torque-free and rigid: |h| and T are constant to the exact solution's rounding.
     assert res["h_drift_rel"] < 1e-12 and res["energy_drop_fraction"] < 1e-12
     assert main(["simulate", "--engine", stub.name, "--model", "rigid", "--case", "K",
                  "--rtol", "1e-9", "--no-progress", "--out", str(out)]) == 2
-    assert "(its options: --stub-n)" in capsys.readouterr().err
+    assert "(its options: -O n_per_sample=VALUE)" in capsys.readouterr().err
+    assert main(["simulate", "--engine", stub.name, "--model", "rigid", "--case", "K",
+                 "-O", "n_per_sample=many", "--no-progress", "--out", str(out)]) == 2
+    assert "takes a value of type int, got 'many'" in capsys.readouterr().err
 
 
 # ------------------------------------------------------------------------ no branching

@@ -20,6 +20,7 @@ from amaps_mj.cli_common import (
     out_console,
     resolve_config,
 )
+from analytic.errors import AmapsError
 
 
 def print_summary(res: dict, console) -> None:
@@ -94,6 +95,9 @@ def register(app: typer.Typer) -> None:
                  "<model>_<case>.parquet.", show_default=False)] = None,
         rrd: Annotated[Path | None, typer.Option(
             help="Also write a Rerun recording to this .rrd file.", show_default=False)] = None,
+        engine_option: Annotated[list[str] | None, typer.Option(
+            "--engine-option", "-O", help="An engine option as NAME=VALUE (the names: "
+            "amaps-mj engines); repeatable.", show_default=False)] = None,
         progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
         as_json: JsonOption = False,
     ):
@@ -108,12 +112,24 @@ def register(app: typer.Typer) -> None:
             engine=engine, model=model, minutes=minutes, sample_dt_s=sample_dt,
             until_nutation_deg=until_nutation, out=out, rrd=rrd,
             engine_options={"rtol": rtol, "integrator": integrator, "dt_s": dt,
-                            "omega_dt_rad": omega_dt, "inertia": inertia})
+                            "omega_dt_rad": omega_dt, "inertia": inertia,
+                            **parse_engine_options(engine_option or [])})
         res = run_with_progress(cfg, opts, console, progress)
         if as_json:
             emit_json(res)
         else:
             print_summary(res, console)
+
+
+def parse_engine_options(items: list[str]) -> dict[str, str]:
+    """NAME=VALUE items of -O as a dict (values stay text; the engine converts them)."""
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise AmapsError(f"-O takes NAME=VALUE, got {item!r}")
+        out[name.strip()] = value.strip()
+    return out
 
 
 def run_with_progress(cfg, opts, console, progress: bool = True) -> dict:

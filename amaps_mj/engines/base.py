@@ -30,8 +30,12 @@ class EngineUnavailable(EngineError):
     """An engine whose optional dependency is missing (the message names the install)."""
 
 
-def option(default, flag: str, help: str):
-    """A field of an engine's options dataclass: its default, command-line flag and help."""
+def option(default, flag: str | None, help: str):
+    """A field of an engine's options dataclass: its default, command-line flag and help.
+
+    ``flag`` None: the option has no flag of its own and is given on the command line as
+    ``-O NAME=VALUE`` (so a new engine needs no change to the commands).
+    """
     return dataclasses.field(default=default, metadata={"flag": flag, "help": help})
 
 
@@ -86,12 +90,36 @@ def package_versions(*distributions: str) -> dict[str, str]:
     return out
 
 
+def _flag(f: dataclasses.Field) -> str:
+    return f.metadata.get("flag") or f"-O {f.name}=VALUE"
+
+
 def flag(engine: Engine, name: str) -> str:
     """The command-line flag of an option field."""
     for f in dataclasses.fields(engine.options):
         if f.name == name:
-            return f.metadata.get("flag", f"--{name}")
-    return f"--{name.replace('_', '-')}"
+            return _flag(f)
+    return f"-O {name}=VALUE"
+
+
+def _coerce(engine: Engine, f: dataclasses.Field, value):
+    """A value given as text (``-O NAME=VALUE``) converted to the field's type."""
+    if not isinstance(value, str):
+        return value
+    kind = str(f.type)
+    try:
+        if "float" in kind:
+            return float(value)
+        if "int" in kind:
+            return int(value)
+        if "bool" in kind:
+            if value.lower() not in ("true", "false", "1", "0", "yes", "no"):
+                raise ValueError(value)
+            return value.lower() in ("true", "1", "yes")
+    except ValueError:
+        raise EngineError(f"{_flag(f)} of the {engine.name} engine takes a value of type "
+                          f"{kind}, got {value!r}") from None
+    return value
 
 
 def check_model(engine: Engine, model: str) -> None:
@@ -113,7 +141,9 @@ def make_options(engine: Engine, **given: Any):
         theirs = ", ".join(flag(engine, n) for n in names) or "none"
         raise EngineError(f"{', '.join(_flag_of_any(k) for k in unknown)} does not apply to "
                           f"the {engine.name} engine (its options: {theirs})")
-    return engine.options(**{k: v for k, v in given.items() if v is not None})
+    fields = {f.name: f for f in dataclasses.fields(engine.options)}
+    return engine.options(**{k: _coerce(engine, fields[k], v) for k, v in given.items()
+                             if v is not None})
 
 
 def _flag_of_any(name: str) -> str:
@@ -136,7 +166,7 @@ def describe(engine: Engine) -> dict:
         "install_hint": None if ok else engine.install_hint,
         "models": {m: {"description": d, "optional_columns": list(engine.optional_columns(m))}
                    for m, d in engine.models.items()},
-        "options": [{"name": f.name, "flag": f.metadata.get("flag", f"--{f.name}"),
+        "options": [{"name": f.name, "flag": _flag(f),
                      "default": f.default, "help": f.metadata.get("help", "")}
                     for f in dataclasses.fields(engine.options)],
     }
