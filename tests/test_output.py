@@ -242,7 +242,7 @@ def test_metadata_names_versions_integrator_and_tolerance(tmp_path, capsys):
     out = tmp_path / "k.parquet"
     assert main([*SIM, "--out", str(out), "--rtol", "1e-10", "--json"]) == 0
     meta = read_metadata(out)
-    assert meta["integrator"].startswith("DOP853") and float(meta["rtol"]) == 1e-10
+    assert "DOP853" in meta["method"] and float(meta["rtol"]) == 1e-10
     assert meta["case"] == "K" and meta["engine"] == "analytic"
     v = json.loads(meta["versions"])
     assert v["mujoco"] == mujoco.__version__ and v["pyarrow"] == pyarrow.__version__
