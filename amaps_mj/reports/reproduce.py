@@ -34,12 +34,8 @@ from amaps_mj.reports.common import (
     versions,
     write_report_files,
 )
+from analytic.run_metrics import CHECK_TIMES_MIN, EARLY_H, THETA_MEAN_DONE_DEG, H, run_metrics
 
-H = 3600.0
-THETA_MEAN_DONE_DEG = 10.0
-"""Stabilization criterion: cycle-mean nutation below 10 deg. The paper: 'the major portion
-of time for spin axis transformation is required to reduce the mean value of theta to about
-10 deg'; below it the slug model no longer holds (spec 5), so later times are not claimed."""
 MUJOCO_OMEGA_DT_RAD = 0.1
 """MuJoCo RK4 step for the long runs, as Omega dt (Omega the engine's rate bound,
 mujoco_engine docstring). benchmarks/results/mujoco.md measured an energy balance of 8.6e-7
@@ -48,11 +44,6 @@ expected near (0.1/0.268)^5 * 8.6e-7 = 6e-9; each run's measured balance is in t
 ENERGY_BALANCE_MAX = 1e-6
 """Largest accepted relative energy balance |T + E - T0| / T0 of a run used here: energy
 fractions are printed to 0.01 % = 1e-4, so 1e-6 leaves two digits of margin."""
-EARLY_H = 3.0
-"""Length of the detailed theta-envelope series (Fig. 8 analogue), h."""
-CHECK_TIMES_MIN = (30.0, 80.0, 82.0)
-"""Times of the paper's energy figures: Table 2 (30 min), Fig. 7 (80 min), case A's
-extrapolation (82 min)."""
 
 FULL = {
     "cases": "ABCDEFGHIJK",
@@ -74,119 +65,6 @@ MUJOCO_CASES_QUICK = "AK"
 
 
 # ============================================================== per-run metrics (workers)
-def _downsample(x: np.ndarray, n: int) -> np.ndarray:
-    if x.size <= n:
-        return x
-    return x[np.linspace(0, x.size - 1, n).round().astype(int)]
-
-
-def _r(x: np.ndarray, sig: int = 5) -> list[float]:
-    """Figure data rounded to sig significant digits (keeps the JSON small)."""
-    return [float(f"{v:.{sig}g}") for v in np.asarray(x, float)]
-
-
-def run_metrics(cfg, c: dict, series: bool | str) -> dict:
-    """The numbers of one run from its sampled columns (SI in, units as keyed out).
-
-    series: False, True (energy curves for the figures) or "cycles" (also the per-cycle
-    theta envelope and mean)."""
-    from scipy.signal import find_peaks
-
-    from analytic import diagnostics, paper
-
-    t, energy, e_diss = c["t_s"], c["T_J"], c["e_diss_J"]
-    theta = c["theta_rad"]
-    h = np.column_stack([c["hx_kg_m2_s"], c["hy_kg_m2_s"], c["hz_kg_m2_s"]])
-    adot, rn = c["alpha_dot_rad_s"], c["reynolds"]
-    t0e, tf = float(energy[0]), float(cfg.energy_final_J)
-    summ = diagnostics.summarize(t, h, energy, e_diss, adot, rn, tf)
-    out = {"t_end_s": float(t[-1]), "t_end_h": float(t[-1]) / H, "T0_J": t0e, "T_final_J": tf,
-           "theta0_deg": math.degrees(float(theta[0]))}
-    for tm in CHECK_TIMES_MIN:
-        if tm * 60.0 <= t[-1] * (1 + 1e-9):
-            e = float(np.interp(tm * 60.0, t, energy))
-            out[f"drop_{tm:g}min_pct"] = 100.0 * (t0e - e) / t0e
-            out[f"lost_{tm:g}min_pct"] = 100.0 * (t0e - e) / (t0e - tf)
-    for th in (6.0, 24.0):
-        if th * H <= t[-1] * (1 + 1e-9):
-            e = float(np.interp(th * H, t, energy))
-            out[f"lost_{th:g}h_pct"] = 100.0 * (t0e - e) / (t0e - tf)
-    out["lost_end_pct"] = 100.0 * summ["energy_lost_fraction"]
-    t_sep = summ["separatrix_time_s"]
-    out["t_sep_s"] = t_sep
-    out["t_sep_h"] = None if t_sep is None else t_sep / H
-    out["final_sense"] = summ["final_sense"]
-    tmid, means = diagnostics.cycle_mean_nutation(t, theta)
-    means_deg = np.degrees(means)
-    below = np.nonzero(means_deg < THETA_MEAN_DONE_DEG)[0]
-    out["t_mean10_h"] = float(tmid[below[0]] / H) if below.size else None
-    out["theta_mean_end_deg"] = float(means_deg[-1]) if means.size else None
-    out["theta_mean_min_deg"] = float(means_deg.min()) if means.size else None
-    out["energy_balance_rel"] = summ["energy_balance_rel"]
-    out["h_drift_rel"] = summ["h_drift_rel"]
-    out["reynolds_min"], out["reynolds_max"] = summ["reynolds_min"], summ["reynolds_max"]
-    lo, hi = paper.BLASIUS_RN_RANGE
-    for label, sel in (("run", slice(None)), ("30min", t <= 1800.0 + 1e-9)):
-        band = diagnostics.blasius_outside_time(t[sel], rn[sel])
-        span = float(t[sel][-1] - t[sel][0])
-        out[f"rn_below_{label}_pct"] = 100.0 * band["below_s"] / span
-        out[f"rn_above_{label}_pct"] = 100.0 * band["above_s"] / span
-    # Dissipation-weighted share outside the band: where the energy actually goes.
-    p = np.diff(e_diss)
-    mid = 0.5 * (rn[1:] + rn[:-1])
-    tot = float(p.sum())
-    out["diss_below_rn_pct"] = 100.0 * float(p[mid <= lo].sum()) / tot if tot > 0 else None
-    out["diss_above_rn_pct"] = 100.0 * float(p[mid >= hi].sum()) / tot if tot > 0 else None
-    # Share of the first 30 min's dissipation done in the first 10 min (the start-up swing).
-    if t[-1] >= 1800.0:
-        e30 = float(np.interp(1800.0, t, e_diss))
-        out["diss_first10_of_30min_pct"] = (100.0 * float(np.interp(600.0, t, e_diss)) / e30
-                                            if e30 > 0 else None)
-    # Start-up swing: the slug released at rest at alpha0, first 120 s.
-    first = t <= 120.0
-    out["startup_alpha_swing_deg"] = math.degrees(float(np.max(np.abs(
-        c["alpha_rad"][first] - c["alpha_rad"][0]))))
-    out["startup_adot_max_rad_s"] = float(np.max(np.abs(adot[first])))
-    # Late dissipation (the 'stall'): mean power over the last hour vs the largest 10-min
-    # mean power of the run, W.
-    if t[-1] >= 2 * H:
-        e_last = float(e_diss[-1] - np.interp(t[-1] - H, t, e_diss)) / H
-        grid = np.arange(0.0, t[-1] - 600.0, 60.0)
-        p10 = (np.interp(grid + 600.0, t, e_diss) - np.interp(grid, t, e_diss)) / 600.0
-        out["power_last_hour_W"] = e_last
-        out["power_peak_10min_W"] = float(p10.max())
-        out["power_last_over_peak"] = e_last / float(p10.max()) if p10.max() > 0 else None
-        late = t >= t[-1] - H
-        out["adot_rms_last_hour_rad_s"] = float(np.sqrt(np.mean(adot[late] ** 2)))
-        out["adot_rms_last_hour_over_w0"] = out["adot_rms_last_hour_rad_s"] / cfg.spin_rate_rad_s
-        rem = float(energy[-1]) - tf
-        out["remaining_time_at_last_rate_h"] = rem / e_last / H if e_last > 0 else None
-    if series:
-        tg = np.arange(0.0, min(82 * 60.0, t[-1]) + 1e-9, 60.0)
-        eg = np.interp(tg, t, energy)
-        mins, _ = find_peaks(-theta, prominence=math.radians(0.01))
-        if mins.size >= 2:
-            env_max = np.maximum.reduceat(theta, mins)[:-1]
-            env_min = theta[mins[:-1]]
-        else:
-            env_max = env_min = np.empty(0)
-        idx = _downsample(np.arange(tmid.size), 600)
-        out["series"] = {
-            "energy_t_s": tg, "energy_drop_pct": _r(100.0 * (t0e - eg) / t0e),
-            "energy_lost_pct": _r(100.0 * (t0e - eg) / (t0e - tf))}
-        if series == "cycles":
-            early = np.nonzero(tmid <= EARLY_H * H)[0]
-            ie = early[_downsample(np.arange(early.size), 600)] if early.size else early
-            out["series"].update({
-                "early_t_s": _r(tmid[ie]), "early_mean_deg": _r(means_deg[ie]),
-                "early_max_deg": _r(np.degrees(env_max[ie])) if env_max.size else [],
-                "early_min_deg": _r(np.degrees(env_min[ie])) if env_min.size else [],
-                "cycle_t_s": _r(tmid[idx]), "cycle_mean_deg": _r(means_deg[idx]),
-                "cycle_max_deg": _r(np.degrees(env_max[idx])) if env_max.size else [],
-                "cycle_min_deg": _r(np.degrees(env_min[idx])) if env_min.size else []})
-    return out
-
-
 def analytic_task(case: str, fidelity: str, theta0_deg: float, t_end_s: float,
                   series: bool | str) -> dict:
     """One analytic run (DOP853 at the engine's default rtol), summarized."""
