@@ -179,10 +179,9 @@ def test_bad_arguments_exit_2_with_one_line(capsys, argv, fragment):
 
 
 def test_map_png(tmp_path):
-    from amaps_mj.commands.ambiguity import make_map
-
-    res = make_map(case_config("K"), "analytic", "full", "tilt-direction", "theta0", 3, 2,
-                   0.0, 300.0, 10, 2, None, tmp_path, None, progress=False)
+    opts = amb.MapOptions(x="tilt-direction", y="theta0", nx=3, ny=2)
+    res = amb.make_map(case_config("K"), opts,
+                       amb.Execution(workers=2, out_dir=tmp_path, progress=False))
     assert res["n"] == 6
     png = tmp_path / res["png"].split("/")[-1]
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from amaps_mj import ambiguity as amb
 from analytic.config import case_config
+from analytic.gyrostat import predicted_threshold
 
 VARY = "tilt-direction,alpha0"
 SEED = 1
@@ -39,11 +40,11 @@ def _timed(timings: dict, key: str, res: dict) -> dict:
 
 def build(out: Path, quick: bool = False, mujoco_n: int = 200, workers: int | None = None,
           scheduler: str | None = None, console=None, mujoco_rotor_n: int = 60) -> Path:
-    from amaps_mj.commands.ambiguity import _strip, compare, make_map, sweep_with_progress
-
     out = Path(out)
     runs = out / "runs"
+    amb.check_out_dir(out)
     out.mkdir(parents=True, exist_ok=True)
+    run = amb.Execution(workers=workers, scheduler=scheduler, out_dir=runs, console=console)
     tfile = out / "timings.json"
     timings = json.loads(tfile.read_text()) if tfile.exists() else {}
     _TIMINGS_FILE[:] = [tfile]
@@ -61,7 +62,7 @@ def build(out: Path, quick: bool = False, mujoco_n: int = 200, workers: int | No
     def sweep(case, frac, n, label):
         spec = amb.SweepSpec(cfg=case_config(case), vary=amb.parse_vary(VARY), seed=SEED,
                              rotor_fraction=frac)
-        r = sweep_with_progress(spec, n, workers, scheduler, runs, console, label)
+        r = amb.sweep_with_progress(spec, n, run, label)
         return _timed(timings, f"{label}", r)
 
     # 1. Baselines (also the speed target: 1000 analytic runs of case K).
@@ -82,10 +83,11 @@ def build(out: Path, quick: bool = False, mujoco_n: int = 200, workers: int | No
                          ("theta0", 0.0, zoom)):
         name = (f"map_K_tilt-direction_{y}_rotor{frac:g}" + ("_zoom" if rng else "")
                 + ".png")
-        r = make_map(case_config("K"), "analytic", "full", "tilt-direction", y, grid[0],
-                     grid[1], frac, amb.CAP_S_DEFAULT / 60.0, amb.DECIDE_CYCLES_DEFAULT,
-                     workers, scheduler, runs, console, png_name=f"../{name}",
-                     x_range=rng[0] if rng else None, y_range=rng[1] if rng else None)
+        opts = amb.MapOptions(x="tilt-direction", y=y, nx=grid[0], ny=grid[1],
+                              x_range=rng[0] if rng else None,
+                              y_range=rng[1] if rng else None, rotor_fraction=frac,
+                              png_name=f"../{name}")
+        r = amb.make_map(case_config("K"), opts, run)
         _timed(timings, f"map {y} {frac}" + (" zoom" if rng else ""), r)
         maps[name] = {k: r[k] for k in ("n", "plus_z", "minus_z", "undecided", "p_plus",
                                         "ci95", "wall_s_measured", "neighbour_same_fraction")}
@@ -94,7 +96,7 @@ def build(out: Path, quick: bool = False, mujoco_n: int = 200, workers: int | No
     # 3. The rotor: P(+z) against h_r/|H|, then a certification run.
     rotor, cert, thresholds = {}, {}, {}
     for case in ("K", "J"):
-        thresholds[case] = amb.predicted_threshold(case_config(case))
+        thresholds[case] = predicted_threshold(case_config(case))
         pts = []
         for f in FRACTIONS:
             r = sweep(case, f, n_rotor, f"rotor {case} {f:g} n={n_rotor}")
@@ -121,9 +123,10 @@ def build(out: Path, quick: bool = False, mujoco_n: int = 200, workers: int | No
 
     # 4. Engines and sensitivity (case K, same draws).
     try:
-        cmp_res = compare(case_config("K"), n_base, SEED, VARY, amb.CAP_S_DEFAULT / 60.0,
-                          1e-10, 1e-11, None, 0.5, m_n > 0, workers, scheduler, runs, console,
-                          mujoco_n=m_n)
+        copts = amb.CompareOptions(n=n_base, seed=SEED, vary=VARY, rtol=1e-10, rtol2=1e-11,
+                                   dt_s=None, dt_factor=0.5, with_mujoco=m_n > 0,
+                                   mujoco_n=m_n)
+        cmp_res = amb.compare(case_config("K"), copts, run)
         for key in ("analytic", "analytic_rtol2", "mujoco", "mujoco_dt2"):
             if key in cmp_res:
                 _timed(timings, f"compare {key} n={cmp_res[key]['n']}",
@@ -139,15 +142,14 @@ def build(out: Path, quick: bool = False, mujoco_n: int = 200, workers: int | No
     try:
         mspec = amb.SweepSpec(cfg=case_config("K"), engine="mujoco", vary=amb.parse_vary(VARY),
                               seed=SEED, rotor_fraction=f_m)
-        mr = sweep_with_progress(mspec, m_rotor_n, workers, scheduler, runs, console,
-                                 f"mujoco rotor {f_m:g}")
+        mr = amb.sweep_with_progress(mspec, m_rotor_n, run, f"mujoco rotor {f_m:g}")
         mr = _timed(timings, f"mujoco rotor K {f_m:g} n={m_rotor_n}", mr)
         aspec = amb.SweepSpec(cfg=case_config("K"), vary=amb.parse_vary(VARY), seed=SEED,
                               rotor_fraction=f_m)
         ar = amb.run_sweep(aspec, m_rotor_n, workers=workers, scheduler=scheduler,
                            out_dir=runs)
         result["mujoco_rotor"] = {
-            "rotor_fraction": f_m, "mujoco": _strip(mr), "analytic": _strip(ar),
+            "rotor_fraction": f_m, "mujoco": amb.strip(mr), "analytic": amb.strip(ar),
             "intervals_overlap": amb.intervals_overlap(mr, ar),
             **amb.agreement(ar["records"], mr["records"])}
     except Exception as exc:  # report, do not hide, a failure of the other engine

@@ -6,7 +6,8 @@ decision rule, the time cap, the seeding and the resume rule).
 
 from __future__ import annotations
 
-import math
+import contextlib
+import sys
 from pathlib import Path
 from typing import Annotated
 
@@ -45,49 +46,6 @@ IntegratorOpt = Annotated[str, typer.Option(help="MuJoCo integrator.")]
 OutOpt = Annotated[Path | None, typer.Option(
     help="Directory for the streamed results (one JSON line per run; resumes).",
     show_default=False)]
-
-
-def _spec(cfg, engine, model, vary, seed, rotor_fraction, cap_minutes, decide_cycles, rtol,
-          integrator, dt, grid=None):
-    from amaps_mj import ambiguity as amb
-
-    if not (math.isfinite(cap_minutes) and cap_minutes > 0):
-        raise AmapsError(f"--cap-minutes must be positive, got {cap_minutes!r}")
-    spec = amb.SweepSpec(cfg=cfg, engine=engine, model=model,
-                         vary=amb.parse_vary(vary) if vary else (), seed=seed,
-                         rotor_fraction=rotor_fraction, cap_s=60.0 * cap_minutes,
-                         decide_cycles=decide_cycles, rtol=rtol, integrator=integrator,
-                         dt_s=dt, grid=grid)
-    spec.validate()
-    return spec
-
-
-def _progress(console, label: str, enabled: bool):
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-    )
-
-    safe = label.replace("{", "(").replace("}", ")").replace("[", "(").replace("]", ")")
-    return Progress(TextColumn(f"[bold]{safe}"), BarColumn(), MofNCompleteColumn(),
-                    TimeElapsedColumn(), console=console, disable=not enabled,
-                    transient=True)
-
-
-def sweep_with_progress(spec, n, workers, scheduler, out, console, label, progress=True):
-    from amaps_mj import ambiguity as amb
-
-    with _progress(console, label, progress) as bar:
-        task = bar.add_task(label, total=n)
-
-        def on_record(_r, done, total):
-            bar.update(task, completed=done, total=total)
-
-        return amb.run_sweep(spec, n, workers=workers, scheduler=scheduler, out_dir=out,
-                             on_record=on_record)
 
 
 def summary_lines(res: dict) -> list[str]:
@@ -138,15 +96,22 @@ def register(app: typer.Typer) -> None:
         as_json: JsonOption = False,
     ):
         """Monte Carlo of the final spin sense: P(+z) with a 95 % Wilson interval."""
-        if n < 1:
-            raise AmapsError(f"--n must be at least 1, got {n}")
+        from amaps_mj import ambiguity as amb
+
         cfg = resolve_config(case, config, default_case=None)
-        spec = _spec(cfg, engine, model, vary, seed, rotor_fraction, cap_minutes,
-                     decide_cycles, rtol, integrator, dt)
+        spec = amb.SweepSpec(cfg=cfg, engine=engine, model=model,
+                             vary=amb.parse_vary(vary) if vary else (), seed=seed,
+                             rotor_fraction=rotor_fraction,
+                             cap_s=amb.cap_s_from_minutes(cap_minutes),
+                             decide_cycles=decide_cycles, rtol=rtol, integrator=integrator,
+                             dt_s=dt)
         console = out_console(as_json)
-        res = sweep_with_progress(spec, n, workers, scheduler, out, console,
-                                  f"{engine} case {cfg.name}", progress)
+        run = amb.Execution(workers=workers, scheduler=scheduler, out_dir=out,
+                            console=console, progress=progress)
+        with _interrupt_exit(as_json):
+            res = amb.sweep_with_progress(spec, n, run, f"{engine} case {cfg.name}")
         res.pop("records")
+        _notes(res)
         if as_json:
             emit_json(res)
         else:
@@ -178,10 +143,19 @@ def register(app: typer.Typer) -> None:
         as_json: JsonOption = False,
     ):
         """The final sense over a plane of two initial-condition parameters (PNG map)."""
-        res = make_map(resolve_config(case, config, default_case=None), engine, model, x, y,
-                       nx, ny, rotor_fraction, cap_minutes, decide_cycles, workers, scheduler,
-                       out, out_console(as_json), x_range=_range(x_range),
-                       y_range=_range(y_range))
+        from amaps_mj import ambiguity as amb
+
+        cfg = resolve_config(case, config, default_case=None)
+        opts = amb.MapOptions(x=x, y=y, nx=nx, ny=ny, x_range=_range(x_range),
+                              y_range=_range(y_range), engine=engine, model=model,
+                              rotor_fraction=rotor_fraction,
+                              cap_s=amb.cap_s_from_minutes(cap_minutes),
+                              decide_cycles=decide_cycles)
+        run = amb.Execution(workers=workers, scheduler=scheduler, out_dir=out,
+                            console=out_console(as_json))
+        with _interrupt_exit(as_json):
+            res = amb.make_map(cfg, opts, run)
+        _notes(res)
         if as_json:
             emit_json(res)
         else:
@@ -208,11 +182,17 @@ def register(app: typer.Typer) -> None:
         as_json: JsonOption = False,
     ):
         """Analytic vs MuJoCo on the same initial conditions, and step/tolerance sensitivity."""
-        if n < 1:
-            raise AmapsError(f"--n must be at least 1, got {n}")
+        from amaps_mj import ambiguity as amb
+
         cfg = resolve_config(case, config, default_case=None)
-        res = compare(cfg, n, seed, vary, cap_minutes, rtol, rtol2, dt, dt_factor,
-                      not skip_mujoco, workers, scheduler, out, out_console(as_json))
+        opts = amb.CompareOptions(n=n, seed=seed, vary=vary,
+                                  cap_s=amb.cap_s_from_minutes(cap_minutes), rtol=rtol,
+                                  rtol2=rtol2, dt_s=dt, dt_factor=dt_factor,
+                                  with_mujoco=not skip_mujoco)
+        run = amb.Execution(workers=workers, scheduler=scheduler, out_dir=out,
+                            console=out_console(as_json))
+        with _interrupt_exit(as_json):
+            res = amb.compare(cfg, opts, run)
         if as_json:
             emit_json(res)
         else:
@@ -233,10 +213,34 @@ def register(app: typer.Typer) -> None:
         """Run every sweep of the ambiguity study and write README.md, PNGs and JSON."""
         from amaps_mj.ambiguity import report as ambiguity_report
 
-        path = ambiguity_report.build(out, quick=quick, mujoco_n=mujoco_n, workers=workers,
-                                      scheduler=scheduler, console=out_console(False),
-                                      mujoco_rotor_n=mujoco_rotor_n)
+        with _interrupt_exit(False):
+            path = ambiguity_report.build(out, quick=quick, mujoco_n=mujoco_n,
+                                          workers=workers, scheduler=scheduler,
+                                          console=out_console(False),
+                                          mujoco_rotor_n=mujoco_rotor_n)
         out_console(False).print(f"report written to {path}", markup=False)
+
+
+@contextlib.contextmanager
+def _interrupt_exit(as_json: bool):
+    """SIGINT/SIGTERM during a sweep: one line on stderr (how many runs are kept, where),
+    the partial summary with ``"interrupted": true`` under --json, exit status 130."""
+    from amaps_mj.ambiguity import SweepInterrupted
+
+    try:
+        yield
+    except SweepInterrupted as exc:
+        if as_json:
+            summary = dict(exc.summary)
+            summary.pop("records", None)
+            emit_json(summary)
+        print(f"amaps-mj: {exc}", file=sys.stderr)
+        raise SystemExit(130) from None  # typer.Exit(130) would be dropped by cli.main
+
+
+def _notes(res: dict) -> None:
+    for note in res.get("notes", ()):
+        print(f"amaps-mj: note: {note}", file=sys.stderr)
 
 
 def _range(text: str | None):
@@ -247,93 +251,6 @@ def _range(text: str | None):
     except ValueError:
         raise AmapsError(f"a range is LOW:HIGH, got {text!r}") from None
     return lo, hi
-
-
-def make_map(cfg, engine, model, x, y, nx, ny, rotor_fraction, cap_minutes, decide_cycles,
-             workers, scheduler, out: Path, console, png_name: str | None = None,
-             progress: bool = True, x_range: tuple[float, float] | None = None,
-             y_range: tuple[float, float] | None = None) -> dict:
-    import numpy as np
-
-    from amaps_mj import ambiguity as amb
-
-    names = [v.name for v in amb.parse_vary(f"{x},{y}")]
-    if x == y or len(names) != 2:
-        raise AmapsError("--x and --y must be two different parameters")
-    if nx < 2 or ny < 2:
-        raise AmapsError("--nx and --ny must be at least 2")
-    axes = []
-    for name, k, rng in ((x.lower(), nx, x_range), (y.lower(), ny, y_range)):
-        _, lo, hi, unit = amb.VARY_DEFAULTS[name]
-        if rng is not None:
-            lo, hi = (float(v) for v in rng)
-            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-                raise AmapsError(f"the range of {name} must be LOW < HIGH, got {rng}")
-        full_turn = unit == "deg" and hi - lo == 360.0
-        vals = np.linspace(lo, hi, k, endpoint=not full_turn)
-        axes.append((name, tuple(float(v) for v in vals)))
-    grid = tuple(axes)
-    spec = _spec(cfg, engine, model, None, 0, rotor_fraction, cap_minutes, decide_cycles,
-                 1e-10, "RK4", None, grid=grid)
-    n = spec.grid_size()
-    res = sweep_with_progress(spec, n, workers, scheduler, out, console,
-                              f"map {cfg.name}", progress)
-    zoom = "" if x_range is None and y_range is None else "_zoom"
-    png = out / (png_name
-                 or f"map_{cfg.name}_{engine}_{x}_{y}_rotor{rotor_fraction:g}{zoom}.png")
-    title = (f"Final sense, case {cfg.name}, {engine} {model}, h_r/|H| = {rotor_fraction:g}: "
-             f"P(+z) = {res['p_plus']:.3f} over {n} grid points")
-    amb.plot_map(res["records"], spec, png, title)
-    res["neighbour_same_fraction"] = amb.neighbour_same_fraction(res["records"], spec)
-    res.pop("records")
-    res["png"] = str(png)
-    return res
-
-
-def compare(cfg, n, seed, vary, cap_minutes, rtol, rtol2, dt, dt_factor, with_mujoco,
-            workers, scheduler, out, console, mujoco_n: int | None = None) -> dict:
-    """Sweeps on the same draws: analytic rtol, rtol2; MuJoCo dt, dt * dt_factor."""
-    from amaps_mj import ambiguity as amb
-
-    def sweep(engine, n_runs, **kw):
-        spec = _spec(cfg, engine, "full", vary, seed, 0.0, cap_minutes, 10, kw.get("rtol", rtol),
-                     "RK4", kw.get("dt"))
-        r = sweep_with_progress(spec, n_runs, workers, scheduler, out, console,
-                                f"{engine} " + " ".join(f"{k}={v:g}" for k, v in kw.items()))
-        return r
-
-    a1 = sweep("analytic", n, rtol=rtol)
-    a2 = sweep("analytic", n, rtol=rtol2)
-    res = {"n": n, "case": cfg.name,
-           "analytic": _strip(a1), "analytic_rtol2": _strip(a2),
-           "sensitivity_rtol": {"rtol": [rtol, rtol2], **amb.agreement(a1["records"],
-                                                                       a2["records"])}}
-    if with_mujoco:
-        m_n = mujoco_n or n
-        from amaps_mj import mujoco_engine
-
-        dt1 = dt
-        if dt1 is None:  # the engine's default step for the sweep's sampling, made explicit
-            sample_dt = 2.0 * math.pi / cfg.spin_rate_rad_s / amb.SAMPLES_PER_SPIN
-            dt1 = mujoco_engine.AmapsPhysics(cfg, sample_dt_s=sample_dt).dt
-        m1 = sweep("mujoco", m_n, dt=dt1)
-        m2 = sweep("mujoco", m_n, dt=dt1 * dt_factor)
-        a_sub = [r for r in a1["records"] if r["i"] < m_n]
-        sa = amb.summarize(a_sub)
-        res.update({
-            "mujoco": _strip(m1), "mujoco_dt2": _strip(m2),
-            "mujoco_dt_s": [dt1, dt1 * dt_factor],
-            "sensitivity_dt": amb.agreement(m1["records"], m2["records"]),
-            "engines": {"n": m_n, "analytic_ci95": sa["ci95"], "analytic_p_plus": sa["p_plus"],
-                        "mujoco_ci95": m1["ci95"], "mujoco_p_plus": m1["p_plus"],
-                        "intervals_overlap": amb.intervals_overlap(sa, m1),
-                        **amb.agreement(a_sub, m1["records"])},
-        })
-    return res
-
-
-def _strip(r: dict) -> dict:
-    return {k: v for k, v in r.items() if k not in ("records", "spec")}
 
 
 def compare_lines(res: dict) -> list[str]:

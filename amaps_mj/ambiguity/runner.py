@@ -1,0 +1,97 @@
+"""One run of a sweep: its engine, its decision, its record.
+
+:func:`run_engine` is the one place where a sweep dispatches on its engine (the other
+engine-specific lines of the ambiguity code, :func:`check_engine_options`,
+:func:`default_step_s` and :func:`prepare_workers`, sit beside it).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+from amaps_mj.ambiguity.spec import ANALYTIC_CHUNK_S, INERTIAS, SweepSpec, sample_dt_s
+from analytic.config import AmapsConfig
+from analytic.diagnostics import SenseDecider
+from analytic.errors import AmapsError
+
+
+def run_engine(spec: SweepSpec, cfg: AmapsConfig, sample_dt: float,
+               on_chunk: Callable[[dict], bool | None]):
+    """Run ``cfg`` on the spec's engine to the cap (``on_chunk`` returning True stops it).
+
+    Returns the engine's run object (its ``interrupted`` flag is read by :func:`run_one`)."""
+    if spec.engine == "analytic":
+        from analytic import integrate
+
+        return integrate.integrate(cfg, spec.model, t_end_s=spec.cap_s, sample_dt_s=sample_dt,
+                                   rtol=spec.rtol, chunk_s=ANALYTIC_CHUNK_S, on_chunk=on_chunk)
+    from amaps_mj import mujoco_engine
+
+    return mujoco_engine.simulate(cfg, model=spec.model, integrator=spec.integrator,
+                                  dt_s=spec.dt_s, inertia=spec.inertia, t_end_s=spec.cap_s,
+                                  sample_dt_s=sample_dt, on_chunk=on_chunk)
+
+
+def check_engine_options(spec: SweepSpec) -> None:
+    """The engine's options, checked before any run or file (one line each)."""
+    if spec.engine == "analytic":
+        if not (isinstance(spec.rtol, int | float) and 0.0 < spec.rtol < 1e-2):
+            # The bound of analytic.integrate.integrate, checked here before any file.
+            raise AmapsError(f"--rtol must lie in (0, 1e-2), got {spec.rtol!r}")
+        return
+    from amaps_mj import mujoco_engine
+
+    if spec.integrator not in mujoco_engine.INTEGRATORS:
+        raise AmapsError(f"unknown integrator {spec.integrator!r}; choose one of "
+                         f"{', '.join(mujoco_engine.INTEGRATORS)}")
+    if spec.inertia not in INERTIAS:
+        raise AmapsError(f"--inertia must be one of {', '.join(INERTIAS)}, got "
+                         f"{spec.inertia!r}")
+    if spec.dt_s is not None and not (isinstance(spec.dt_s, int | float)
+                                      and math.isfinite(spec.dt_s) and spec.dt_s > 0.0):
+        raise AmapsError(f"--dt must be positive, got {spec.dt_s!r} s")
+    if spec.dt_s is not None:  # the step limit of the first run's spin (built, not run)
+        cfg = spec.run_config(0)
+        mujoco_engine.AmapsPhysics(cfg, joint=mujoco_engine.MODELS[spec.model],
+                                   inertia=spec.inertia, integrator=spec.integrator,
+                                   dt_s=spec.dt_s, sample_dt_s=sample_dt_s(cfg))
+
+
+def default_step_s(cfg: AmapsConfig) -> float:
+    """MuJoCo's default step for the sweep's sampling of ``cfg``, s (made explicit so that
+    a comparison can halve it)."""
+    from amaps_mj import mujoco_engine
+
+    return mujoco_engine.AmapsPhysics(cfg, sample_dt_s=sample_dt_s(cfg)).dt
+
+
+def prepare_workers(spec: SweepSpec) -> None:
+    """Work done once in the parent before forking workers (they inherit it)."""
+    if spec.engine == "analytic":
+        from analytic import discrete_model
+
+        discrete_model.compiled()  # compile once; forked workers inherit it
+
+
+def run_one(spec: SweepSpec, i: int) -> dict:
+    """Run i of the sweep to a decision or the cap; one JSON-ready record.
+
+    An engine stopped by an interrupt returns what it has; that run is not finished, so
+    it raises KeyboardInterrupt instead of recording a false "undecided"."""
+    cfg = spec.run_config(i)
+    decider = SenseDecider(spec.decide_cycles)
+    wall0 = time.perf_counter()
+    run = run_engine(spec, cfg, sample_dt_s(cfg), decider.update)
+    if getattr(run, "interrupted", False):
+        raise KeyboardInterrupt(f"run {i} interrupted")
+    return {"i": i, "params": spec.params(i), "sense": decider.sense,
+            "t_sep_s": decider.t_sep, "t_decided_s": decider.t_decided,
+            "t_run_s": decider.t_last, "hz_recrossings": decider.hz_crossings_after_sep,
+            "wall_s": time.perf_counter() - wall0}
+
+
+def run_block(spec: SweepSpec, indices: list[int]) -> list[dict]:
+    """Several runs in one task (cuts the per-task overhead of pools and clusters)."""
+    return [run_one(spec, i) for i in indices]

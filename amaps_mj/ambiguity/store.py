@@ -1,0 +1,118 @@
+"""The JSON-lines store of a sweep's finished runs: append whole lines, resume, lock.
+
+``DIR/runs-<key>.jsonl`` holds one JSON object per finished run, each written whole by
+one ``write`` on a file opened for appending without a buffer, so that a kill leaves at
+most one cut-off last line. On resume a cut-off last line is dropped from the file (that
+run is redone) and said in :attr:`RunStore.notes`. ``DIR/sweep-<key>.json`` describes the
+sweep. While a sweep runs it holds an exclusive lock on its store (where the platform
+has ``fcntl``), so a second sweep on the same store is refused instead of interleaving.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from amaps_mj.ambiguity.spec import SweepSpec
+from analytic.errors import AmapsError
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: no lock
+    fcntl = None
+
+
+def check_out_dir(out_dir: Path) -> None:
+    """Refuse an output folder that cannot be created or written, before anything is."""
+    p = Path(out_dir)
+    if p.exists():
+        if not p.is_dir():
+            raise AmapsError(f"--out {p} exists and is not a directory")
+        target = p
+    else:
+        target = next((a for a in p.absolute().parents if a.exists()), None)
+        if target is None or not target.is_dir():
+            raise AmapsError(f"cannot create {p}: {target} is not a directory")
+    if not os.access(target, os.W_OK | os.X_OK):
+        raise AmapsError(f"cannot write results to {p}: {target} is not writable")
+
+
+def _error(out_dir, exc: OSError) -> AmapsError:
+    return AmapsError(f"cannot write results to {out_dir}: {exc.strerror or exc}")
+
+
+class RunStore:
+    """The finished runs of one sweep, in memory and (with ``out_dir``) on disk."""
+
+    def __init__(self, out_dir: Path | None, spec: SweepSpec):
+        self.path = None if out_dir is None else Path(out_dir) / f"runs-{spec.key()}.jsonl"
+        self.records: dict[int, dict] = {}
+        self.notes: list[str] = []
+        self._fd: int | None = None
+        if self.path is None:
+            return
+        check_out_dir(out_dir)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            meta = self.path.with_name(f"sweep-{spec.key()}.json")
+            if not meta.exists():
+                tmp = meta.with_name(meta.name + f".{os.getpid()}.tmp")
+                tmp.write_text(json.dumps(spec.describe(), indent=2) + "\n")
+                os.replace(tmp, meta)
+            self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise _error(out_dir, exc) from None
+        if fcntl is not None:
+            try:
+                fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                self.close()
+                raise AmapsError(f"another sweep is writing {self.path}; wait for it or "
+                                 "use another --out") from None
+        try:
+            self._load()
+        except OSError as exc:
+            self.close()
+            raise _error(out_dir, exc) from None
+
+    def _load(self) -> None:
+        data = self.path.read_bytes()
+        whole = data.rfind(b"\n") + 1  # the end of the last complete line
+        bad = 0
+        for line in data[:whole].splitlines():
+            if not line.strip():
+                continue
+            try:
+                r = json.loads(line)
+            except ValueError:
+                bad += 1
+                continue
+            if isinstance(r, dict) and isinstance(r.get("i"), int):
+                self.records[r["i"]] = r
+            else:
+                bad += 1
+        if bad:
+            self.notes.append(f"ignored {bad} unreadable line(s) in {self.path}")
+        if whole < len(data):
+            # A line cut off by a kill: drop it, so the file holds complete records only.
+            os.truncate(self.path, whole)
+            self.notes.append(f"dropped a cut-off last line of {self.path} (that run is "
+                              "redone)")
+
+    def add(self, rec: dict) -> None:
+        """Keep a finished run; on disk one whole line, written by one call."""
+        if self._fd is not None:
+            line = (json.dumps(rec) + "\n").encode("utf-8")
+            try:
+                view = memoryview(line)
+                while view:  # a regular file takes it in one write; loop if it did not
+                    view = view[os.write(self._fd, view):]
+            except OSError as exc:
+                raise _error(self.path.parent, exc) from None
+        self.records[rec["i"]] = rec
+
+    def close(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)  # also releases the lock
+            self._fd = None
