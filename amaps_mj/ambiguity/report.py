@@ -13,12 +13,16 @@ from pathlib import Path
 
 from amaps_mj import ambiguity as amb
 from analytic.config import case_config
+from analytic.errors import AmapsError
 from analytic.gyrostat import predicted_threshold
 
 VARY = "tilt-direction,alpha0"
 SEED = 1
 FRACTIONS = (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.32, 0.34, 0.36, 0.38, 0.4, 0.45, 0.5)
 CERTIFY_P = 0.999
+QUICK_SIZES = {"n_base": 100, "n_rotor": 40, "n_cert": 200, "grid": (12, 8), "mujoco_n": 10,
+               "mujoco_rotor_n": 6}
+"""Sample sizes of ``--quick`` (the MuJoCo ones are upper bounds on the options)."""
 
 
 _TIMINGS_FILE: list[Path] = []
@@ -42,6 +46,9 @@ def build(out: Path, quick: bool = False, mujoco_n: int = 200, workers: int | No
           scheduler: str | None = None, console=None, mujoco_rotor_n: int = 60) -> Path:
     out = Path(out)
     runs = out / "runs"
+    for name, k in (("--mujoco-n", mujoco_n), ("--mujoco-rotor-n", mujoco_rotor_n)):
+        if isinstance(k, bool) or not isinstance(k, int) or k < 0:
+            raise AmapsError(f"{name} must be a non-negative integer, got {k!r}")
     amb.check_out_dir(out)
     out.mkdir(parents=True, exist_ok=True)
     run = amb.Execution(workers=workers, scheduler=scheduler, out_dir=runs, console=console)
@@ -49,12 +56,13 @@ def build(out: Path, quick: bool = False, mujoco_n: int = 200, workers: int | No
     timings = json.loads(tfile.read_text()) if tfile.exists() else {}
     _TIMINGS_FILE[:] = [tfile]
     wall0 = time.perf_counter()
-    n_base = 100 if quick else 1000
-    n_rotor = 40 if quick else 400
-    n_cert = 200 if quick else amb.runs_needed_for(CERTIFY_P)
-    grid = (12, 8) if quick else (72, 40)
-    m_n = min(mujoco_n, 10) if quick else mujoco_n
-    m_rotor_n = min(mujoco_rotor_n, 6) if quick else mujoco_rotor_n
+    q = QUICK_SIZES
+    n_base = q["n_base"] if quick else 1000
+    n_rotor = q["n_rotor"] if quick else 400
+    n_cert = q["n_cert"] if quick else amb.runs_needed_for(CERTIFY_P)
+    grid = q["grid"] if quick else (72, 40)
+    m_n = min(mujoco_n, q["mujoco_n"]) if quick else mujoco_n
+    m_rotor_n = min(mujoco_rotor_n, q["mujoco_rotor_n"]) if quick else mujoco_rotor_n
     result: dict = {"quick": quick, "seed": SEED, "vary": VARY,
                     "decision_rule": amb.__doc__.split("Decision rule")[1].split("Repro")[0],
                     "cap_s": amb.CAP_S_DEFAULT, "decide_cycles": amb.DECIDE_CYCLES_DEFAULT}
@@ -139,21 +147,9 @@ def build(out: Path, quick: bool = False, mujoco_n: int = 200, workers: int | No
 
     # 5. The rotor in MuJoCo (the hinge body) against the analytic gyrostat, same draws.
     f_m = cert["K"]["smallest_certified_fraction"] or 0.4
-    try:
-        mspec = amb.SweepSpec(cfg=case_config("K"), engine="mujoco", vary=amb.parse_vary(VARY),
-                              seed=SEED, rotor_fraction=f_m)
-        mr = amb.sweep_with_progress(mspec, m_rotor_n, run, f"mujoco rotor {f_m:g}")
-        mr = _timed(timings, f"mujoco rotor K {f_m:g} n={m_rotor_n}", mr)
-        aspec = amb.SweepSpec(cfg=case_config("K"), vary=amb.parse_vary(VARY), seed=SEED,
-                              rotor_fraction=f_m)
-        ar = amb.run_sweep(aspec, m_rotor_n, workers=workers, scheduler=scheduler,
-                           out_dir=runs)
-        result["mujoco_rotor"] = {
-            "rotor_fraction": f_m, "mujoco": amb.strip(mr), "analytic": amb.strip(ar),
-            "intervals_overlap": amb.intervals_overlap(mr, ar),
-            **amb.agreement(ar["records"], mr["records"])}
-    except Exception as exc:  # report, do not hide, a failure of the other engine
-        result["mujoco_rotor"] = {"error": f"{type(exc).__name__}: {exc}"}
+    result["mujoco_rotor"] = {}  # --mujoco-rotor-n 0: not run
+    if m_rotor_n > 0:
+        result["mujoco_rotor"] = _mujoco_rotor(f_m, m_rotor_n, run, timings)
 
     result["total_wall_s_this_call"] = time.perf_counter() - wall0
     result["timings"] = timings
@@ -163,6 +159,24 @@ def build(out: Path, quick: bool = False, mujoco_n: int = 200, workers: int | No
     readme = out / "README.md"
     readme.write_text(render(result))
     return readme
+
+
+def _mujoco_rotor(f_m: float, n: int, run, timings: dict) -> dict:
+    """The MuJoCo rotor body against the analytic gyrostat on the same n draws."""
+    try:
+        mspec = amb.SweepSpec(cfg=case_config("K"), engine="mujoco", vary=amb.parse_vary(VARY),
+                              seed=SEED, rotor_fraction=f_m)
+        mr = amb.sweep_with_progress(mspec, n, run, f"mujoco rotor {f_m:g}")
+        mr = _timed(timings, f"mujoco rotor K {f_m:g} n={n}", mr)
+        aspec = amb.SweepSpec(cfg=case_config("K"), vary=amb.parse_vary(VARY), seed=SEED,
+                              rotor_fraction=f_m)
+        ar = amb.run_sweep(aspec, n, workers=run.workers, scheduler=run.scheduler,
+                           out_dir=run.out_dir)
+        return {"rotor_fraction": f_m, "mujoco": amb.strip(mr), "analytic": amb.strip(ar),
+                "intervals_overlap": amb.intervals_overlap(mr, ar),
+                **amb.agreement(ar["records"], mr["records"])}
+    except Exception as exc:  # report, do not hide, a failure of the other engine
+        return {"error": f"{type(exc).__name__}: {exc}"}
 
 
 def _cpus():

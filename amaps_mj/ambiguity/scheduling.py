@@ -133,7 +133,15 @@ def _stop_workers(pool) -> None:
             if p.is_alive():
                 p.kill()
                 p.join(1.0)
-    pool.shutdown(wait=False, cancel_futures=True)
+    pool.shutdown(wait=False)
+
+
+def _collect_finished(futs, taken: set, take) -> None:
+    """Keep the blocks that finished but were not collected yet."""
+    for f in futs:
+        if f not in taken and f.done() and not f.cancelled() and f.exception() is None:
+            taken.add(f)
+            take(f.result())
 
 
 def _run_local(spec: SweepSpec, todo: list[int], nw: int, take) -> None:
@@ -154,13 +162,11 @@ def _run_local(spec: SweepSpec, todo: list[int], nw: int, take) -> None:
             taken.add(fut)
             take(fut.result())
     except BaseException:
-        for f in futs:
-            f.cancel()
-        for f in futs:  # finished but not collected yet: keep them
-            if f not in taken and f.done() and not f.cancelled() and f.exception() is None:
-                taken.add(f)
-                take(f.result())
+        _collect_finished(futs, taken, take)
+        # Not f.cancel(): the executor fails its pending futures itself once its workers
+        # are gone (cancelling them first makes its manager thread raise in Python 3.11).
         _stop_workers(pool)
+        _collect_finished(futs, taken, take)  # a block that ended meanwhile
         raise
     pool.shutdown(wait=True)
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.stats import binomtest, norm  # at import: a summary after an interrupt is prompt
 
 Z95 = 1.959963984540054
 """The 97.5 % quantile of the standard normal (two-sided 95 %)."""
@@ -22,8 +23,6 @@ def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     from scipy.stats.binomtest; (0, 1) when there is no run."""
     if n <= 0:
         return (0.0, 1.0)
-    from scipy.stats import binomtest, norm
-
     level = 2.0 * norm.cdf(z) - 1.0
     ci = binomtest(int(k), int(n)).proportion_ci(confidence_level=level, method="wilson")
     return (float(ci.low), float(ci.high))
