@@ -10,6 +10,7 @@ from amaps_mj import ambiguity as amb
 from amaps_mj.cli import main
 from analytic import discrete_model, integrate
 from analytic.config import case_config
+from analytic.errors import AmapsError
 
 # Case K runs cross the separatrix at about 20 min and are decided by about 40 min
 # (10 cycles after the crossing): about 0.02-0.05 s of wall each.
@@ -116,8 +117,38 @@ def test_resume_after_interruption_gives_the_same_counts(tmp_path, inline):
     second = amb.run_sweep(SPEC, N, workers=2, out_dir=tmp_path)
     assert second["resumed_runs"] == 3 and second["new_runs"] == N - 3
     assert counts(second) == counts(inline) and senses(second) == senses(inline)
-    lines = [json.loads(x) for x in path.read_text().splitlines() if x.endswith("}")]
+    # The cut-off line is dropped from the file (said in a note): every line is whole.
+    assert any("cut-off last line" in note for note in second["notes"])
+    lines = [json.loads(x) for x in path.read_text().splitlines()]
     assert sorted(r["i"] for r in lines) == list(range(N))
+    third = amb.run_sweep(SPEC, N, workers=1, out_dir=tmp_path)
+    assert third["new_runs"] == 0 and "notes" not in third
+
+
+def test_cli_says_a_dropped_line_in_one_note(tmp_path, capsys):
+    argv = ["ambiguity", "--case", "K", "--n", "2", "--seed", "7", "--workers", "1",
+            "--out", str(tmp_path), "--no-progress", "--json"]
+    assert main(argv) == 0
+    store = next(tmp_path.glob("runs-*.jsonl"))
+    whole = store.read_bytes()
+    store.write_bytes(whole[:-20])  # a kill in the middle of the second record
+    capsys.readouterr()
+    assert main(argv) == 0
+    cap = capsys.readouterr()
+    assert json.loads(cap.out)["resumed_runs"] == 1
+    assert cap.err.count("\n") == 1 and "note: dropped a cut-off last line" in cap.err
+    assert store.read_bytes().split(b"\n")[0] == whole.split(b"\n")[0]  # kept as it was
+    assert [json.loads(x)["i"] for x in store.read_text().splitlines()] == [0, 1]
+
+
+def test_a_second_sweep_on_the_same_store_is_refused(tmp_path):
+    first = amb.RunStore(tmp_path, SPEC)
+    try:
+        with pytest.raises(AmapsError, match="another sweep is writing"):
+            amb.RunStore(tmp_path, SPEC)
+    finally:
+        first.close()
+    amb.RunStore(tmp_path, SPEC).close()  # free again once the first is closed
 
 
 def test_dask_local_cluster_gives_the_local_pool_counts(inline):
@@ -169,13 +200,55 @@ def test_cli_json_contract(capsys, tmp_path):
 @pytest.mark.parametrize("argv, fragment", [
     (["--n", "0"], "--n must be at least 1"),
     (["--n", "2", "--vary", "tilt-direction,spin"], "unknown parameter to vary 'spin'"),
+    (["--n", "2", "--vary", ""], "nothing varies: give --vary"),
     (["--n", "2", "--scheduler", "tcp://127.0.0.1:9"], "cannot reach the Dask scheduler"),
     (["--n", "2", "--rotor-fraction", "1.5"], "--rotor-fraction must lie in [0, 1)"),
+    (["--n", "2", "--seed", "-1"], "--seed must be a non-negative integer, got -1"),
+    (["--n", "2", "--rtol", "0"], "--rtol must lie in (0, 1e-2), got 0.0"),
+    (["--n", "2", "--rtol", "nan"], "--rtol must lie in (0, 1e-2)"),
+    (["--n", "2", "--cap-minutes", "0"], "--cap-minutes must be positive"),
+    (["--n", "2", "--cap-minutes", "inf"], "--cap-minutes must be positive"),
+    (["--n", "2", "--decide-cycles", "0"], "--decide-cycles must be at least 1"),
+    (["--n", "2", "--workers", "0"], "--workers must be at least 1"),
+    (["--n", "2", "--model", "free"], "is not a model of the analytic engine"),
+    (["--n", "2", "--engine", "mujoco", "--integrator", "Bogus"], "unknown integrator"),
+    (["--n", "2", "--engine", "mujoco", "--dt", "0"], "--dt must be positive"),
+    (["--n", "2", "--engine", "mujoco", "--dt", "10"], "too large"),
 ])
-def test_bad_arguments_exit_2_with_one_line(capsys, argv, fragment):
-    assert main(["ambiguity", "--case", "K", "--no-progress", *argv]) == 2
+def test_bad_arguments_exit_2_with_one_line_and_create_nothing(capsys, tmp_path, argv,
+                                                                  fragment):
+    out = tmp_path / "d"
+    assert main(["ambiguity", "--case", "K", "--no-progress", "--out", str(out), *argv]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and fragment in err
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_an_output_path_that_is_a_file_is_refused(capsys, tmp_path):
+    f = tmp_path / "f"
+    f.write_text("x")
+    assert main(["ambiguity", "--case", "K", "--n", "2", "--no-progress", "--out",
+                 str(f)]) == 2
+    assert "is not a directory" in capsys.readouterr().err
+    assert f.read_text() == "x" and list(tmp_path.iterdir()) == [f]
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["ambiguity-map", "--nx", "1"], "--nx and --ny must be at least 2"),
+    (["ambiguity-map", "--x", "theta0", "--y", "theta0"], "two different parameters"),
+    (["ambiguity-map", "--x-range", "5:1"], "must be LOW < HIGH"),
+    (["ambiguity-map", "--cap-minutes", "-1"], "--cap-minutes must be positive"),
+    (["ambiguity-compare", "--rtol2", "0"], "--rtol must lie in (0, 1e-2)"),
+    (["ambiguity-compare", "--dt-factor", "0"], "--dt-factor must be positive"),
+    (["ambiguity-compare", "--n", "0"], "--n must be at least 1"),
+    (["ambiguity-compare", "--seed", "-3"], "--seed must be a non-negative integer"),
+])
+def test_map_and_compare_refuse_bad_input_before_any_file(capsys, tmp_path, argv, fragment):
+    out = tmp_path / "d"
+    assert main([*argv, "--case", "K", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and fragment in err
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_map_png(tmp_path):
@@ -217,3 +290,45 @@ def test_mujoco_rotor_at_zero_size_is_the_plain_model():
         plain.model.nbody, plain.model.nq, plain.model.nv)
     assert np.array_equal(zero.data.qvel, plain.data.qvel)
     assert np.array_equal(zero.data.qpos, plain.data.qpos)
+
+
+def test_ambiguity_compare_smoke(capsys, tmp_path):
+    """Both engines on 2 draws with a 5 min cap (before any crossing, about 18 min: every
+    run undecided, so the comparison's counts are known without running it): the JSON
+    has each section, and the four sweeps are in the store."""
+    assert main(["ambiguity-compare", "--case", "K", "--n", "2", "--cap-minutes", "5",
+                 "--workers", "1", "--out", str(tmp_path), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    for key in ("analytic", "analytic_rtol2", "mujoco", "mujoco_dt2"):
+        assert res[key]["n"] == 2 and res[key]["undecided"] == 2
+    assert res["sensitivity_rtol"]["pairs"] == 2 and res["sensitivity_rtol"]["both_decided"] == 0
+    assert res["mujoco_dt_s"][1] == pytest.approx(0.5 * res["mujoco_dt_s"][0], rel=1e-15)
+    assert res["engines"]["n"] == 2 and res["engines"]["intervals_overlap"] is True
+    assert len(list(tmp_path.glob("runs-*.jsonl"))) == 4
+
+
+def test_ambiguity_report_quick_smoke(monkeypatch, tmp_path, capsys):
+    """The whole report path (baselines, four maps, the rotor curve, certification, the
+    tolerance comparison, README and figures) at tiny sizes; MuJoCo left out (its compare
+    path has its own smoke test)."""
+    from amaps_mj.ambiguity import report
+
+    monkeypatch.setattr(report, "QUICK_SIZES", {"n_base": 3, "n_rotor": 2, "n_cert": 2,
+                                                "grid": (2, 2), "mujoco_n": 0,
+                                                "mujoco_rotor_n": 0})
+    monkeypatch.setattr(report, "FRACTIONS", (0.0, 0.5))
+    out = tmp_path / "rep"
+    assert main(["ambiguity-report", "--quick", "--out", str(out), "--workers", "1",
+                 "--mujoco-n", "0", "--mujoco-rotor-n", "0"]) == 0
+    assert "report written to" in capsys.readouterr().out
+    res = json.loads((out / "ambiguity.json").read_text())
+    assert res["quick"] is True and res["baseline"]["K"]["n"] == 3
+    assert len(res["maps"]) == 4 and all(m["n"] == 4 for m in res["maps"].values())
+    assert [p["rotor_fraction"] for p in res["rotor"]["K"]] == [0.0, 0.5]
+    # 2 runs cannot certify 0.999 (3838 needed): the lower Wilson bound of 2/2 is 0.34.
+    assert res["certification"]["K"]["smallest_certified_fraction"] is None
+    assert "engines" not in res["compare"] and res["mujoco_rotor"] == {}
+    readme = (out / "README.md").read_text()
+    assert readme.startswith("# The final-spin ambiguity") and "--quick" in readme
+    for png in ("t_sep_hist.png", "rotor_p_plus.png", *res["maps"]):
+        assert (out / png).read_bytes()[:4] == b"\x89PNG"
