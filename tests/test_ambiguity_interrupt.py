@@ -72,7 +72,7 @@ def test_signal_stops_the_sweep_and_keeps_whole_records(tmp_path, signum, to_gro
     assert proc.returncode == 130, err.decode()
     assert stop_s < STOP_TIMEOUT_S
     lines = err.decode().strip().splitlines()
-    assert len(lines) == 1, lines  # no traceback, one line
+    assert len(lines) == 1, err.decode()  # no traceback, one line
     m = re.fullmatch(r"amaps-mj: interrupted: (\d+) of (\d+) runs kept in (.+)", lines[0])
     assert m and int(m[2]) == N and m[3] == str(store)
     text = store.read_text()

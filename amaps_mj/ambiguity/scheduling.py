@@ -133,7 +133,10 @@ def _stop_workers(pool) -> None:
             if p.is_alive():
                 p.kill()
                 p.join(1.0)
-    pool.shutdown(wait=False)
+    # Wait for the executor's manager thread: it sees the dead workers, fails the pending
+    # futures and closes its pipes. Not waiting races its cleanup against the one at
+    # interpreter exit (a traceback seen once on a loaded machine).
+    pool.shutdown(wait=True)
 
 
 def _collect_finished(futs, taken: set, take) -> None:
