@@ -499,11 +499,6 @@ def run_name(cfg) -> str:
     edited TOML file, another tilt) is not that case: it becomes ``K-custom``, so it
     never takes the case's default output name.
     """
-    from analytic import paper
-    from analytic.config import case_config
+    from analytic.config import case_label
 
-    name = str(cfg.name)
-    key = name.strip().upper()
-    if key in paper.CASES and cfg != case_config(key):
-        name = f"{name.strip()}-custom"
-    return safe_name(name)
+    return safe_name(case_label(cfg))

@@ -41,6 +41,66 @@ class SimulationOptions:
     engine_options: Mapping[str, Any] = field(default_factory=dict)
     """The engine options given (by field name: rtol; integrator, dt_s, inertia, ...);
     None values mean the default. An option of another engine is refused."""
+    config_path: Path | None = None
+    """The TOML file the configuration came from (reported as ``config``), if any."""
+
+
+MAX_SAMPLES = 10**9
+"""The most samples one run may write: 10^9 rows of the analytic engine's 17 float64
+columns are 136 GB of Parquet (a sample every 1/20 spin period of case K is 3.2 a second:
+10^9 samples are 10 years of motion)."""
+
+BYTES_PER_VALUE = {".parquet": 8, ".csv": 25}
+"""Bytes a float64 value takes in the output file: 8 in Parquet (the data compress little),
+25 in CSV (%.17g text and a separator); what the free-disk check multiplies."""
+
+
+def _positive(name: str, value: float, unit: str) -> float:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise AmapsError(f"{name} must be positive and finite, got {value!r}{unit}")
+    return float(value)
+
+
+def check_run_length(t_end_s: float, sample_dt_s: float) -> int:
+    """The number of samples of a run of t_end_s sampled every sample_dt_s, refused in one
+    line when the interval exceeds the run or the count exceeds :data:`MAX_SAMPLES`."""
+    if sample_dt_s > t_end_s:
+        raise AmapsError(f"--sample-dt {sample_dt_s:g} s is longer than the run "
+                         f"({t_end_s:g} s = --minutes {t_end_s / 60:g}); give at most the "
+                         "run length")
+    n = math.floor(t_end_s / sample_dt_s) + 1
+    if n > MAX_SAMPLES:
+        raise AmapsError(f"the run would write {n:.3g} samples ({t_end_s:.3g} s sampled every "
+                         f"{sample_dt_s:.3g} s); at most {MAX_SAMPLES:.0e}: shorten --minutes "
+                         "or raise --sample-dt")
+    return n
+
+
+def check_disk_space(path: Path, samples: int, columns: int) -> None:
+    """Refuse a run whose output (samples x columns values, :data:`BYTES_PER_VALUE`)
+    would not fit in the free space of the disk that holds ``path``."""
+    import shutil
+
+    size = samples * columns * BYTES_PER_VALUE.get(path.suffix.lower(), 8)
+    folder = path.absolute().parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    try:
+        free = shutil.disk_usage(folder).free
+    except OSError:
+        return  # no size to compare with: the write itself reports a full disk
+    if size > free:
+        raise AmapsError(f"the output {path} would take about {_size(size)} ({samples:.3g} "
+                         f"samples of {columns} columns) and {folder} has {_size(free)} free; "
+                         "shorten --minutes or raise --sample-dt")
+
+
+def _size(n_bytes: float) -> str:
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if n_bytes < 1000 or unit == "PB":
+            return f"{n_bytes:.3g} {unit}"
+        n_bytes /= 1000.0
+    raise AssertionError  # unreachable
 
 
 def default_out(engine: str, model: str, cfg: AmapsConfig) -> Path:
@@ -60,25 +120,41 @@ def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
     options (run length, engine, model, an option the engine does not have) are refused
     in one line before the output file is opened, and so is every output path
     (:func:`amaps_mj.output.prepare_outputs`); ``notify(line)`` hears which existing
-    files ``force`` replaces.
+    files ``force`` replaces. Limits: finite positive --minutes and --sample-dt, the
+    interval at most the run, at most :data:`MAX_SAMPLES` samples and an output that fits
+    on its disk (:func:`check_disk_space`), --until-nutation in (0, 180) deg.
+
+    Interrupts: SIGINT or SIGTERM after the first sample ends the run after the block
+    being written (:class:`amaps_mj.interrupts.HeldInterrupts`); the summary, with
+    ``interrupted`` True, counts exactly the samples in the file. One during start-up
+    raises KeyboardInterrupt with nothing written; a second one while the first is
+    held raises KeyboardInterrupt at once (the file keeps its whole blocks, no summary).
+    A configuration named after a Table 1 case that differs from it is reported as
+    ``K-custom`` (:func:`analytic.config.case_label`), ``derived_from`` K.
     """
-    from amaps_mj.output import SERIES_SUFFIXES, SeriesWriter, atomic_path, prepare_outputs
+    from amaps_mj.interrupts import HeldInterrupts
+    from amaps_mj.output import SERIES_SUFFIXES, prepare_outputs
     from amaps_mj.versions import versions
     from analytic import integrate
+    from analytic.config import case_label
     from analytic.diagnostics import CycleMeanMonitor
+    from analytic.run import expected_columns
 
-    minutes = opts.minutes
-    if not (minutes > 0 and math.isfinite(minutes)):
-        raise AmapsError(f"--minutes must be positive, got {minutes!r}")
+    minutes = _positive("--minutes", opts.minutes, "")
     engine = get_engine(opts.engine)
     check_model(engine, opts.model)
     given = {k: v for k, v in opts.engine_options.items() if v is not None}
     make_options(engine, **given)  # refuse a foreign option before any file is written
     t_end = 60.0 * minutes
     sample_dt = integrate.default_sample_dt(cfg) if opts.sample_dt_s is None \
-        else opts.sample_dt_s
-    threshold = (None if opts.until_nutation_deg is None
-                 else math.radians(opts.until_nutation_deg))
+        else _positive("--sample-dt", opts.sample_dt_s, " s")
+    threshold = None
+    if opts.until_nutation_deg is not None:
+        deg = opts.until_nutation_deg
+        if not (math.isfinite(deg) and 0.0 < deg < 180.0):
+            raise AmapsError(f"--until-nutation must lie in (0, 180) deg, got {deg!r}")
+        threshold = math.radians(deg)
+    n_samples = check_run_length(t_end, sample_dt)
     spin_period = 2.0 * math.pi / cfg.spin_rate_rad_s
     # Keep far more than one nutation cycle of samples (cycles last a few spin periods).
     monitor = CycleMeanMonitor(keep_s=200.0 * spin_period)
@@ -86,22 +162,46 @@ def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
     plan = prepare_outputs({"--out": opts.out or default_out(engine.name, opts.model, cfg),
                             "--rrd": opts.rrd},
                            force=opts.force, suffixes={"--out": SERIES_SUFFIXES})
+    out_path = plan.paths["--out"]
+    check_disk_space(out_path, n_samples,
+                     len(expected_columns(tuple(engine.optional_columns(opts.model)))))
     for note in plan.notes():
         if notify is not None:
             notify(note)
-    out_path = plan.paths["--out"]
-    meta = {"engine": engine.name, "model": opts.model, "case": cfg.name,
+    case = case_label(cfg)
+    meta = {"engine": engine.name, "model": opts.model, "case": case,
             "config_toml": cfg.to_toml(), "method": engine.description,
             "versions": json.dumps(versions(), sort_keys=True), "sample_dt_s": repr(sample_dt),
             **{k: str(v) for k, v in given.items()}}
 
+    with HeldInterrupts() as signals:  # held until the files are written (on_chunk)
+        return _run_and_write(cfg, opts, engine, given, case, t_end, sample_dt, threshold,
+                              monitor, out_path, meta, signals, progress)
+
+
+def _run_and_write(cfg, opts, engine, given, case, t_end, sample_dt, threshold, monitor,
+                   out_path, meta, signals, progress) -> dict:
+    """The run itself, under :class:`amaps_mj.interrupts.HeldInterrupts` (see
+    :func:`run_simulation`)."""
+    from amaps_mj.interrupts import InterruptedAgain
+    from amaps_mj.output import SeriesWriter, atomic_path
+    from analytic.config import derived_from
+
+    minutes = opts.minutes
     stopped_early = {"flag": False}
     with SeriesWriter(out_path, metadata=meta, overwrite=opts.force) as writer:
 
         def on_chunk(cols) -> bool:
+            # From the first sample on, SIGINT/SIGTERM are held and looked at only here,
+            # after a whole block is written: the run (and so the summary) then ends on
+            # exactly the blocks the file holds. Before it (imports, compile) a signal
+            # stops at once, with nothing written.
+            signals.hold()
             writer.write(cols)
             if progress is not None:
                 progress(float(cols["t_s"][-1]))
+            if signals.signum is not None:
+                return True
             if threshold is not None:
                 mean = monitor.update(cols["t_s"], cols["theta_rad"])
                 if mean is not None and mean < threshold:
@@ -110,19 +210,27 @@ def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
             return False
 
         wall0 = time.perf_counter()
-        run = engine.run(cfg, opts.model, t_end_s=t_end, sample_dt_s=sample_dt,
-                         on_chunk=on_chunk, **given)
+        try:
+            run = engine.run(cfg, opts.model, t_end_s=t_end, sample_dt_s=sample_dt,
+                             on_chunk=on_chunk, **given)
+        except InterruptedAgain:
+            raise KeyboardInterrupt(
+                f"interrupted twice: stopped at once, {writer.rows} samples in {out_path} "
+                "(no summary)") from None
         wall = time.perf_counter() - wall0
+        interrupted = run.interrupted or signals.signum is not None
         # The options the run used (defaults resolved: the MuJoCo step, the tolerance).
         writer.update_metadata({**{k: repr(v) if isinstance(v, float) else str(v)
                                    for k, v in run.options.items()},
-                                "steps": run.steps, "interrupted": run.interrupted})
+                                "steps": run.steps, "interrupted": interrupted})
     summary = run.summary()
     summary["samples"] = writer.rows  # what the file holds
     result = {
         "engine": engine.name,
         "model": opts.model,
-        "case": cfg.name,
+        "case": case,
+        "derived_from": derived_from(cfg) if case != cfg.name.strip() else None,
+        "config": None if opts.config_path is None else str(opts.config_path),
         "minutes": minutes,
         "minutes_run": summary["t_end_s"] / 60.0,
         "theta0_deg": math.degrees(cfg.theta0_rad),
@@ -136,7 +244,7 @@ def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
         **run.extra_summary,
         **summary,
         "stopped_at_nutation": stopped_early["flag"],
-        "interrupted": run.interrupted,
+        "interrupted": interrupted,
         "out": str(out_path),
         "sample_dt_s": sample_dt,
         "wall_s": wall,

@@ -262,6 +262,23 @@ def case_config(case: str, **overrides) -> AmapsConfig:
     return AmapsConfig(**values)
 
 
+def case_label(cfg: AmapsConfig) -> str:
+    """The configuration's name, ``K-custom`` when it is named after a Table 1 case but
+    differs from it (an edited ``cases --case K --toml`` file, another tilt): such a
+    configuration is derived from case K, not case K."""
+    name = str(cfg.name).strip()
+    key = name.upper()
+    if key in paper.CASES and cfg != case_config(key):
+        return f"{name}-custom"
+    return name
+
+
+def derived_from(cfg: AmapsConfig) -> str | None:
+    """The Table 1 case a configuration is named after (None: another name)."""
+    key = str(cfg.name).strip().upper()
+    return key if key in paper.CASES else None
+
+
 def all_cases() -> list[AmapsConfig]:
     """Every Table 1 case, in order."""
     return [case_config(k) for k in paper.CASES]

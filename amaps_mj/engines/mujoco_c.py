@@ -53,6 +53,10 @@ if TYPE_CHECKING:
 MODEL_JOINTS = {"full": "ball", "free": "free"}
 """The engine's model name -> the builder's joint."""
 
+MAX_STEPS = 10**9
+"""The most MuJoCo steps one run may take: about 2 h of wall time at 7 us a step (RK4,
+case K); the default step of case K makes that 67 days of motion."""
+
 DEFAULT_CHUNK_S = 120.0
 """Seconds of motion per chunk (one on_chunk call, one progress update, one check)."""
 
@@ -290,6 +294,12 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     physics = AmapsPhysics(cfg, joint=MODEL_JOINTS[model], inertia=inertia,
                            integrator=integrator, dt_s=dt_s, sample_dt_s=sample_dt,
                            free_initial=free_initial, omega_dt_rad=omega_dt_rad)
+    n_steps = t_end_s / physics.dt
+    if n_steps > MAX_STEPS:
+        raise MujocoEngineError(
+            f"the run would take {n_steps:.3g} MuJoCo steps ({t_end_s:.3g} s at dt = "
+            f"{physics.dt:.3g} s); at most {MAX_STEPS:.0e} (about 2 h of wall time): "
+            "shorten the run or lengthen the step")
     every = max(1, round(sample_dt / physics.dt))
     with physics.damping(native=native):
         raw = run_loop(physics, t_end_s, every, chunk_s=chunk_s, on_chunk=on_chunk)
