@@ -2,6 +2,10 @@
 
 import sys
 
-from amaps_mj.cli import main
+try:
+    from amaps_mj.cli import main
+except KeyboardInterrupt:  # Ctrl-C while the command line itself loads
+    print("amaps-mj: interrupted", file=sys.stderr)
+    sys.exit(130)
 
 sys.exit(main())

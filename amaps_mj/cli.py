@@ -40,27 +40,80 @@ def _root(
 ) -> None:
     """AMAPS testbed: MuJoCo held against analytic spacecraft attitude dynamics."""
 
-# Every module of amaps_mj.commands registers its own sub-command; modules keep
-# heavy imports (mujoco, numba, rerun) inside their functions so that start-up stays fast.
-for _info in sorted(pkgutil.iter_modules(amaps_mj.commands.__path__), key=lambda i: i.name):
-    importlib.import_module(f"amaps_mj.commands.{_info.name}").register(app)
+_registered = False
+
+
+def register_commands() -> typer.Typer:
+    """Register every sub-command (once) and return the app.
+
+    Every module of amaps_mj.commands registers its own sub-command; modules keep heavy
+    imports (mujoco, numba, rerun) inside their functions so that start-up stays fast.
+    Done by :func:`main` rather than at import, so that an interrupt while the command
+    modules load is answered like any other (one line, exit status 130)."""
+    global _registered
+    if not _registered:
+        for info in sorted(pkgutil.iter_modules(amaps_mj.commands.__path__),
+                           key=lambda i: i.name):
+            importlib.import_module(f"amaps_mj.commands.{info.name}").register(app)
+        _registered = True
+    return app
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the console script; returns the exit status."""
+    """Entry point of the console script; returns the exit status.
+
+    0 success; 2 a user error (one ``amaps-mj: error:`` line); 130 an interrupt (SIGINT,
+    or SIGTERM, which is handled as SIGINT while a command runs): a command that stops
+    cleanly says what it kept, else one ``amaps-mj: interrupted`` line. ``typer.Exit``
+    codes of the commands are returned as they are.
+    """
+    from amaps_mj.interrupts import forget_unhandled_interrupt, terminate_as_interrupt
+
     try:
-        app(args=argv, standalone_mode=False)
+        with terminate_as_interrupt():
+            register_commands()
+            code = _invoke(sys.argv[1:] if argv is None else list(argv))
+    except BaseException as exc:
+        cause = _interrupt_in(exc)
+        if cause is None:
+            raise
+        # Start-up (an import, a compile), or a command that does not report it itself.
+        print(f"amaps-mj: {str(cause) or 'interrupted'}", file=sys.stderr)
+        code = 130
+    if code == 130:
+        forget_unhandled_interrupt()
+    return code
+
+
+def _interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:
+    """The KeyboardInterrupt ``exc`` is or comes from (an extension module whose import
+    was interrupted raises ImportError from it), else None."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
+def _invoke(args: list[str]) -> int:
+    # typer's own main would turn KeyboardInterrupt into a silent exit 130 and drop the
+    # command's exit codes; the click command is invoked directly instead.
+    command = typer.main.get_command(app)
+    try:
+        with command.make_context("amaps-mj", args) as ctx:
+            command.invoke(ctx)
     except AmapsError as exc:
         print(f"amaps-mj: error: {exc}", file=sys.stderr)
         return 2
+    except typer.Exit as exc:
+        return exc.exit_code
     except typer.Abort:
         print("amaps-mj: aborted", file=sys.stderr)
         return 130
-    except KeyboardInterrupt:
-        print("amaps-mj: interrupted", file=sys.stderr)
-        return 130
-    except typer.Exit as exc:
-        return exc.exit_code
+    except BrokenPipeError:
+        return 1  # stdout closed early (| head): as typer does
     except Exception as exc:
         # Usage errors of typer's (vendored) click: a bad option value, a missing argument.
         # Recognized by their interface, since typer may bundle its own click.

@@ -1,6 +1,7 @@
 """SIGINT and SIGTERM for long runs: a stop between blocks of output, never inside one.
 
-Two pieces, both acting only in the main thread (elsewhere they do nothing):
+Two pieces, both acting only in the main thread (elsewhere they do nothing) and leaving
+an ignored signal ignored (``nohup``, a shell's background job):
 
 - :func:`terminate_as_interrupt` (the command line's entry): SIGTERM, what a batch
   scheduler or ``timeout`` sends, raises KeyboardInterrupt as SIGINT does, so both end a
@@ -37,7 +38,7 @@ def _raise_interrupt(signum, _frame):
 @contextlib.contextmanager
 def terminate_as_interrupt():
     """SIGTERM raises KeyboardInterrupt for the duration (main thread only)."""
-    if not _main_thread():
+    if not _main_thread() or signal.getsignal(signal.SIGTERM) is signal.SIG_IGN:
         yield
         return
     old = signal.signal(signal.SIGTERM, _raise_interrupt)
@@ -45,6 +46,21 @@ def terminate_as_interrupt():
         yield
     finally:
         signal.signal(signal.SIGTERM, signal.SIG_DFL if old is None else old)
+
+
+def forget_unhandled_interrupt() -> None:
+    """Clear CPython's record of an unhandled KeyboardInterrupt once it has been handled.
+
+    A KeyboardInterrupt that ends code run by the C API (``PyRun_String``, used while some
+    extension modules load) sets ``_Py_UnhandledKeyboardInterrupt``; under ``python -m``
+    the interpreter then ends by killing itself with SIGINT, whatever the exit status it
+    was given. CPython 3.11 exports the flag; elsewhere this does nothing."""
+    import ctypes
+
+    try:
+        ctypes.c_int.in_dll(ctypes.pythonapi, "_Py_UnhandledKeyboardInterrupt").value = 0
+    except (ValueError, AttributeError, OSError):
+        pass
 
 
 class HeldInterrupts:
@@ -66,7 +82,8 @@ class HeldInterrupts:
         if self._old or not _main_thread():
             return
         for s in SIGNALS:
-            self._old[s] = signal.signal(s, self._handle)
+            if signal.getsignal(s) is not signal.SIG_IGN:  # an ignored signal stays so
+                self._old[s] = signal.signal(s, self._handle)
 
     def _handle(self, signum, _frame):
         if self.signum is None:

@@ -213,6 +213,11 @@ def _run_and_write(cfg, opts, engine, given, case, t_end, sample_dt, threshold, 
         try:
             run = engine.run(cfg, opts.model, t_end_s=t_end, sample_dt_s=sample_dt,
                              on_chunk=on_chunk, **given)
+        except KeyboardInterrupt as exc:
+            if writer.rows or str(exc):
+                raise
+            raise KeyboardInterrupt("interrupted during start-up (before the first sample); "
+                                    "nothing written") from None
         except InterruptedAgain:
             raise KeyboardInterrupt(
                 f"interrupted twice: stopped at once, {writer.rows} samples in {out_path} "

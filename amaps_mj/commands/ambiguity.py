@@ -235,7 +235,7 @@ def _interrupt_exit(as_json: bool):
             summary.pop("records", None)
             emit_json(summary)
         print(f"amaps-mj: {exc}", file=sys.stderr)
-        raise SystemExit(130) from None  # typer.Exit(130) would be dropped by cli.main
+        raise typer.Exit(130) from None
 
 
 def _notes(res: dict) -> None:

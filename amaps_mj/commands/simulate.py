@@ -7,6 +7,7 @@ time series to a Parquet (or CSV) file; the run itself is
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Annotated
 
@@ -28,7 +29,7 @@ def print_summary(res: dict, console) -> None:
     """The human-readable summary of one run."""
     sep = res["separatrix_time_s"]
     lines = [
-        f"{res['engine']} engine, model {res['model']}, case {res['case']}: "
+        f"{res['engine']} engine, model {res['model']}, {case_text(res)}: "
         f"{res['minutes_run']:.2f} min of motion in {res['wall_s']:.2f} s wall"
         + (" (interrupted)" if res["interrupted"] else "")
         + (" (stopped: cycle-mean nutation under threshold)" if res["stopped_at_nutation"]
@@ -53,6 +54,22 @@ def print_summary(res: dict, console) -> None:
         lines.append(f"  Rerun recording written to {res['rrd']} (replay: amaps-mj replay FILE)")
     for ln in lines:
         console.print(ln, markup=False)
+
+
+def case_text(res: dict) -> str:
+    """"case K", or what a configuration derived from a case is (and its file)."""
+    text = f"case {res['case']}"
+    if res.get("derived_from"):
+        text += f" (a custom configuration derived from case {res['derived_from']})"
+    if res.get("config"):
+        text += f" from {res['config']}"
+    return text
+
+
+def interrupt_line(res: dict) -> str:
+    """The stderr line of an interrupted run: where it stopped and what the file holds."""
+    return (f"amaps-mj: interrupted at t = {res['t_end_s']:.6g} s, {res['samples']} samples "
+            f"in {res['out']}")
 
 
 def register(app: typer.Typer) -> None:
@@ -106,7 +123,9 @@ def register(app: typer.Typer) -> None:
     ):
         """Integrate one AMAPS run and report energy, nutation, separatrix and conservation.
 
-        An option of another engine (--rtol with mujoco, --dt with analytic) is refused."""
+        An option of another engine (--rtol with mujoco, --dt with analytic) is refused.
+        Ctrl-C (or SIGTERM) stops after the block being written: the summary of what the
+        file holds, a stderr line saying where it stopped, exit status 130."""
         from amaps_mj.simulation import SimulationOptions
 
         cfg = resolve_config(case, config, theta0, default_case=None)
@@ -114,6 +133,7 @@ def register(app: typer.Typer) -> None:
         opts = SimulationOptions(
             engine=engine, model=model, minutes=minutes, sample_dt_s=sample_dt,
             until_nutation_deg=until_nutation, out=out, rrd=rrd, force=force,
+            config_path=config,
             engine_options={"rtol": rtol, "integrator": integrator, "dt_s": dt,
                             "omega_dt_rad": omega_dt, "inertia": inertia,
                             **parse_engine_options(engine_option or [])})
@@ -122,6 +142,9 @@ def register(app: typer.Typer) -> None:
             emit_json(res)
         else:
             print_summary(res, console)
+        if res["interrupted"]:  # SIGINT/SIGTERM: the summary of what the file holds
+            print(interrupt_line(res), file=sys.stderr)
+            raise typer.Exit(130)
 
 
 def parse_engine_options(items: list[str]) -> dict[str, str]:
