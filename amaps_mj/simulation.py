@@ -46,8 +46,8 @@ class SimulationOptions:
 
 
 MAX_SAMPLES = 10**9
-"""The most samples one run may write: 10^9 rows of the analytic engine's 17 float64
-columns are 136 GB of Parquet (a sample every 1/20 spin period of case K is 3.2 a second:
+"""The most samples one run may write: 10^9 rows of the analytic engine's 18 float64
+columns are 144 GB of Parquet (a sample every 1/20 spin period of case K is 3.2 a second:
 10^9 samples are 10 years of motion)."""
 
 BYTES_PER_VALUE = {".parquet": 8, ".csv": 25}

@@ -1,0 +1,150 @@
+"""Bad command-line values: each is answered with one ``amaps-mj: error:`` line on
+stderr and exit status 2, before anything is created (issue 11, "Bad values").
+
+The table runs in process (:func:`amaps_mj.cli.main`) in an empty folder; a few rows run
+again as real processes, where a traceback would show. The expected text is a part of
+the message naming the option or the limit, so that a row passes only for its own reason.
+"""
+
+import subprocess
+import sys
+
+import pytest
+
+from amaps_mj.cli import main
+from amaps_mj.engines import available_engines
+
+MUJOCO = pytest.mark.skipif("mujoco" not in available_engines(), reason="needs MuJoCo")
+SIM = ["simulate", "--case", "K", "--no-progress"]
+MJ = [*SIM, "--engine", "mujoco"]
+
+BAD = [
+    # run length: finite, positive, at most 1e9 samples
+    ([*SIM, "--minutes", "1e300"], r"would write 1.91e\+302 samples .* at most 1e\+09"),
+    ([*SIM, "--minutes", "1e9"], r"would write 1.91e\+11 samples"),
+    ([*SIM, "--minutes", "nan"], "--minutes must be positive and finite, got nan"),
+    ([*SIM, "--minutes", "inf"], "--minutes must be positive and finite, got inf"),
+    ([*SIM, "--minutes", "-1"], "--minutes must be positive"),
+    ([*SIM, "--minutes", "0"], "--minutes must be positive"),
+    # sampling interval: finite, positive, at most the run
+    ([*SIM, "--sample-dt", "inf"], "--sample-dt must be positive and finite, got inf"),
+    ([*SIM, "--sample-dt", "nan"], "--sample-dt must be positive and finite, got nan"),
+    ([*SIM, "--sample-dt", "0"], "--sample-dt must be positive"),
+    ([*SIM, "--sample-dt", "-1"], "--sample-dt must be positive"),
+    ([*SIM, "--sample-dt", "1e-300"], r"would write 1.8e\+303 samples"),
+    ([*SIM, "--minutes", "1", "--sample-dt", "61"], "--sample-dt 61 s is longer than the run"),
+    # the early stop: an angle in (0, 180) deg
+    ([*SIM, "--until-nutation", "nan"], r"--until-nutation must lie in \(0, 180\) deg"),
+    ([*SIM, "--until-nutation", "-5"], r"--until-nutation must lie in \(0, 180\) deg, got -5"),
+    ([*SIM, "--until-nutation", "0"], r"--until-nutation must lie in \(0, 180\)"),
+    ([*SIM, "--until-nutation", "180"], r"--until-nutation must lie in \(0, 180\)"),
+    ([*SIM, "--until-nutation", "inf"], r"--until-nutation must lie in \(0, 180\)"),
+    # the initial tilt: [0, 180] deg
+    ([*SIM, "--theta0", "-1"], r"theta0 must lie in \[0, 180\] deg, got -1"),
+    ([*SIM, "--theta0", "181"], r"theta0 must lie in \[0, 180\] deg, got 181"),
+    ([*SIM, "--theta0", "nan"], "theta0_rad must be finite"),
+    ([*SIM, "--theta0", "inf"], "theta0_rad must be finite"),
+    # the analytic tolerance
+    ([*SIM, "--rtol", "nan"], r"rtol must lie in \(0, 1e-2\)"),
+    ([*SIM, "--rtol", "inf"], r"rtol must lie in \(0, 1e-2\)"),
+    ([*SIM, "--rtol", "-1"], r"rtol must lie in \(0, 1e-2\)"),
+    # names
+    (["simulate", "--case", "Z", "--no-progress"], "unknown case 'Z'"),
+    (["simulate", "--case", "nan", "--no-progress"], "unknown case 'nan'"),
+    ([*SIM, "--engine", "nosuch"], "unknown engine 'nosuch'"),
+    ([*SIM, "--model", "nosuch"], "--model 'nosuch' is not a model of the analytic engine"),
+    ([*SIM, "--out", "x.txt"], "--out x.txt must end in .parquet or .csv"),
+    (["simulate", "--config", "nofile.toml", "--no-progress"], "cannot read config file"),
+    # MuJoCo: the step (finite, positive, at most 1e9 steps a run)
+    pytest.param([*MJ, "--dt", "1e-300"], r"would take 1.8e\+303 MuJoCo steps .* at most "
+                 r"1e\+09", marks=MUJOCO),
+    pytest.param([*MJ, "--omega-dt", "1e-300"], r"MuJoCo steps", marks=MUJOCO),
+    pytest.param([*MJ, "--minutes", "2e5", "--sample-dt", "600"],
+                 r"would take 2.05e\+09 MuJoCo steps", marks=MUJOCO),
+    pytest.param([*MJ, "--minutes", "1e9"], r"would write 1.91e\+11 samples", marks=MUJOCO),
+    pytest.param([*MJ, "--minutes", "1", "--sample-dt", "61"], "longer than the run",
+                 marks=MUJOCO),
+    pytest.param([*MJ, "--dt", "nan"], "--dt must be positive", marks=MUJOCO),
+    pytest.param([*MJ, "--dt", "inf"], "--dt must be positive", marks=MUJOCO),
+    pytest.param([*MJ, "--dt", "-1"], "--dt must be positive", marks=MUJOCO),
+    pytest.param([*MJ, "--omega-dt", "nan"], "--omega-dt must be positive", marks=MUJOCO),
+    pytest.param([*MJ, "--omega-dt", "inf"], "--omega-dt must be positive", marks=MUJOCO),
+    pytest.param([*MJ, "-O", "dt_s=nan"], "--dt must be positive", marks=MUJOCO),
+    pytest.param([*MJ, "-O", "dt_s=abc"], "--dt of the mujoco engine takes a value of type",
+                 marks=MUJOCO),
+    pytest.param([*MJ, "--integrator", "nan"], "unknown integrator 'nan'", marks=MUJOCO),
+    # the other commands
+    (["cases", "--case", "Z"], "unknown case 'Z'"),
+    (["inertia", "--case", "Z"], "unknown case 'Z'"),
+    (["inertia", "--geometry", "nofile.toml"], "cannot read geometry file"),
+    (["stability", "--case", "Z"], "unknown case 'Z'"),
+    (["stability", "--case", "K", "--fidelity", "nan"], "unknown fidelity 'nan'"),
+    (["demo", "--minutes", "nan"], "--minutes must be positive and finite, got nan"),
+    (["demo", "--minutes", "-1"], "--minutes must be positive"),
+    (["demo", "--minutes", "inf"], "--minutes must be positive"),
+    (["demo", "--minutes", "0"], "--minutes must be positive"),
+    (["demo", "--minutes", "1e300"], r"would write 1.91e\+302 samples"),
+    (["demo", "--case", "Z"], "unknown case 'Z'"),
+    (["reproduce", "--quick", "--workers", "-1"], "--workers must be at least 1, got -1"),
+    (["reproduce", "--quick", "--workers", "0"], "--workers must be at least 1, got 0"),
+    (["validate", "--quick", "--workers", "-1"], "--workers must be at least 1, got -1"),
+    (["validate", "--quick", "--workers", "0"], "--workers must be at least 1, got 0"),
+    (["replay", "nofile.rrd"], "no such recording: nofile.rrd"),
+]
+
+
+@pytest.mark.parametrize("argv, expected", BAD, ids=[
+    " ".join(b.values[0] if hasattr(b, "values") else b[0]) for b in BAD])
+def test_bad_value_one_line_exit_2_nothing_created(argv, expected, tmp_path, monkeypatch,
+                                                  capsys):
+    import re
+
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    cap = capsys.readouterr()
+    lines = cap.err.strip().splitlines()
+    assert len(lines) == 1, cap.err
+    assert lines[0].startswith("amaps-mj: error: "), lines[0]
+    assert re.search(expected, lines[0]), lines[0]
+    assert "Traceback" not in cap.err + cap.out
+    assert list(tmp_path.iterdir()) == []  # nothing created before the refusal
+
+
+def test_output_that_does_not_fit_on_the_disk_is_refused(tmp_path, monkeypatch, capsys):
+    """The size is samples x columns x 8 bytes (Parquet float64), the samples 30 min of
+    case K every 1/20 of the spin period 2 pi / w0 (and t = 0)."""
+    import math
+    import shutil
+    from collections import namedtuple
+
+    from analytic.config import case_config
+    from analytic.run import COLUMNS
+
+    n = math.floor(1800.0 / (2 * math.pi / case_config("K").spin_rate_rad_s / 20)) + 1
+    size_kb = n * len(COLUMNS) * 8 / 1000
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda _p: usage(10**6, 10**6 - 1000, 1000))
+    monkeypatch.chdir(tmp_path)
+    assert main([*SIM, "--minutes", "30"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert (f"would take about {size_kb:.3g} kB ({n:.3g} samples of {len(COLUMNS)} columns)"
+            in err[0]), err[0]
+    assert "has 1 kB free" in err[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv", [
+    [*SIM, "--minutes", "1e300"],
+    [*SIM, "--sample-dt", "inf"],
+    [*SIM, "--until-nutation", "nan"],
+    pytest.param([*MJ, "--dt", "1e-300"], marks=MUJOCO),
+])
+def test_bad_value_in_a_real_process(argv, tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "amaps_mj", *argv], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("amaps-mj: error: "), proc.stderr
+    assert proc.stdout == ""
+    assert list(tmp_path.iterdir()) == []
