@@ -4,7 +4,7 @@ Each case starts the CLI on a run far too long to finish, waits until the output
 block is being written (its lock or temporary file appears in the folder), sends the
 signal, and checks the exit status, the one stderr line, the JSON object (``interrupted``
 true) and that the summary counts exactly the rows of the file (read back). A signal in
-start-up (0.2 s after the start: still importing) must give one line, 130, no file.
+start-up (once numpy is loaded: still importing) must give one line, 130, no file.
 """
 
 import json
@@ -52,6 +52,28 @@ def _wait_for_output(proc, tmp_path):
             pytest.fail(f"the run ended early: {proc.communicate()}")
         time.sleep(0.02)
     pytest.fail("no output within the start timeout")
+
+
+def _wait_for_our_code(proc):
+    """Wait until the process has loaded numpy: it is then past Python's own start-up
+    (where a signal ends the interpreter before any of our code runs) and inside
+    ``amaps_mj.cli.main`` (the command modules import numpy), and still well before the
+    first sample (numba and MuJoCo load next). Linux: the process's /proc maps."""
+    maps = f"/proc/{proc.pid}/maps"
+    if not os.path.exists(maps):
+        pytest.skip("needs /proc to see the start-up")
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < START_TIMEOUT_S:
+        try:
+            with open(maps) as fh:
+                if "numpy" in fh.read():
+                    return
+        except OSError:
+            pass
+        if proc.poll() is not None:
+            pytest.fail(f"the run ended early: {proc.communicate()}")
+        time.sleep(0.005)
+    pytest.fail("numpy not loaded within the start timeout")
 
 
 def _stop(proc, signum):
@@ -109,8 +131,9 @@ def test_interrupted_human_summary_goes_to_stdout(tmp_path):
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_signal_in_start_up_gives_one_line_and_130(tmp_path, signum):
     proc = _start(tmp_path, "mujoco" if "mujoco" in _engines() else "analytic")
-    time.sleep(0.2)  # the imports alone take longer
-    assert not any(tmp_path.iterdir())
+    _wait_for_our_code(proc)
+    if any(tmp_path.iterdir()):
+        pytest.skip("the run started within the delay: no start-up left to interrupt")
     out, err = _stop(proc, signum)
     assert proc.returncode == 130, err
     lines = err.strip().splitlines()
