@@ -1,7 +1,6 @@
 """The final-spin ambiguity sweeps: reproducibility, statistics, resume, Dask, errors."""
 
 import json
-import math
 
 import numpy as np
 import pytest
@@ -131,20 +130,29 @@ def test_dask_local_cluster_gives_the_local_pool_counts(inline):
     assert counts(res) == counts(inline) and senses(res) == senses(inline)
 
 
-def test_rotor_at_zero_size_reproduces_the_plain_model_exactly():
-    cfg = case_config("K", tilt_direction_rad=1.0)
-    plain = integrate.integrate(cfg, "full", t_end_s=300.0)
-    zero = integrate.integrate(cfg.replace(rotor_momentum_kg_m2_s=0.0), "full", t_end_s=300.0)
-    assert np.array_equal(plain.y, zero.y)
-    # And the right-hand side with h_r = 0 is the rotor-free formula wz = (hz - p_a)/A.
-    y = discrete_model.initial_state(cfg, "full")
-    p = discrete_model.params_vector(cfg, "full")
-    w, _ = discrete_model.body_rates(y, p)
-    assert w[2] == (y[2] - y[4]) / cfg.A_kg_m2
-    spec0 = amb.SweepSpec(cfg=SPEC.cfg, vary=SPEC.vary, seed=7, rotor_fraction=0.0)
-    assert spec0.run_config(2) == SPEC.cfg.replace(**{
-        "tilt_direction_rad": math.radians(SPEC.params(2)["tilt-direction"]),
-        "alpha0_rad": math.radians(SPEC.params(2)["alpha0"])})
+def test_a_small_rotor_in_a_sweep_run_converges_to_the_plain_run():
+    """A sweep's rotor (rotor_fraction s) changes run i's configuration by h_r = s |H|
+    only, the rotor enters the rates as wz = (hz - p_alpha - h_r) / A, and the run's
+    trajectory tends to the plain run at first order in s (300 s of case K, before the
+    separatrix crossing: past it a change of 1e-9 |H|, or halving rtol, flips final
+    senses, so a longer run has no limit to test). Bound on the second difference as in
+    test_discrete_model's rotor test: 1e-2 of the first (measured 1.3e-3)."""
+    s = 1e-4
+    spec = [amb.SweepSpec(cfg=SPEC.cfg, vary=SPEC.vary, seed=7, rotor_fraction=f)
+            for f in (0.0, s, 2 * s)]
+    cfgs = [sp.run_config(2) for sp in spec]
+    assert cfgs[0] == SPEC.run_config(2)
+    assert cfgs[1] == cfgs[0].replace(rotor_momentum_kg_m2_s=s * SPEC.cfg.h_mag)
+    y = discrete_model.initial_state(cfgs[0], "full")
+    w0, _ = discrete_model.body_rates(y, discrete_model.params_vector(cfgs[0], "full"))
+    w1, _ = discrete_model.body_rates(y, discrete_model.params_vector(cfgs[1], "full"))
+    assert w1[2] - w0[2] == pytest.approx(-s * SPEC.cfg.h_mag / cfgs[0].A_kg_m2, rel=1e-9)
+    assert np.array_equal(w1[:2], w0[:2])
+    runs = [integrate.integrate(c, "full", t_end_s=300.0, rtol=1e-12).y[:, :5] for c in cfgs]
+    runs = [r / np.array([SPEC.cfg.h_mag] * 3 + [1.0, SPEC.cfg.h_mag]) for r in runs]
+    first = np.max(np.abs(runs[1] - runs[0]))
+    assert first > 1e-2 * s
+    assert np.max(np.abs(runs[2] - 2 * runs[1] + runs[0])) < 1e-2 * first
 
 
 def test_a_large_rotor_makes_plus_z_likely():
@@ -208,13 +216,27 @@ def test_mujoco_rotor_body_matches_the_analytic_gyrostat():
     assert rotor_h == pytest.approx(cfg.rotor_momentum_kg_m2_s, rel=1e-12)
 
 
-def test_mujoco_rotor_at_zero_size_is_the_plain_model():
+def test_mujoco_rotor_body_with_zero_momentum_is_the_plain_model():
+    """The rotor body on its hinge, with an axial momentum of 1e-300 kg m^2/s (the rotor
+    path runs; the rotor is at rest in inertial space up to rounding), against the
+    plain model, 20 s of case K at the same step: the assembly's equations are the same
+    (the rotor's transverse moments moved from the bus into the rotor, its axial
+    momentum zero), so they agree to rounding. Bound 1e-12 of |H| for h (measured 4e-16:
+    rounding over 3400 RK4 steps, each about 1e-16) and 1e-12 rad for alpha (measured
+    1e-15)."""
     mj = pytest.importorskip("amaps_mj.mujoco_engine")
-    cfg = case_config("K")
-    plain = mj.AmapsPhysics(cfg)
-    zero = mj.AmapsPhysics(cfg.replace(rotor_momentum_kg_m2_s=0.0))
-    assert not zero.has_rotor
-    assert (zero.model.nbody, zero.model.nq, zero.model.nv) == (
-        plain.model.nbody, plain.model.nq, plain.model.nv)
-    assert np.array_equal(zero.data.qvel, plain.data.qvel)
-    assert np.array_equal(zero.data.qpos, plain.data.qpos)
+    cfg = case_config("K", tilt_direction_rad=1.0)
+    zero = cfg.replace(rotor_momentum_kg_m2_s=1e-300)
+    plain_phys, zero_phys = mj.AmapsPhysics(cfg), mj.AmapsPhysics(zero)
+    assert zero_phys.has_rotor and not plain_phys.has_rotor
+    assert (zero_phys.model.nbody, zero_phys.model.nv) == (plain_phys.model.nbody + 1,
+                                                           plain_phys.model.nv + 1)
+    # The hinge rate cancels the bus spin: the rotor does not turn in inertial space.
+    assert zero_phys.data.qvel[zero_phys._rotor_dof] == -zero_phys.bus_omega[2]
+    dt = plain_phys.default_dt(1.0)
+    runs = [mj.simulate(c, model="full", t_end_s=20.0, sample_dt_s=1.0, dt_s=dt)
+            for c in (cfg, zero)]
+    for k in ("hx_kg_m2_s", "hy_kg_m2_s", "hz_kg_m2_s"):
+        assert np.max(np.abs(runs[1].columns[k] - runs[0].columns[k])) < 1e-12 * cfg.h_mag
+    assert np.max(np.abs(runs[1].columns["alpha_rad"] - runs[0].columns["alpha_rad"])) < 1e-12
+    assert runs[0].columns["e_diss_J"][-1] > 0.0

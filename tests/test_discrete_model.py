@@ -230,10 +230,30 @@ def test_gyrostat_rotor_keeps_the_identities(fidelity, rng):
         assert dtdt == pytest.approx(q_torque * adot, abs=1e-8 * scale)
 
 
-def test_rotor_of_zero_size_reproduces_the_plain_model_exactly():
-    plain = integrate(case_config("K"), "full", t_end_s=300.0)
-    rotor0 = integrate(case_config("K", rotor_momentum_kg_m2_s=0.0), "full", t_end_s=300.0)
-    assert np.array_equal(plain.y, rotor0.y)
+def test_a_small_rotor_converges_to_the_plain_model_at_first_order():
+    """The gyrostat with h_r = s |H| against the plain model (h_r = 0), 300 s of case K
+    (before the separatrix crossing near 20 min, where the flow amplifies differences
+    without bound). The solution is smooth in h_r, so y(s) - y(0) = c s + O(s^2): the
+    second difference y(2s) - 2 y(s) + y(0) is O(s^2), a fraction O(s) of y(s) - y(0).
+    Measured at s = 1e-4 (h over |H|, alpha in rad, p_alpha over |H|): the largest
+    difference 2.6e-4 (in alpha) and the second difference 9.6e-4 of it; bound 1e-2
+    (the O(s) term with a margin of 10, plus the integration noise at rtol 1e-12, about
+    1e-9 = 4e-6 of the difference). A rotor term that were dropped
+    gives a zero difference; a limit other than the plain model gives a second
+    difference as large as the first one."""
+    base = case_config("K")
+    s = 1e-4
+
+    def run(h_r):
+        y = integrate(base.replace(rotor_momentum_kg_m2_s=h_r), "full", t_end_s=300.0,
+                      rtol=1e-12).y
+        return np.column_stack([y[:, :3] / base.h_mag, y[:, dm.IDX_ALPHA],
+                                y[:, dm.IDX_P] / base.h_mag])
+
+    y0, y1, y2 = run(0.0), run(s * base.h_mag), run(2 * s * base.h_mag)
+    first = np.max(np.abs(y1 - y0))
+    assert first > 1e-2 * s  # the rotor acts (measured 2.6 s)
+    assert np.max(np.abs(y2 - 2 * y1 + y0)) < 1e-2 * first
 
 
 def test_rotor_makes_the_plus_z_final_state_the_lower_energy_one():
