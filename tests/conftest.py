@@ -1,5 +1,8 @@
 """Shared fixtures. Numba compiles the analytic right-hand side once per process."""
 
+import os
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -22,3 +25,25 @@ def no_callback_leak():
     yield
     assert mujoco.get_mjcb_passive() is None
     assert damping.registered_models() == []
+
+
+REPO = Path(__file__).resolve().parents[1]
+WATCHED = (REPO, REPO / "reports", REPO / "tests", REPO / "mjcf", REPO / "docs")
+IGNORED = {"__pycache__", ".pytest_cache", ".ruff_cache", ".coverage"}
+
+
+def _entries() -> set[Path]:
+    dirs = {*WATCHED, Path.cwd()}
+    return {d / n for d in dirs if d.is_dir() for n in os.listdir(d) if n not in IGNORED}
+
+
+@pytest.fixture(autouse=True)
+def writes_only_under_tmp_path():
+    """Fail a test that creates a file or folder in the repository (its top level,
+    reports/, tests/, mjcf/, docs/) or in the working directory: tests write only under
+    tmp_path. One listdir of each folder before and after (cheap). Under xdist a file
+    made by a test on the other worker may be reported here too; the name tells which."""
+    before = _entries()
+    yield
+    new = sorted(str(p) for p in _entries() - before)
+    assert not new, f"the test wrote outside tmp_path: {', '.join(new)}"

@@ -67,7 +67,8 @@ def test_cases_json_lists_all_eleven(capsys):
     (["simulate", "--case", "K", "--out", "/tmp/x.txt"], "must end in .parquet or .csv"),
     (["simulate", "--case", "K", "--rtol", "2"], "rtol must lie in"),
 ])
-def test_bad_input_gives_one_line_and_exit_2(capsys, argv, message):
+def test_bad_input_gives_one_line_and_exit_2(capsys, argv, message, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # without --out simulate writes under ./out
     assert main([*argv, "--no-progress"]) == 2
     err = capsys.readouterr().err.strip()
     assert message in err

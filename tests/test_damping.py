@@ -108,7 +108,10 @@ def test_offsets_point_at_the_live_arrays_of_another_model():
 
 # ------------------------------------------------------------------ the force law
 @pytest.mark.parametrize("native", [True, False])
-def test_force_equals_the_blasius_law_at_set_velocities(native):
+def test_force_equals_the_blasius_law_at_set_velocities(native, tmp_path, monkeypatch):
+    # MuJoCo writes its warning about the NaN control below to MUJOCO_LOG.TXT in the
+    # working directory: keep it under tmp_path.
+    monkeypatch.chdir(tmp_path)
     K = 1.7
     m = slug_model()
     d = mujoco.MjData(m)
