@@ -1,0 +1,30 @@
+"""``amaps-mj demo``: a smoke test of the whole command (1 min of motion instead of the
+default 30 min: about 4 s; the command is the same code at any length)."""
+
+import numpy as np
+
+from amaps_mj.cli import main
+from amaps_mj.output import read_series
+
+
+def test_demo_writes_the_three_runs_and_the_recording(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # nothing may land in the working directory either
+    out = tmp_path / "demo"
+    assert main(["demo", "--case", "K", "--minutes", "1", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    for run in ("analytic/paper", "analytic/full", "mujoco/full"):
+        assert run in text
+    assert f"Rerun recording: {out / 'mujoco_full_K.rrd'}" in text
+    assert sorted(p.name for p in out.iterdir()) == [
+        "analytic_full_K.parquet", "analytic_paper_K.parquet", "mujoco_full_K.parquet",
+        "mujoco_full_K.rrd"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["demo"]
+    assert (out / "mujoco_full_K.rrd").read_bytes()[:4] == b"RRF2"  # Rerun's file magic
+    an, mj = (read_series(out / f"{e}_full_K.parquet") for e in ("analytic", "mujoco"))
+    assert an["t_s"][-1] == 60.0 and 60.0 <= mj["t_s"][-1] < 60.0 + 0.01
+    # The same model on both engines: the energy at the end agrees to 1e-5 of T0 (MuJoCo
+    # stops at the first step at or after 60 s, up to 0.006 s later, over which the slug
+    # dissipates about 0.03 T0 / 60 s * 0.006 s = 3e-6 T0; measured 2.5e-9).
+    assert abs(mj["T_J"][-1] - an["T_J"][-1]) < 1e-5 * an["T_J"][0]
+    # Energy only decreases (1e-9 T0: far above the integration noise at rtol 1e-12).
+    assert np.all(np.diff(an["T_J"]) <= 1e-9 * an["T_J"][0])
