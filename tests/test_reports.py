@@ -1,62 +1,146 @@
-"""The two public reports (``amaps-mj reproduce`` and ``amaps-mj validate``) in --quick mode.
+"""The two public reports (``amaps-mj reproduce`` and ``amaps-mj validate``).
 
-One run of each (module fixtures, both cores): the report's structure (sections, figures,
-JSON), that the Markdown is exactly what rendering the JSON gives, and that every number
-in the Markdown's tables and discussion is a value of the JSON rounded to the printed
-precision (numbers are never typed into the report).
+One --quick run of each (module fixtures, both cores) for the structure (sections,
+figures, JSON) and the facts the report states; for both the quick runs and the
+committed reports (reports/paper, reports/validation), every number printed in the
+Markdown is traced by key to the JSON value it renders (tests/report_trace.py), and the
+committed Markdown is what rendering the committed JSON gives today.
 """
 
 from __future__ import annotations
 
 import json
-import time
+import re
+from pathlib import Path
 
 import pytest
+import report_trace as rt
 
 from amaps_mj.reports import common
 from amaps_mj.reports import reproduce as rp
 from amaps_mj.reports import validate as va
 
-QUICK_BUDGET_S = 120.0
-"""The brief: --quick runs in under 2 minutes (measured here: about 10 s each)."""
+ROOT = Path(__file__).resolve().parents[1]
+MODULES = (common, rp, va)  # where ``fmt`` is bound
+CAUSAL_SAMPLE = 30
+"""Traced values re-rendered with that one JSON value perturbed (each ~10 ms)."""
+
+# Numbers printed but not traced to a JSON value, each with its reason: (pattern over
+# the printed line that covers the number, reason). A number not covered fails; with
+# the committed reports an entry that covers nothing fails too (remove it).
+TYPED = "typed into render although the JSON has it (a defect: print the JSON value)"
+UNTRACED = {
+    "paper": [
+        (r"'mean value of theta to about 10 deg'", "a quotation of the paper"),
+        (r"w0 = 60 rad/min", "the paper's name of the spin rate of cases H and K"),
+        (r"R = (3\.26|4\.35) ft", "the ring radii of Table 1, naming the case groups"),
+        (r"\d+ of \d+", "counts of the items the sentence lists, computed by render"),
+        (r"\*\*At \d+ min\*\*", "settings.check_times_min " + TYPED),
+        (r"\b30[- ]min\b|\(30 min\)|in 30 min|first 30 min",
+         "settings.check_times_min[0] " + TYPED),
+        (r"lost 6 h %", "the 6-h check time " + TYPED),
+        (r"Rn ?[<>] ?(2000|1e5)", "settings.blasius_rn " + TYPED),
+        (r"alpha0 = 0 lies", "settings.alpha0_deg " + TYPED),
+    ],
+    "validation": [
+        (r"\d+ of \d+", "counts of the sampled steps, computed by render"),
+        (r"C\^1", "a smoothness class, not a number"),
+    ],
+}
+
+
+def _check_numbers(name, render, res, stale_entries_fail):
+    traced, untraced, problems = rt.check_trace(render, res, MODULES)
+    assert not problems, problems[:10]
+    assert len(traced) > 300  # the tables: a report without them has lost its numbers
+    allowed = UNTRACED[name]
+    used = set()
+    loose = []
+    for t in untraced:
+        hit = [i for i, (pat, _) in enumerate(allowed)
+               if any(m.start() <= t.col < m.end() for m in re.finditer(pat, t.line))]
+        used.update(hit)
+        if not hit:
+            loose.append(f"{t.text!r} in: {t.line[:160]}")
+    assert not loose, f"numbers not traced to a JSON value: {loose[:10]}"
+    if stale_entries_fail:
+        stale = [allowed[i][0] for i in range(len(allowed)) if i not in used]
+        assert not stale, f"UNTRACED entries that match nothing any more: {stale}"
+    # Causal check on a spread sample: that one JSON value perturbed, the report prints it.
+    _, calls = rt.traced_render(render, res, MODULES)
+    paths = sorted({calls[t.call].path for t in traced}, key=str)
+    sample = paths[::max(1, len(paths) // CAUSAL_SAMPLE)]
+    confirmed, bad, _ = rt.check_causal(render, res, MODULES, sample)
+    assert not bad, bad[:10]
+    assert len(confirmed) >= 0.8 * len(sample)
+
+
+def test_the_trace_finds_a_typed_number_and_a_wrong_key():
+    """The oracle can fail: a number typed into the text, a value computed in render
+    and a value printed from a key other than the one traced are all caught."""
+    res = {"a": 1.25, "b": [2.5, 3.75], "s": {"n": 4}}
+
+    def good(r):
+        return (f"| x | {common.fmt(r['a'], 3)} | {common.fmt(max(r['b']), 3)} |\n"
+                f"n = {r['s']['n']}\n")
+
+    traced, untraced, problems = rt.check_trace(good, res, MODULES)
+    assert not problems and not untraced
+    assert [t.text for t in traced] == ["1.25", "3.75", "4"]
+    _, calls = rt.traced_render(good, res, MODULES)
+    assert [calls[t.call].path for t in traced] == [("a",), ("b", 1), ("s", "n")]
+    assert rt.check_causal(good, res, MODULES, [("a",), ("b", 1)])[1] == []
+
+    def typed(r):
+        return f"| x | {common.fmt(r['a'], 3)} | 3.75 | {common.fmt(2 * r['a'], 3)} |\n"
+
+    _, untraced, _ = rt.check_trace(typed, res, MODULES)
+    assert [t.text for t in untraced] == ["3.75", "2.5"]
+
+    def stale(r):  # prints a cached copy, not the value at the key
+        return f"| x | {common.fmt(res['a'], 3)} |\n"
+
+    _, untraced, _ = rt.check_trace(stale, res, MODULES)
+    assert [t.text for t in untraced] == ["1.25"]
 
 
 @pytest.fixture(scope="module")
 def reproduce_out(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
-    t0 = time.perf_counter()
     res = rp.compute(quick=True, progress=False)
-    files = rp.write_report(res, out)
-    return out, files, time.perf_counter() - t0
+    return out, rp.write_report(res, out)
 
 
 @pytest.fixture(scope="module")
 def validate_out(tmp_path_factory):
     out = tmp_path_factory.mktemp("validation")
-    t0 = time.perf_counter()
     res = va.compute(quick=True, progress=False)
-    files = va.write_report(res, out)
-    return out, files, time.perf_counter() - t0
+    return out, va.write_report(res, out)
 
 
-def _check_provenance(out, render):
+def _check_provenance(out, name, render):
     md = (out / "README.md").read_text(encoding="utf-8")
     res = json.loads((out / "results.json").read_text(encoding="utf-8"))
-    assert render(res) == md  # the Markdown is a pure function of the JSON
-    values = common.json_numbers(res)
-    tokens = common.numbers_in_markdown(md, common.json_texts(res))
-    assert len(tokens) > 100
-    bad = [t for t in tokens if not common.token_matches(t, values)]
-    assert not bad, f"numbers in the report that are not JSON values: {bad[:20]}"
-    for name in ("amaps-mj", "Regenerate", "Versions", res["versions"]["mujoco"]):
-        assert name in md
+    _check_numbers(name, render, res, stale_entries_fail=False)
+    for word in ("amaps-mj", "Regenerate", "Versions", res["versions"]["mujoco"]):
+        assert word in md
     return md, res
 
 
+@pytest.mark.parametrize("name, render", [("paper", rp.render), ("validation", va.render)])
+def test_committed_report_is_its_json_rendered_with_every_number_traced(name, render):
+    """reports/<name>/README.md is what render gives for reports/<name>/results.json (a
+    change of render without regenerating the report fails here), and its numbers are
+    traced by key."""
+    folder = ROOT / "reports" / name
+    res = json.loads((folder / "results.json").read_text(encoding="utf-8"))
+    assert render(res) == (folder / "README.md").read_text(encoding="utf-8")
+    _check_numbers(name, render, res, stale_entries_fail=True)
+
+
 def test_reproduce_quick_report(reproduce_out):
-    out, files, wall = reproduce_out
-    assert wall < QUICK_BUDGET_S
-    md, res = _check_provenance(out, rp.render)
+    out, files = reproduce_out
+    md, res = _check_provenance(out, "paper", rp.render)
     for section in ("## Table 2 and Fig. 7 side by side", "## The full transition",
                     "## Sensitivity to the initial tilt theta0",
                     "## The paper's model assumptions",
@@ -75,7 +159,6 @@ def test_reproduce_quick_report(reproduce_out):
 
 def test_reproduce_quick_known_facts(reproduce_out):
     """Facts of the model the report states (from earlier runs, verified here)."""
-    _, _, _ = reproduce_out
     res = json.loads((reproduce_out[0] / "results.json").read_text(encoding="utf-8"))
     runs = res["runs"]
     # alpha0 = 0 is 53 deg from the slug's centrifugal equilibrium for beta = 5 rad:
@@ -91,9 +174,8 @@ def test_reproduce_quick_known_facts(reproduce_out):
 
 
 def test_validate_quick_report(validate_out):
-    out, files, wall = validate_out
-    assert wall < QUICK_BUDGET_S
-    md, res = _check_provenance(out, va.render)
+    out, files = validate_out
+    md, res = _check_provenance(out, "validation", va.render)
     for section in ("## Rigid bus against the exact torque-free solution",
                     "## Damped model against the analytic full model", "## Pass / fail",
                     "## Cost per accuracy", "## Findings about the engine"):

@@ -3,8 +3,7 @@
 Principle: a report is computed once into a JSON-serialisable ``results`` dict, and the
 Markdown is *rendered from that dict only* (:func:`render` of each report module). Every
 number printed goes through :func:`fmt`, so a test can re-render the Markdown from the
-JSON file and check that each number in it is a formatted JSON value
-(:func:`numbers_in_markdown`, :func:`json_numbers`).
+JSON file and trace each number in it to the JSON value it prints (tests/report_trace.py).
 
 Parallel runs: :func:`run_tasks` maps picklable top-level functions over keyword sets on a
 ``ProcessPoolExecutor`` (both cores by default), with one rich progress bar weighted by
@@ -17,10 +16,9 @@ import json
 import math
 import os
 import platform
-import re
 import sys
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -118,77 +116,6 @@ def clean_json(x):
 
 def write_json(path: Path, obj) -> None:
     path.write_text(json.dumps(clean_json(obj), indent=1) + "\n", encoding="utf-8")
-
-
-def json_numbers(obj) -> list[float]:
-    """Every numeric leaf of a JSON-like object (for the number-provenance check)."""
-    out: list[float] = []
-    if isinstance(obj, dict):
-        for v in obj.values():
-            out.extend(json_numbers(v))
-    elif isinstance(obj, list):
-        for v in obj:
-            out.extend(json_numbers(v))
-    elif isinstance(obj, (int, float)) and not isinstance(obj, bool):
-        out.append(float(obj))
-    return out
-
-
-_NUM = re.compile(r"(?<![\w.])[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?(?![\w.])")
-_LABELS = re.compile(r"(Fig\.|Table|figure|issue|PR|section|spec) ?\d+|3-1-3|\d+(\.\d+)*\.png"
-                     r"|\d{4}-\d{2}-\d{2} \d{2}:\d{2}")
-
-
-def json_texts(obj, min_len: int = 20) -> list[str]:
-    """The string leaves of a JSON-like object at least min_len long (stored prose, such
-    as a threshold's reason)."""
-    out: list[str] = []
-    if isinstance(obj, dict):
-        for v in obj.values():
-            out.extend(json_texts(v, min_len))
-    elif isinstance(obj, list):
-        for v in obj:
-            out.extend(json_texts(v, min_len))
-    elif isinstance(obj, str) and len(obj) >= min_len:
-        out.append(obj)
-    return out
-
-
-def numbers_in_markdown(md: str, texts: Iterable[str] = ()) -> list[str]:
-    """The number tokens of a Markdown report that must come from the run: table cells
-    and discussion lines, outside code blocks, image links and headings; figure/table
-    labels ('Fig. 7', 'Table 2', 'issue 3553') excluded, and so is prose stored verbatim
-    in the JSON (``texts``, e.g. the reasons of the thresholds)."""
-    for t in sorted(texts, key=len, reverse=True):
-        md = md.replace(t, "")
-    toks: list[str] = []
-    in_code = False
-    for line in md.splitlines():
-        if line.startswith("```"):
-            in_code = not in_code
-            continue
-        if in_code or line.startswith("#") or line.startswith("!["):
-            continue
-        line = re.sub(r"\[[^\]]*\]\([^)]*\)", "", line)  # links
-        line = re.sub(r"`[^`]*`", "", line)  # inline code (commands, names)
-        line = _LABELS.sub("", line)
-        toks.extend(_NUM.findall(line))
-    return toks
-
-
-def token_matches(token: str, values: Iterable[float]) -> bool:
-    """Whether the printed token is some value rounded to the token's precision."""
-    t = float(token)
-    s = token.lstrip("+-")
-    if "e" in s:
-        mant, exp = s.split("e")
-        dec = len(mant.split(".")[1]) if "." in mant else 0
-        tol = 0.5 * 10 ** (int(exp) - dec)
-    else:
-        dec = len(s.split(".")[1]) if "." in s else 0
-        tol = 0.5 * 10 ** (-dec)
-    tol *= 1.0 + 1e-9
-    return any(abs(v - t) <= tol + 1e-12 * abs(t) for v in values)
 
 
 # --------------------------------------------------------------------------- tables
