@@ -32,8 +32,7 @@ WATCHED = (REPO, REPO / "reports", REPO / "tests", REPO / "mjcf", REPO / "docs")
 IGNORED = {"__pycache__", ".pytest_cache", ".ruff_cache", ".coverage"}
 
 
-def _entries() -> set[Path]:
-    dirs = {*WATCHED, Path.cwd()}
+def _entries(dirs) -> set[Path]:
     return {d / n for d in dirs if d.is_dir() for n in os.listdir(d) if n not in IGNORED}
 
 
@@ -43,7 +42,8 @@ def writes_only_under_tmp_path():
     reports/, tests/, mjcf/, docs/) or in the working directory: tests write only under
     tmp_path. One listdir of each folder before and after (cheap). Under xdist a file
     made by a test on the other worker may be reported here too; the name tells which."""
-    before = _entries()
+    dirs = {*WATCHED, Path.cwd()}  # the working directory as the test starts
+    before = _entries(dirs)
     yield
-    new = sorted(str(p) for p in _entries() - before)
+    new = sorted(str(p) for p in _entries(dirs) - before)
     assert not new, f"the test wrote outside tmp_path: {', '.join(new)}"
