@@ -379,7 +379,8 @@ def test_simulate_command_end_to_end(capsys, tmp_path, model):
     assert res["energy_drop_fraction"] == pytest.approx((t0 - t_end) / t0, rel=1e-12)
 
 
-def test_simulate_command_refuses_a_large_step(capsys):
+def test_simulate_command_refuses_a_large_step(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # without --out simulate writes under ./out
     assert main(["simulate", "--engine", "mujoco", "--case", "K", "--minutes", "1",
                  "--dt", "0.7", "--json", "--no-progress"]) == 2
     err = capsys.readouterr().err
