@@ -13,7 +13,7 @@
    MuJoCo's own diagnostics per sample) against bare ``mj_step(nstep=N)`` on the same
    model with the same callback, the same number of steps. Target: at most 15 % over.
    At the default step (54 steps per sample) and at the step of 2 (4 to 5 per sample).
-4. The free-vs-ball difference over 30 min (amaps_mj.mujoco_engine.free_vs_ball), for the
+4. The free-vs-ball difference over 30 min (amaps_mj.reports.free_vs_ball), for the
    record.
 
 Every timing is the minimum of ``--repeats`` runs, interleaved between variants (the
@@ -36,8 +36,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from amaps_mj import damping
-from amaps_mj import mujoco_engine as me
+from amaps_mj import damping, physics
+from amaps_mj.engines import mujoco_c
+from amaps_mj.engines.mujoco_c import run_loop
+from amaps_mj.reports.free_vs_ball import free_vs_ball
 from analytic import integrate
 from analytic.config import case_config
 
@@ -49,7 +51,7 @@ BALANCE_TARGET = 1e-6
 def per_step_costs(cfg, steps: int, repeats: int, integrator: str = "RK4") -> dict:
     """Cost of one mj_step (C loop) with no, the native and a Python callback; the
     minimum over ``repeats`` interleaved timings of ``steps`` steps each."""
-    ph = me.AmapsPhysics(cfg, integrator=integrator,
+    ph = physics.AmapsPhysics(cfg, integrator=integrator,
                          sample_dt_s=integrate.default_sample_dt(cfg))
     m, d = ph.model, ph.data
     state0 = np.empty(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION))
@@ -89,7 +91,7 @@ def balance_scan(cfg, hours: float, target: float) -> dict:
     while passes < 2 and k < 40:
         k += 1
         dt = sample / k
-        run = me.simulate(cfg, "full", "RK4", dt, t_end_s=hours * 3600.0, sample_dt_s=sample)
+        run = mujoco_c.simulate(cfg, "full", "RK4", dt, t_end_s=hours * 3600.0, sample_dt_s=sample)
         s = run.summary()
         ok = s["energy_balance_rel"] < target
         rows.append({"k": k, "dt_s": dt, "omega_dt_rad": dt * run.extra_summary[
@@ -113,7 +115,7 @@ def time_six_hours(cfg, dt: float, hours: float, repeats: int) -> dict:
     run = ana = None
     for _ in range(repeats):
         t = time.perf_counter()
-        run = me.simulate(cfg, "full", "RK4", dt, t_end_s=t_end, sample_dt_s=sample)
+        run = mujoco_c.simulate(cfg, "full", "RK4", dt, t_end_s=t_end, sample_dt_s=sample)
         best_mj = min(best_mj, time.perf_counter() - t)
         t = time.perf_counter()
         ana = integrate.integrate(cfg, "full", t_end_s=t_end, sample_dt_s=sample, rtol=1e-10)
@@ -135,7 +137,7 @@ def time_six_hours(cfg, dt: float, hours: float, repeats: int) -> dict:
 def loop_overhead(cfg, dt: float, t_end: float, repeats: int) -> dict:
     """simulate's loop against bare mj_step(nstep) on the same model and callback."""
     sample = integrate.default_sample_dt(cfg)
-    ph = me.AmapsPhysics(cfg, dt_s=dt, sample_dt_s=sample)
+    ph = physics.AmapsPhysics(cfg, dt_s=dt, sample_dt_s=sample)
     every = max(1, round(sample / ph.dt))
     n = math.ceil(t_end / ph.dt * (1.0 - 1e-12))
     best_bare, best_loop, best_nodiag = math.inf, math.inf, math.inf
@@ -147,11 +149,11 @@ def loop_overhead(cfg, dt: float, t_end: float, repeats: int) -> dict:
             best_bare = min(best_bare, time.perf_counter() - t)
             ph.set_initial_state()
             t = time.perf_counter()
-            ph.run(t_end, every)
+            run_loop(ph, t_end, every)
             best_loop = min(best_loop, time.perf_counter() - t)
             ph.set_initial_state()
             t = time.perf_counter()
-            ph.run(t_end, every, diagnostics_columns=False)
+            run_loop(ph, t_end, every, diagnostics_columns=False)
             best_nodiag = min(best_nodiag, time.perf_counter() - t)
     return {"dt_s": ph.dt, "steps": n, "steps_per_sample": every, "bare_mj_step_s": best_bare,
             "simulate_loop_s": best_loop, "loop_without_mujoco_diagnostics_s": best_nodiag,
@@ -266,14 +268,14 @@ def main() -> None:
     six = time_six_hours(cfg, dt, HOURS, args.repeats)
     print(f"{HOURS:g} h: MuJoCo {six['mujoco_wall_s']:.2f} s at dt {dt:.5f} s, analytic "
           f"{six['analytic_wall_s']:.2f} s", flush=True)
-    default_dt = me.AmapsPhysics(cfg, sample_dt_s=integrate.default_sample_dt(cfg)).dt
+    default_dt = physics.AmapsPhysics(cfg, sample_dt_s=integrate.default_sample_dt(cfg)).dt
     overhead = [loop_overhead(cfg, default_dt, 1800.0, args.repeats),
                 loop_overhead(cfg, dt, HOURS * 3600.0, args.repeats)]
     for o in overhead:
         print(f"loop at dt {o['dt_s']:.5f} s ({o['steps_per_sample']} steps/sample): "
               f"{100 * o['overhead']:+.1f} % over bare mj_step (without MuJoCo diagnostics "
               f"{100 * o['overhead_without_mujoco_diagnostics']:+.1f} %)", flush=True)
-    fvb = me.free_vs_ball(cfg, 1800.0)
+    fvb = free_vs_ball(cfg, 1800.0)
     res = {"case": CASE, "mujoco": mujoco.__version__, "python": platform.python_version(),
            "repeats": args.repeats, "per_step": per_step, "balance_step": scan,
            "six_hours": six, "loop_overhead": overhead, "free_vs_ball": fvb,

@@ -5,8 +5,9 @@
   (inside functions and ``if`` blocks too), and, at run time, importing every analytic
   module leaves neither in ``sys.modules``.
 - Library code never imports the command line: no module of ``amaps_mj`` other than
-  ``cli.py``, ``cli_common.py`` and ``commands/*`` imports ``amaps_mj.commands``,
-  ``amaps_mj.cli`` or ``amaps_mj.cli_common``.
+  ``cli.py``, ``cli_common.py``, ``__main__.py`` (``python -m amaps_mj``) and
+  ``commands/*`` imports ``amaps_mj.commands``, ``amaps_mj.cli`` or
+  ``amaps_mj.cli_common``.
 """
 
 from __future__ import annotations
@@ -19,10 +20,10 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+CLI_FILES = ("amaps_mj/cli.py", "amaps_mj/cli_common.py", "amaps_mj/__main__.py")
 ANALYTIC = sorted((ROOT / "analytic").rglob("*.py"))
 LIBRARY = sorted(p for p in (ROOT / "amaps_mj").rglob("*.py")
-                 if p.relative_to(ROOT).as_posix() not in ("amaps_mj/cli.py",
-                                                           "amaps_mj/cli_common.py")
+                 if p.relative_to(ROOT).as_posix() not in CLI_FILES
                  and "commands" not in p.relative_to(ROOT / "amaps_mj").parts)
 CLI_MODULES = ("amaps_mj.commands", "amaps_mj.cli", "amaps_mj.cli_common")
 IMPORT_FUNCS = ("import_module", "__import__")
@@ -107,17 +108,7 @@ def test_importing_every_analytic_module_loads_no_mujoco_and_no_amaps_mj():
     assert out.stdout.strip() == "", f"loaded: {out.stdout.strip()}"
 
 
-def _library_case(p: Path):
-    rel = p.relative_to(ROOT).as_posix()
-    if rel == "amaps_mj/ambiguity/report.py":
-        return pytest.param(p, id=rel, marks=pytest.mark.xfail(
-            strict=True, reason="amaps_mj/ambiguity/report.py imports make_map, compare and "
-            "sweep_with_progress from amaps_mj/commands/ambiguity.py (issue 10, Layering: "
-            "being moved into the library; remove this mark after the merge)"))
-    return pytest.param(p, id=rel)
-
-
-@pytest.mark.parametrize("path", [_library_case(p) for p in LIBRARY])
+@pytest.mark.parametrize("path", LIBRARY, ids=lambda p: p.relative_to(ROOT).as_posix())
 def test_library_code_never_imports_the_cli(path):
     bad = sorted(m for m in imported_modules(path) if is_under(m, CLI_MODULES))
     assert not bad, f"{path.relative_to(ROOT)} imports {', '.join(bad)}"

@@ -7,7 +7,7 @@ JSON file and trace each number in it to the JSON value it prints (tests/report_
 
 Parallel runs: :func:`run_tasks` maps picklable top-level functions over keyword sets on a
 ``ProcessPoolExecutor`` (both cores by default), with one rich progress bar weighted by
-each task's estimated cost.
+each task's estimated cost (elapsed time and an ETA from the cost done so far).
 """
 
 from __future__ import annotations
@@ -15,15 +15,17 @@ from __future__ import annotations
 import json
 import math
 import os
-import platform
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from amaps_mj.versions import versions as _library_versions
+from analytic.errors import AmapsError
 
 
 @dataclass
@@ -50,7 +52,13 @@ def run_tasks(tasks: list[Task], workers: int | None = None, progress: bool = Tr
 
     workers = 1 runs in this process (no pool), useful for debugging.
     """
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.progress import (
+        BarColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     workers = default_workers() if workers is None else max(1, int(workers))
     order = sorted(tasks, key=lambda t: -t.cost)
@@ -58,7 +66,8 @@ def run_tasks(tasks: list[Task], workers: int | None = None, progress: bool = Tr
     out: dict = {}
     with Progress(TextColumn("[bold]{task.description}"), BarColumn(),
                   TextColumn("{task.fields[done]}/{task.fields[n]} runs"),
-                  TimeElapsedColumn(), console=console, disable=not progress,
+                  TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+                  console=console, disable=not progress,
                   transient=False) as bar:
         tid = bar.add_task(description, total=total, done=0, n=len(order))
         if workers == 1:
@@ -131,6 +140,73 @@ def write_report_files(res: dict, out_dir: Path, figures: Callable, render: Call
             "figures": [out_dir / n for n in names]}
 
 
+# ---------------------------------------------------------------------- output folders
+QUICK_ROOT = Path("out/reports-quick")
+"""Where a ``--quick`` run writes by default: ``out/reports-quick/<folder>``, never into
+the committed full reports."""
+
+
+def _repo_root() -> Path | None:
+    """The source checkout holding this package (an editable install), if any."""
+    root = Path(__file__).resolve().parents[2]
+    return root if (root / "pyproject.toml").is_file() and (root / "reports").is_dir() else None
+
+
+def committed_report_dirs(folders: Iterable[str]) -> list[Path]:
+    """The committed full-report folders (e.g. 'reports/paper'), resolved both against the
+    working directory and against the source checkout."""
+    bases = [Path.cwd()] + ([r] if (r := _repo_root()) is not None else [])
+    return [(b / f).resolve() for f in folders for b in bases]
+
+
+def _holds_full_report(path: Path) -> bool:
+    try:
+        res = json.loads((path / "results.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(res, dict) and res.get("mode") == "full"
+
+
+def report_out_dir(out: Path | None, quick: bool, default: str,
+                   committed: Iterable[str]) -> Path:
+    """The folder a report writes to, checked before the first run.
+
+    Full runs default to ``default`` (a committed report folder). A ``--quick`` run
+    defaults to ``QUICK_ROOT / Path(default).name`` and is refused (one AmapsError line)
+    when ``out`` is, or lies inside, a committed report folder, or holds the results.json
+    of a full run: a quick run never overwrites a full report."""
+    if out is None:
+        return QUICK_ROOT / Path(default).name if quick else Path(default)
+    if not quick:
+        return out
+    target = out.resolve()
+    for d in committed_report_dirs(committed):
+        if target == d or d in target.parents:
+            raise AmapsError(f"--quick does not write into the committed full report folder "
+                             f"{out}; leave out --out (quick default: "
+                             f"{QUICK_ROOT / Path(default).name}) or choose another folder")
+    if _holds_full_report(out):
+        raise AmapsError(f"--quick does not overwrite the full report in {out} "
+                         "(its results.json is a full run); choose another --out")
+    return out
+
+
+def json_summary(name: str, res: dict, files: dict, key_results: dict) -> dict:
+    """The ``--json`` summary of a report run: what ran, where the files are, key results."""
+    runs = res["runs"]
+    kinds: dict[str, int] = {}
+    for k in runs:
+        kinds[k.split("/")[0]] = kinds.get(k.split("/")[0], 0) + 1
+    return {"report": name, "mode": res["mode"], "command": res["command"],
+            "wall_s": res["wall_s"], "workers": res["workers"],
+            "runs": {"total": len(runs), "by_kind": kinds},
+            "settings": res["settings"],
+            "files": {"out_dir": str(Path(files["markdown"]).parent),
+                      "markdown": str(files["markdown"]), "json": str(files["json"]),
+                      "figures": [str(f) for f in files["figures"]]},
+            "results": key_results, "versions": res["versions"]}
+
+
 def md_table(header: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
@@ -139,22 +215,11 @@ def md_table(header: list[str], rows: list[list[str]]) -> str:
 
 # ------------------------------------------------------------------------- provenance
 def versions() -> dict:
-    """Versions of Python and the libraries the results depend on."""
-    import matplotlib
-    import mujoco
-    import numba
-    import scipy
-
-    try:
-        from importlib.metadata import version
-
-        cyrk = version("CyRK")
-    except Exception:  # pragma: no cover
-        cyrk = "?"
-    return {"python": platform.python_version(), "mujoco": mujoco.__version__,
-            "numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__,
-            "CyRK": cyrk, "matplotlib": matplotlib.__version__,
-            "platform": platform.platform(), "cpus": os.cpu_count()}
+    """Versions of Python and the libraries the results depend on (the keys a report has
+    always recorded; see :func:`amaps_mj.versions.versions`)."""
+    v = _library_versions()
+    return {k: v[k] for k in ("python", "mujoco", "numpy", "scipy", "numba", "CyRK",
+                              "matplotlib", "platform", "cpus")}
 
 
 def command_line() -> str:
@@ -189,9 +254,11 @@ def provenance_lines(res: dict, regen: str) -> list[str]:
     ]
 
 
-def savefig(fig, path: Path, dpi: float | str = 100) -> None:
-    """Save a small PNG (100 dpi, or ``"figure"`` for the figure's own) and close it."""
-    fig.tight_layout()
+def savefig(fig, path: Path, dpi: float | str = 100, tight: bool = True) -> None:
+    """Save a small PNG (100 dpi, or ``"figure"`` for the figure's own) and close it;
+    ``tight=False`` keeps a layout the caller already set (e.g. room for a figure legend)."""
+    if tight:
+        fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi)
     import matplotlib.pyplot as plt
@@ -200,10 +267,14 @@ def savefig(fig, path: Path, dpi: float | str = 100) -> None:
 
 
 def pyplot():
-    """matplotlib.pyplot with the Agg backend (no display)."""
+    """matplotlib.pyplot with the Agg backend (no display) and the testbed's figure style
+    (:mod:`amaps_mj.reports.style`)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from amaps_mj.reports import style
+
+    style.apply()
     return plt

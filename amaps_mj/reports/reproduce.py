@@ -34,25 +34,16 @@ from amaps_mj.reports.common import (
     versions,
     write_report_files,
 )
+from analytic.run_metrics import CHECK_TIMES_MIN, EARLY_H, THETA_MEAN_DONE_DEG, H, run_metrics
 
-H = 3600.0
-THETA_MEAN_DONE_DEG = 10.0
-"""Stabilization criterion: cycle-mean nutation below 10 deg. The paper: 'the major portion
-of time for spin axis transformation is required to reduce the mean value of theta to about
-10 deg'; below it the slug model no longer holds (spec 5), so later times are not claimed."""
 MUJOCO_OMEGA_DT_RAD = 0.1
 """MuJoCo RK4 step for the long runs, as Omega dt (Omega the engine's rate bound,
-mujoco_engine docstring). benchmarks/results/mujoco.md measured an energy balance of 8.6e-7
+amaps_mj.step_size). benchmarks/results/mujoco.md measured an energy balance of 8.6e-7
 over 6 h of case K at Omega dt = 0.268 rad with fifth-order convergence, so 0.1 rad is
 expected near (0.1/0.268)^5 * 8.6e-7 = 6e-9; each run's measured balance is in the tables."""
 ENERGY_BALANCE_MAX = 1e-6
 """Largest accepted relative energy balance |T + E - T0| / T0 of a run used here: energy
 fractions are printed to 0.01 % = 1e-4, so 1e-6 leaves two digits of margin."""
-EARLY_H = 3.0
-"""Length of the detailed theta-envelope series (Fig. 8 analogue), h."""
-CHECK_TIMES_MIN = (30.0, 80.0, 82.0)
-"""Times of the paper's energy figures: Table 2 (30 min), Fig. 7 (80 min), case A's
-extrapolation (82 min)."""
 
 FULL = {
     "cases": "ABCDEFGHIJK",
@@ -74,163 +65,34 @@ MUJOCO_CASES_QUICK = "AK"
 
 
 # ============================================================== per-run metrics (workers)
-def _downsample(x: np.ndarray, n: int) -> np.ndarray:
-    if x.size <= n:
-        return x
-    return x[np.linspace(0, x.size - 1, n).round().astype(int)]
-
-
-def _r(x: np.ndarray, sig: int = 5) -> list[float]:
-    """Figure data rounded to sig significant digits (keeps the JSON small)."""
-    return [float(f"{v:.{sig}g}") for v in np.asarray(x, float)]
-
-
-def run_metrics(cfg, c: dict, series: bool | str) -> dict:
-    """The numbers of one run from its sampled columns (SI in, units as keyed out).
-
-    series: False, True (energy curves for the figures) or "cycles" (also the per-cycle
-    theta envelope and mean)."""
-    from scipy.signal import find_peaks
-
-    from analytic import diagnostics, paper
-
-    t, energy, e_diss = c["t_s"], c["T_J"], c["e_diss_J"]
-    theta = c["theta_rad"]
-    h = np.column_stack([c["hx_kg_m2_s"], c["hy_kg_m2_s"], c["hz_kg_m2_s"]])
-    adot, rn = c["alpha_dot_rad_s"], c["reynolds"]
-    t0e, tf = float(energy[0]), float(cfg.energy_final_J)
-    summ = diagnostics.summarize(t, h, energy, e_diss, adot, rn, tf)
-    out = {"t_end_s": float(t[-1]), "t_end_h": float(t[-1]) / H, "T0_J": t0e, "T_final_J": tf,
-           "theta0_deg": math.degrees(float(theta[0]))}
-    for tm in CHECK_TIMES_MIN:
-        if tm * 60.0 <= t[-1] * (1 + 1e-9):
-            e = float(np.interp(tm * 60.0, t, energy))
-            out[f"drop_{tm:g}min_pct"] = 100.0 * (t0e - e) / t0e
-            out[f"lost_{tm:g}min_pct"] = 100.0 * (t0e - e) / (t0e - tf)
-    for th in (6.0, 24.0):
-        if th * H <= t[-1] * (1 + 1e-9):
-            e = float(np.interp(th * H, t, energy))
-            out[f"lost_{th:g}h_pct"] = 100.0 * (t0e - e) / (t0e - tf)
-    out["lost_end_pct"] = 100.0 * summ["energy_lost_fraction"]
-    t_sep = summ["separatrix_time_s"]
-    out["t_sep_s"] = t_sep
-    out["t_sep_h"] = None if t_sep is None else t_sep / H
-    out["final_sense"] = summ["final_sense"]
-    tmid, means = diagnostics.cycle_mean_nutation(t, theta)
-    means_deg = np.degrees(means)
-    below = np.nonzero(means_deg < THETA_MEAN_DONE_DEG)[0]
-    out["t_mean10_h"] = float(tmid[below[0]] / H) if below.size else None
-    out["theta_mean_end_deg"] = float(means_deg[-1]) if means.size else None
-    out["theta_mean_min_deg"] = float(means_deg.min()) if means.size else None
-    out["energy_balance_rel"] = summ["energy_balance_rel"]
-    out["h_drift_rel"] = summ["h_drift_rel"]
-    out["reynolds_min"], out["reynolds_max"] = summ["reynolds_min"], summ["reynolds_max"]
-    lo, hi = paper.BLASIUS_RN_RANGE
-    for label, sel in (("run", slice(None)), ("30min", t <= 1800.0 + 1e-9)):
-        band = diagnostics.blasius_outside_time(t[sel], rn[sel])
-        span = float(t[sel][-1] - t[sel][0])
-        out[f"rn_below_{label}_pct"] = 100.0 * band["below_s"] / span
-        out[f"rn_above_{label}_pct"] = 100.0 * band["above_s"] / span
-    # Dissipation-weighted share outside the band: where the energy actually goes.
-    p = np.diff(e_diss)
-    mid = 0.5 * (rn[1:] + rn[:-1])
-    tot = float(p.sum())
-    out["diss_below_rn_pct"] = 100.0 * float(p[mid <= lo].sum()) / tot if tot > 0 else None
-    out["diss_above_rn_pct"] = 100.0 * float(p[mid >= hi].sum()) / tot if tot > 0 else None
-    # Share of the first 30 min's dissipation done in the first 10 min (the start-up swing).
-    if t[-1] >= 1800.0:
-        e30 = float(np.interp(1800.0, t, e_diss))
-        out["diss_first10_of_30min_pct"] = (100.0 * float(np.interp(600.0, t, e_diss)) / e30
-                                            if e30 > 0 else None)
-    # Start-up swing: the slug released at rest at alpha0, first 120 s.
-    first = t <= 120.0
-    out["startup_alpha_swing_deg"] = math.degrees(float(np.max(np.abs(
-        c["alpha_rad"][first] - c["alpha_rad"][0]))))
-    out["startup_adot_max_rad_s"] = float(np.max(np.abs(adot[first])))
-    # Late dissipation (the 'stall'): mean power over the last hour vs the largest 10-min
-    # mean power of the run, W.
-    if t[-1] >= 2 * H:
-        e_last = float(e_diss[-1] - np.interp(t[-1] - H, t, e_diss)) / H
-        grid = np.arange(0.0, t[-1] - 600.0, 60.0)
-        p10 = (np.interp(grid + 600.0, t, e_diss) - np.interp(grid, t, e_diss)) / 600.0
-        out["power_last_hour_W"] = e_last
-        out["power_peak_10min_W"] = float(p10.max())
-        out["power_last_over_peak"] = e_last / float(p10.max()) if p10.max() > 0 else None
-        late = t >= t[-1] - H
-        out["adot_rms_last_hour_rad_s"] = float(np.sqrt(np.mean(adot[late] ** 2)))
-        out["adot_rms_last_hour_over_w0"] = out["adot_rms_last_hour_rad_s"] / cfg.spin_rate_rad_s
-        rem = float(energy[-1]) - tf
-        out["remaining_time_at_last_rate_h"] = rem / e_last / H if e_last > 0 else None
-    if series:
-        tg = np.arange(0.0, min(82 * 60.0, t[-1]) + 1e-9, 60.0)
-        eg = np.interp(tg, t, energy)
-        mins, _ = find_peaks(-theta, prominence=math.radians(0.01))
-        if mins.size >= 2:
-            env_max = np.maximum.reduceat(theta, mins)[:-1]
-            env_min = theta[mins[:-1]]
-        else:
-            env_max = env_min = np.empty(0)
-        idx = _downsample(np.arange(tmid.size), 600)
-        out["series"] = {
-            "energy_t_s": tg, "energy_drop_pct": _r(100.0 * (t0e - eg) / t0e),
-            "energy_lost_pct": _r(100.0 * (t0e - eg) / (t0e - tf))}
-        if series == "cycles":
-            early = np.nonzero(tmid <= EARLY_H * H)[0]
-            ie = early[_downsample(np.arange(early.size), 600)] if early.size else early
-            out["series"].update({
-                "early_t_s": _r(tmid[ie]), "early_mean_deg": _r(means_deg[ie]),
-                "early_max_deg": _r(np.degrees(env_max[ie])) if env_max.size else [],
-                "early_min_deg": _r(np.degrees(env_min[ie])) if env_min.size else [],
-                "cycle_t_s": _r(tmid[idx]), "cycle_mean_deg": _r(means_deg[idx]),
-                "cycle_max_deg": _r(np.degrees(env_max[idx])) if env_max.size else [],
-                "cycle_min_deg": _r(np.degrees(env_min[idx])) if env_min.size else []})
-    return out
-
-
-def analytic_task(case: str, fidelity: str, theta0_deg: float, t_end_s: float,
-                  series: bool | str) -> dict:
-    """One analytic run (DOP853 at the engine's default rtol), summarized."""
-    from analytic.config import case_config
-    from analytic.integrate import DEFAULT_RTOL, integrate
-
-    cfg = case_config(case, theta0_rad=math.radians(theta0_deg))
-    traj = integrate(cfg, fidelity, t_end_s=t_end_s, rtol=DEFAULT_RTOL)
-    out = run_metrics(cfg, traj.columns, series)
-    out.update(engine="analytic", model=fidelity, rtol=DEFAULT_RTOL, wall_s=traj.wall_s,
-               steps=traj.steps)
-    return out
-
-
-def mujoco_step(cfg, joint: str) -> tuple[float, float]:
-    """(dt s, Omega rad/s): Omega dt = MUJOCO_OMEGA_DT_RAD, shortened to an integer divisor
-    of the default sampling interval."""
-    from amaps_mj.mujoco_engine import AmapsPhysics
-    from analytic.integrate import default_sample_dt
-
-    ph = AmapsPhysics(cfg, joint=joint, integrator="RK4")
-    sdt = default_sample_dt(cfg)
-    dt = sdt / math.ceil(sdt * ph.rate_bound / MUJOCO_OMEGA_DT_RAD)
-    return dt, ph.rate_bound
-
-
-def mujoco_task(case: str, model: str, theta0_deg: float, t_end_s: float,
-                series: bool) -> dict:
-    """One MuJoCo RK4 run (ball or free joint), summarized."""
-    from amaps_mj import mujoco_engine as me
+def engine_task(engine: str, model: str, case: str, theta0_deg: float, t_end_s: float,
+                series: bool | str, options: dict, report_keys: dict) -> dict:
+    """One run of a registered engine at the given options, summarized (run_metrics), with
+    the options it used and the engine's summary entries ``report_keys`` (result key ->
+    extra_summary key)."""
+    from amaps_mj.engines import get_engine
     from analytic.config import case_config
 
     cfg = case_config(case, theta0_rad=math.radians(theta0_deg))
-    dt, omega = mujoco_step(cfg, me.MODELS[model])
-    run = me.simulate(cfg, model=model, integrator="RK4", dt_s=dt, t_end_s=t_end_s)
+    run = get_engine(engine).run(cfg, model, t_end_s=t_end_s, **options)
     out = run_metrics(run.cfg, run.columns, series)
-    x = run.extra_summary
-    out.update(engine="mujoco", model=model, integrator="RK4", dt_s=dt,
-               omega_dt_rad=dt * omega, wall_s=run.wall_s, steps=run.steps,
-               mj_energy_balance_rel=x.get("mj_energy_balance_rel"),
-               mj_h_vs_formula_max_rel=x.get("mj_h_vs_formula_max_rel"),
-               bus_translation_max_m=x.get("bus_translation_max_m"),
-               com_excursion_max_m=x.get("com_excursion_max_m"))
+    out.update(engine=engine, model=model, **run.options, wall_s=run.wall_s, steps=run.steps)
+    out.update({k: run.extra_summary.get(v) for k, v in report_keys.items()})
     return out
+
+
+RUNS = {
+    "analytic": ({}, {}),
+    "mujoco": ({"integrator": "RK4", "omega_dt_rad": MUJOCO_OMEGA_DT_RAD},
+               {"omega_dt_rad": "dt_times_rate_bound_rad",
+                "mj_energy_balance_rel": "mj_energy_balance_rel",
+                "mj_h_vs_formula_max_rel": "mj_h_vs_formula_max_rel",
+                "bus_translation_max_m": "bus_translation_max_m",
+                "com_excursion_max_m": "com_excursion_max_m"}),
+}
+"""Engine -> (its options in this report, the summary entries kept). Analytic: DOP853 at
+the engine's default rtol; MuJoCo: RK4 at Omega dt = MUJOCO_OMEGA_DT_RAD, shortened to an
+integer divisor of the default sampling interval."""
 
 
 def sink_task(case: str, t_end_s: float) -> dict:
@@ -278,6 +140,14 @@ def equilibrium_task(case: str) -> dict:
 
 
 # ================================================================================ compute
+def _engine_run(engine: str, model: str, case: str, th: float, t_end_s: float, series,
+                cost: float) -> Task:
+    options, keys = RUNS[engine]
+    return Task(f"{engine}/{model}/{case}/{th:g}", engine_task,
+                dict(engine=engine, model=model, case=case, theta0_deg=th, t_end_s=t_end_s,
+                     series=series, options=options, report_keys=keys), cost)
+
+
 def plan(quick: bool) -> tuple[dict, list[Task]]:
     """The settings and the tasks of a run."""
     s = dict(QUICK if quick else FULL)
@@ -289,20 +159,15 @@ def plan(quick: bool) -> tuple[dict, list[Task]]:
         for fid in ("paper", "full"):
             for th in s["theta0_deg"]:
                 cost = 0.3 + 1.2 * w0 / 60.0 * s["analytic_t_end_s"] / (24 * H)
-                tasks.append(Task(f"analytic/{fid}/{case}/{th:g}", analytic_task,
-                                  dict(case=case, fidelity=fid, theta0_deg=th,
-                                       t_end_s=s["analytic_t_end_s"],
-                                       series=(th == paper.DEFAULT_THETA0_DEG) and (
-                                           "cycles" if fid == "full" else True)), cost))
+                tasks.append(_engine_run("analytic", fid, case, th, s["analytic_t_end_s"],
+                                         (th == paper.DEFAULT_THETA0_DEG) and (
+                                             "cycles" if fid == "full" else True), cost))
     mj_cases = MUJOCO_CASES_QUICK if quick else s["cases"]
     for case in mj_cases:
         for model in ("full", "free"):
             cost = 0.5 + 5.0 * s["mujoco_t_end_s"] / (6 * H)
-            tasks.append(Task(f"mujoco/{model}/{case}/{paper.DEFAULT_THETA0_DEG:g}",
-                              mujoco_task, dict(case=case, model=model,
-                                                theta0_deg=paper.DEFAULT_THETA0_DEG,
-                                                t_end_s=s["mujoco_t_end_s"], series=True),
-                              cost))
+            tasks.append(_engine_run("mujoco", model, case, paper.DEFAULT_THETA0_DEG,
+                                     s["mujoco_t_end_s"], True, cost))
     for case in s["sink_cases"]:
         tasks.append(Task(f"sink/{case}", sink_task,
                           dict(case=case, t_end_s=s["sink_t_end_s"]), 3.0))
@@ -452,8 +317,8 @@ def render(res: dict, out_dir: Path | None = None) -> str:
     cases = s["cases"]
     th0 = s["theta0_default_deg"]
     L = [f"# Reproducing the AMAPS paper ({res['mode']} run)", ""]
-    L += provenance_lines(res, "amaps-mj reproduce --out reports/paper"
-                          + (" --quick" if res["mode"] == "quick" else ""))
+    L += provenance_lines(res, "amaps-mj reproduce " + (
+        "--quick" if res["mode"] == "quick" else "--out reports/paper"))
     L += ["", "## Set-up", "",
           f"- Initial state (spec 4, the default, not fitted): H = C w0 along inertial Z, "
           f"body z tilted theta0 = {fmt(th0, 3)} deg from H about body x, slug at alpha0 = "
@@ -820,42 +685,81 @@ def discussion(res: dict) -> list[str]:
 
 
 # ================================================================================ figures
+FIG7_POINTS = (
+    # (key in the paper's Fig. 7 claims, case, t min, legend text)
+    ("A_30min_percent", "A", 30.0, "paper"),
+    ("B_80min_lost_percent", "B", 80.0, "paper"),
+    ("C_80min_lost_percent", "C", 80.0, "paper"),
+    ("A_82min_percent_extrapolated", "A", 82.0, "paper's extrapolation"),
+)
+"""The paper's Fig. 7 numbers drawn on both energy measures (the paper does not say which
+measure it plots; the claims table compares each figure with both)."""
+
+
 def figures(res: dict, out_dir: Path) -> list[str]:
     """Write the PNGs; returns their names."""
+    from amaps_mj.reports import style
+
     plt = pyplot()
     s = res["settings"]
+    th0 = fmt(s["theta0_default_deg"], 3)
     names = []
-    # Fig. 7 analogue.
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    styles = {("analytic", "paper"): "-", ("analytic", "full"): "--",
-              ("mujoco", "full"): ":"}
-    colors = {"A": "C0", "B": "C1", "C": "C2"}
+    # Fig. 7 analogue: colour = case, line style = engine, paper points annotated.
+    fig, axes = plt.subplots(1, 2, figsize=(2 * style.SIZE_PANEL[0] + 2.6,
+                                            style.SIZE_PANEL[1] + 0.4))
+    engines = [e for e in (("analytic", "paper"), ("analytic", "full"), ("mujoco", "full"))
+               if any(_run(res, *e, c) is not None for c in "ABC")]
+    t_max = max(tm for _, _, tm, _ in FIG7_POINTS)
     for c in "ABC":
-        for e, ls in styles.items():
+        for e in engines:
             r = _run(res, *e, c)
             if r is None or "series" not in r:
                 continue
             ser = r["series"]
             t = np.asarray(ser["energy_t_s"]) / 60.0
-            sel = t <= 80.0 + 1e-9
-            axes[0].plot(t[sel], np.asarray(ser["energy_drop_pct"])[sel], ls,
-                         color=colors[c], label=f"{c} {LABEL[e]}")
-            axes[1].plot(t[sel], np.asarray(ser["energy_lost_pct"])[sel], ls,
-                         color=colors[c], label=f"{c} {LABEL[e]}")
-    for c, k in (("B", "B_80min_lost_percent"), ("C", "C_80min_lost_percent")):
-        axes[1].plot([80.0], [res["paper"]["fig7"][k]], "o", color=colors[c],
-                     label=f"{c} paper")
-    axes[0].plot([30.0], [res["paper"]["fig7"]["A_30min_percent"]], "o", color="C0",
-                 label="A paper")
-    axes[0].set_title("(T0 - T)/T0"), axes[1].set_title("(T0 - T)/(T0 - T_final)")
+            sel = t <= t_max + 1e-9
+            sel &= t > 0.0  # log axis
+            kw = style.engine_style(e, c, "ABC".index(c))
+            axes[0].plot(t[sel], np.asarray(ser["energy_drop_pct"])[sel], **kw)
+            axes[1].plot(t[sel], np.asarray(ser["energy_lost_pct"])[sel], **kw)
     for ax in axes:
-        ax.set_xlabel("t (min)"), ax.set_ylabel("%"), ax.grid(alpha=0.3)
-    axes[1].legend(fontsize=7, ncol=2)
-    savefig(fig, out_dir / "fig7_energy.png")
+        for key, c, tm, _what in FIG7_POINTS:
+            v = res["paper"]["fig7"][key]
+            extrap = key.endswith("extrapolated")
+            ax.plot([tm], [v], "o", ms=7, color=style.CASE_STYLE[c]["color"],
+                    mfc="none" if extrap else style.CASE_STYLE[c]["color"], mew=1.5, zorder=6)
+            ax.annotate(f"paper {c}: {fmt(v, 3)} % at {fmt(tm, 3)} min"
+                        + (" (extrap.)" if extrap else ""), (tm, v),
+                        xytext=(0, 7) if extrap else (-6, 0), textcoords="offset points",
+                        ha="right", va="bottom" if extrap else "center", fontsize=7.5,
+                        color=style.CASE_STYLE[c]["color"])
+        ax.set_yscale("log")
+        ax.set_ylim(top=3.0 * max(res["paper"]["fig7"][k] for k, *_ in FIG7_POINTS))
+        ax.set_xlabel("time t (min)"), ax.grid(alpha=0.3, which="both")
+    axes[0].set_title("energy drop")
+    axes[0].set_ylabel("(T0 - T) / T0  (%)")
+    axes[1].set_title("share of the energy to be lost")
+    axes[1].set_ylabel("(T0 - T) / (T0 - T_final)  (%)")
+    handles = [style.proxy(color=style.CASE_STYLE[c]["color"], lw=2.5, label=f"case {c}")
+               for c in "ABC"]
+    handles += [style.proxy(**{**style.engine_style(e, "A"), "color": "0.3",
+                               "markevery": None, "label": style.ENGINE_STYLE[e]["label"]})
+                for e in engines]
+    handles += [style.proxy(color="0.3", marker="o", ls="none", ms=7, label="paper, Fig. 7"),
+                style.proxy(color="0.3", marker="o", ls="none", ms=7, mfc="none", mew=1.5,
+                            label="paper's extrapolation")]
+    fig.legend(handles=handles, loc="center right", title=f"theta0 = {th0} deg")
+    fig.suptitle("Energy lost to the damper, cases A-C (the paper's Fig. 7)", fontsize=10)
+    fig.tight_layout(rect=(0, 0, 0.78, 1))
+    savefig(fig, out_dir / "fig7_energy.png", tight=False)
     names.append("fig7_energy.png")
 
+    done = s["theta_mean_done_deg"]
+    done_label = (f"{fmt(done, 2)} deg: stabilization criterion "
+                  "(cycle mean below it)")
     # Fig. 8 analogue: envelope of case K, first hours and the whole run, and case E.
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+    fig, axes = plt.subplots(1, 3, figsize=(3 * style.SIZE_PANEL[0] + 0.6,
+                                            style.SIZE_PANEL[1] + 0.7))
     panels = [("K", "early"), ("K", "cycle"), ("E" if "E" in s["cases"] else "A", "early")]
     for ax, (c, which) in zip(axes, panels, strict=True):
         r = _run(res, "analytic", "full", c)
@@ -863,40 +767,57 @@ def figures(res: dict, out_dir: Path) -> list[str]:
         t = np.asarray(ser[f"{which}_t_s"]) / H
         if len(ser[f"{which}_max_deg"]):
             ax.fill_between(t, ser[f"{which}_min_deg"], ser[f"{which}_max_deg"], color="C0",
-                            alpha=0.3, label="theta envelope (per cycle)")
-        ax.plot(t, ser[f"{which}_mean_deg"], "C3", label="cycle mean")
+                            alpha=0.3, label="theta range within each nutation cycle")
+        ax.plot(t, ser[f"{which}_mean_deg"], "C3", label="cycle mean of theta")
         if r["t_sep_h"] is not None:
-            ax.axvline(r["t_sep_h"], color="k", ls="--", lw=0.8, label="first crossing")
-        ax.axhline(s["theta_mean_done_deg"], color="g", ls=":", lw=0.8)
-        ax.set_title(f"case {c}, analytic full, theta0 {fmt(s['theta0_default_deg'], 3)} deg"
+            style.reference_line(ax, "first separatrix crossing", x=r["t_sep_h"], ls="--")
+        style.reference_line(ax, done_label, y=done, color="g")
+        ax.set_title(f"case {c}, analytic full, theta0 {th0} deg"
                      + (f", first {fmt(EARLY_H, 2)} h" if which == "early" else ""))
-        ax.set_xlabel("t (h)"), ax.set_ylabel("theta (deg)"), ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    savefig(fig, out_dir / "fig8_theta_envelope.png")
+        ax.set_xlabel("time t (h)"), ax.set_ylabel("nutation angle theta (deg)")
+        ax.grid(alpha=0.3)
+    handles = {}
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(lab, h)
+    fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=len(handles),
+               frameon=False, fontsize=8)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    savefig(fig, out_dir / "fig8_theta_envelope.png", tight=False)
     names.append("fig8_theta_envelope.png")
 
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    for i, c in enumerate(s["cases"]):
-        r = _run(res, "analytic", "full", c)
-        ser = r["series"]
-        ax.plot(np.asarray(ser["cycle_t_s"]) / H, ser["cycle_mean_deg"], color=f"C{i % 10}",
-                ls="-" if i < 10 else "--", label=c)
-    ax.axhline(s["theta_mean_done_deg"], color="k", ls=":", lw=0.8)
-    ax.set_xlabel("t (h)"), ax.set_ylabel("cycle-mean theta (deg)"), ax.grid(alpha=0.3)
-    ax.legend(ncol=6, fontsize=7)
+    # The full transition, every case: colour, line style and staggered markers per case.
+    fig, ax = plt.subplots(figsize=(style.SIZE_ONE[0] + 1.8, style.SIZE_ONE[1]))
+    for c in s["cases"]:
+        ser = _run(res, "analytic", "full", c)["series"]
+        ax.plot(np.asarray(ser["cycle_t_s"]) / H, ser["cycle_mean_deg"], label=f"case {c}",
+                **style.case_style(c))
+    style.reference_line(ax, done_label.replace(": ", ":\n"), y=done)
+    ax.set_xlabel("time t (h)"), ax.set_ylabel("cycle-mean nutation angle theta (deg)")
+    ax.set_title(f"Spin-axis transition, analytic full model, theta0 = {th0} deg; theta = "
+                 "90 deg: spin about the minor axis,\ntowards 0 deg: about the major axis "
+                 "+z (intended), towards 180 deg: about -z (reversed)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
     savefig(fig, out_dir / "transition.png")
     names.append("transition.png")
 
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = plt.subplots(figsize=(style.SIZE_ONE[0], style.SIZE_ONE[1]))
     ths = s["theta0_deg"]
-    for i, c in enumerate(s["cases"]):
+    for c in s["cases"]:
         v = [_get(_run(res, "analytic", "full", c, t), "t_sep_h") for t in ths]
         xs = [90.0 - t for t, y in zip(ths, v, strict=True) if y is not None]
         ys = [y for y in v if y is not None]
         if ys:
-            ax.loglog(xs, ys, marker="o", color=f"C{i % 10}", ls="-" if i < 10 else "--", label=c)
-    ax.set_xlabel("90 deg - theta0 (deg)"), ax.set_ylabel("first crossing (h)")
-    ax.grid(alpha=0.3, which="both"), ax.legend(ncol=4, fontsize=7)
+            st = style.CASE_STYLE[c]
+            ax.loglog(xs, ys, marker=st["marker"], color=st["color"], ls=st["ls"],
+                      label=f"case {c}")
+    ax.set_xlabel("initial angle of H from the minor axis, 90 deg - theta0 (deg)")
+    ax.set_ylabel("first separatrix crossing t_sep (h)")
+    ax.set_title(f"Analytic full model; a missing point: no crossing within "
+                 f"{fmt(s['analytic_t_end_h'], 3)} h")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
     savefig(fig, out_dir / "theta0_sensitivity.png")
     names.append("theta0_sensitivity.png")
     return names
@@ -906,3 +827,24 @@ def write_report(res: dict, out_dir: Path) -> dict:
     """results.json, README.md and the PNGs into out_dir; returns the file paths."""
     res["derived"] = derive(res)
     return write_report_files(res, out_dir, figures, render)
+
+
+def key_results(res: dict) -> dict:
+    """The ``--json`` summary's results: per case (analytic full at the default tilt) the
+    30-min drop, first crossing and final sense; how many paper figures each energy
+    measure reaches inside the tilt range; the largest energy balance of any run used."""
+    d = res.get("derived") or derive(res)
+    cases = {}
+    for c in res["settings"]["cases"]:
+        r = _run(res, "analytic", "full", c)
+        cases[c] = {k: r.get(k) for k in ("drop_30min_pct", "lost_30min_pct", "t_sep_h",
+                                          "final_sense", "t_mean10_h")}
+    cl = d.get("claims", [])
+    bal = [r["energy_balance_rel"] for k, r in res["runs"].items()
+           if k.startswith(("analytic/", "mujoco/"))]
+    return {"analytic_full": cases,
+            "paper_figures": {"n": len(cl),
+                              "reached_by_drop": sum(bool(r["drop_in_range"]) for r in cl),
+                              "reached_by_lost": sum(bool(r["lost_in_range"]) for r in cl)},
+            "energy_balance_max_rel": max(bal) if bal else None,
+            "energy_balance_accepted": res["settings"]["energy_balance_max"]}
