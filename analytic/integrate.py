@@ -102,6 +102,8 @@ def integrate(cfg: AmapsConfig, fidelity: str = "full", t_end_s: float = 1800.0,
         raise ConfigError(f"run length must be positive, got {t_end_s!r} s")
     if not 0.0 < rtol < 1e-2:
         raise ConfigError(f"rtol must lie in (0, 1e-2), got {rtol!r}")
+    if not (chunk_s > 0.0 and math.isfinite(chunk_s)):
+        raise ConfigError(f"chunk length must be positive, got {chunk_s!r} s")
     dt = default_sample_dt(cfg) if sample_dt_s is None else float(sample_dt_s)
     if not dt > 0.0:
         raise ConfigError(f"sample interval must be positive, got {dt!r} s")

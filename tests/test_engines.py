@@ -90,6 +90,7 @@ def test_the_analytic_engines_default_is_the_integrators():
     from analytic import integrate
 
     assert analytic_engine.DEFAULT_RTOL == integrate.DEFAULT_RTOL
+    assert analytic_engine.DEFAULT_CHUNK_S == integrate.DEFAULT_CHUNK_S
 
 
 # ------------------------------------------------------------------------- options

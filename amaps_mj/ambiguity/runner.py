@@ -17,21 +17,30 @@ from analytic.diagnostics import SenseDecider
 from analytic.errors import AmapsError
 
 
+def engine_options(spec: SweepSpec) -> dict:
+    """The spec's options that the spec's engine has (its options dataclass's fields)."""
+    import dataclasses
+
+    from amaps_mj.engines import get_engine
+
+    names = {f.name for f in dataclasses.fields(get_engine(spec.engine).options)}
+    opts = {k: getattr(spec, k) for k in ("rtol", "integrator", "dt_s", "inertia")
+            if k in names}
+    if "chunk_s" in names:  # the analytic engine restarts DOP853 at chunk boundaries
+        opts["chunk_s"] = ANALYTIC_CHUNK_S
+    return opts
+
+
 def run_engine(spec: SweepSpec, cfg: AmapsConfig, sample_dt: float,
                on_chunk: Callable[[dict], bool | None]):
-    """Run ``cfg`` on the spec's engine to the cap (``on_chunk`` returning True stops it).
+    """Run ``cfg`` on the spec's engine (from the registry) to the cap (``on_chunk``
+    returning True stops it). Returns the engine's :class:`analytic.run.Run` (its
+    ``interrupted`` flag is read by :func:`run_one`)."""
+    from amaps_mj.engines import get_engine
 
-    Returns the engine's run object (its ``interrupted`` flag is read by :func:`run_one`)."""
-    if spec.engine == "analytic":
-        from analytic import integrate
-
-        return integrate.integrate(cfg, spec.model, t_end_s=spec.cap_s, sample_dt_s=sample_dt,
-                                   rtol=spec.rtol, chunk_s=ANALYTIC_CHUNK_S, on_chunk=on_chunk)
-    from amaps_mj import mujoco_engine
-
-    return mujoco_engine.simulate(cfg, model=spec.model, integrator=spec.integrator,
-                                  dt_s=spec.dt_s, inertia=spec.inertia, t_end_s=spec.cap_s,
-                                  sample_dt_s=sample_dt, on_chunk=on_chunk)
+    return get_engine(spec.engine).run(cfg, spec.model, t_end_s=spec.cap_s,
+                                       sample_dt_s=sample_dt, on_chunk=on_chunk,
+                                       **engine_options(spec))
 
 
 def check_engine_options(spec: SweepSpec) -> None:

@@ -20,12 +20,17 @@ from analytic.run import Run
 DEFAULT_RTOL = 1e-12
 """The same value as :data:`analytic.integrate.DEFAULT_RTOL` (a test keeps them equal; not
 imported, so that listing engines does not load the integrator)."""
+DEFAULT_CHUNK_S = 600.0
+"""The same value as :data:`analytic.integrate.DEFAULT_CHUNK_S` (a test keeps them equal)."""
 
 
 @dataclass(frozen=True)
 class AnalyticOptions:
     rtol: float = _option(DEFAULT_RTOL, "--rtol", "relative tolerance of DOP853 (every "
                           "state component; absolute tolerance rtol times its scale)")
+    chunk_s: float = _option(DEFAULT_CHUNK_S, None, "seconds of motion per chunk: the "
+                             "integrator restarts at each chunk boundary (the sweeps use "
+                             "their own chunk length)")
 
 
 class AnalyticEngine:
@@ -55,7 +60,7 @@ class AnalyticEngine:
         check_model(self, model)
         opts = make_options(self, **options)
         return integrate(cfg, model, t_end_s=t_end_s, sample_dt_s=sample_dt_s,
-                         rtol=opts.rtol, on_chunk=on_chunk)
+                         rtol=opts.rtol, chunk_s=opts.chunk_s, on_chunk=on_chunk)
 
 
 ENGINE = AnalyticEngine()
