@@ -14,7 +14,7 @@ pytest.importorskip("rerun")
 from rerun.chunk import RrdReader
 
 from amaps_mj import rerun_log
-from amaps_mj.commands.replay import rerun_cli
+from amaps_mj.replay import rerun_cli
 from analytic.config import case_config
 from analytic.integrate import integrate
 
