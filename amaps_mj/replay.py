@@ -172,6 +172,9 @@ class Viewer:
             pass
         _signal_group(self.process, kill=True)  # whatever is left of the group
         self.process.wait(timeout_s)
+        deadline = time.monotonic() + timeout_s
+        while _group_alive(self.process) and time.monotonic() < deadline:
+            time.sleep(0.05)
 
     def __enter__(self) -> Viewer:
         return self
@@ -189,6 +192,17 @@ def _signal_group(proc: subprocess.Popen, kill: bool) -> None:
             proc.kill() if kill else proc.terminate()
     except (ProcessLookupError, PermissionError):
         pass
+
+
+def _group_alive(proc: subprocess.Popen) -> bool:
+    """True while a process of the group of ``proc`` exists (POSIX; else False)."""
+    if not hasattr(os, "killpg"):
+        return False
+    try:
+        os.killpg(proc.pid, 0)
+    except (ProcessLookupError, PermissionError):
+        return False
+    return True
 
 
 def _launch(cmd: list[str], path: Path, grpc_port: int, web_port: int | None,

@@ -8,12 +8,17 @@ ports unless ``--port``/``--web-port`` are given.
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from analytic.errors import AmapsError
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 def register(app: typer.Typer) -> None:
@@ -46,6 +51,8 @@ def register(app: typer.Typer) -> None:
         if web_port is not None and not web:
             raise AmapsError("--web-port needs --web")
         viewer = replay.start_viewer(file, web=web, port=port, web_port=web_port)
+        # The viewer runs in a process group of its own: end it on SIGTERM as on Ctrl-C.
+        previous = signal.signal(signal.SIGTERM, _interrupt)
         try:
             if web:
                 typer.echo(f"Rerun web viewer ready; open {viewer.url} (Ctrl-C to stop)")
@@ -56,5 +63,6 @@ def register(app: typer.Typer) -> None:
             rc = 0
         finally:
             viewer.stop()
+            signal.signal(signal.SIGTERM, previous)
         if rc not in (0, -2, -15, 130):
             raise AmapsError(f"the Rerun viewer exited with status {rc}")
