@@ -264,24 +264,32 @@ def start_viewer(path, web: bool = False, port: int | None = None,
 
 
 # ------------------------------------------------------------------ screenshots
+QUIET_LOG = "warn,re_renderer=error,egui_wgpu=error,re_viewer::headless=warn"
+"""``RUST_LOG`` of the headless viewer: the viewer shows its log messages as notification
+toasts over the views; this drops the ones a software renderer always raises (software
+rasterizer detected, the graphics adapter, the headless window size)."""
+
+
 def screenshot(path, png, window: str = "1280x720", timeout_s: float = 300.0,
                stdout=subprocess.DEVNULL) -> Path:
     """Render the recording ``path`` headless to ``png``, every plot over the whole run.
 
-    Starts the headless viewer (``rerun --headless``) on a free port, waits through its
-    control API (``rerun.experimental.ViewerClient``) until the recording has loaded
-    (nothing left loading and the ``sim_time`` timeline holds data), puts the time
-    cursor at the end of the run, paused, and saves a screenshot (retried while the
-    software renderer is too slow to answer in time), all within ``timeout_s`` seconds.
+    Starts the headless viewer (``rerun --headless``) on a free port and drives it
+    through its control API (``rerun.experimental.ViewerClient``): waits until the
+    recording is registered (nothing left loading, the ``sim_time`` timeline holds
+    data), puts the time cursor at the end of the run, paused, then takes screenshots
+    until two in a row are identical (the viewer fetches the plots' data on demand, so
+    the first frames show empty plots), all within ``timeout_s`` seconds.
     """
     from amaps_mj import rerun_log
 
-    path, png = Path(path), Path(png).resolve()
+    path, png = Path(path), Path(png)
     check_recording(path)
     rid = recording_id(path)
     png.parent.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ)
     env.setdefault("WGPU_BACKEND", "vulkan")
+    env.setdefault("RUST_LOG", QUIET_LOG)
     deadline = time.monotonic() + timeout_s
     with tempfile.TemporaryDirectory() as tmp:
         rbl = Path(tmp) / "screenshot.rbl"
@@ -300,11 +308,23 @@ def screenshot(path, png, window: str = "1280x720", timeout_s: float = 300.0,
             end_ns = _wait_loaded(client, rid, rerun_log.TIMELINE, deadline)
             _call_until(deadline, "set the time cursor", client.set_time,
                         rerun_log.TIMELINE, duration=_ns(end_ns), play_state="paused")
-            png.unlink(missing_ok=True)
-            _call_until(deadline, "save the screenshot", client.save_screenshot, str(png))
-    if not png.exists():
-        raise AmapsError(f"the headless viewer did not write {png}")
+            image = _settled_screenshot(client, deadline)
+    png.write_bytes(image)
     return png
+
+
+def _settled_screenshot(client, deadline: float, pause_s: float = 1.0) -> bytes:
+    """Screenshots (PNG bytes) until two in a row are identical; that image."""
+    last = None
+    while True:
+        image = _call_until(deadline, "take a screenshot", client.take_screenshot)
+        if image == last:
+            return image
+        if time.monotonic() > deadline:
+            raise AmapsError("the headless viewer's picture did not settle in time (the "
+                             "plots were still loading)")
+        last = image
+        time.sleep(pause_s)
 
 
 def _ns(t_ns: int):
