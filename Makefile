@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test install lint bench reports clean
+.PHONY: demo test test-browser install lint bench reports clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +21,15 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -n 2 -q
+
+# The browser test of the web replay: Debian's Chromium (Playwright's own browser download
+# is not needed), a Vulkan driver for headless screenshots, websockets to drive Chromium.
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+test-browser: $(STAMP)
+	command -v chromium >/dev/null || \
+	  ($(SUDO) apt-get update && $(SUDO) apt-get install -y chromium mesa-vulkan-drivers)
+	$(BIN)/python -c "import websockets" 2>/dev/null || $(BIN)/pip install --quiet websockets
+	$(BIN)/python -m pytest -p no:xdist -q -s tests/test_replay_browser.py tests/test_replay.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
