@@ -65,4 +65,5 @@ def register(app: typer.Typer) -> None:
             viewer.stop()
             signal.signal(signal.SIGTERM, previous)
         if rc not in (0, -2, -15, 130):
-            raise AmapsError(f"the Rerun viewer exited with status {rc}")
+            hint = "" if web else " (no display? try --web)"
+            raise AmapsError(f"the Rerun viewer exited with status {rc}{hint}")
