@@ -206,8 +206,10 @@ def _group_alive(proc: subprocess.Popen) -> bool:
 
 
 def _launch(cmd: list[str], path: Path, grpc_port: int, web_port: int | None,
-            timeout_s: float, stdout=subprocess.DEVNULL, env: dict | None = None) -> Viewer:
-    """Start ``cmd`` in a new process group and wait until it listens on its ports."""
+            timeout_s: float, stdout=subprocess.DEVNULL, env: dict | None = None,
+            hint: str = "") -> Viewer:
+    """Start ``cmd`` in a new process group and wait until it listens on its ports
+    (``hint`` ends the error message if it exits first)."""
     try:
         proc = subprocess.Popen(cmd, stdout=stdout, stderr=subprocess.STDOUT,
                                 stdin=subprocess.DEVNULL, env=env,
@@ -222,7 +224,7 @@ def _launch(cmd: list[str], path: Path, grpc_port: int, web_port: int | None,
             if rc is not None:
                 raise AmapsError(f"the Rerun viewer exited with status {rc} before it "
                                  f"listened on {HOST} port(s) "
-                                 f"{', '.join(map(str, viewer.ports))}")
+                                 f"{', '.join(map(str, viewer.ports))}{hint}")
             if time.monotonic() > deadline:
                 raise AmapsError(f"the Rerun viewer did not listen within {timeout_s:g} s")
             time.sleep(0.1)
@@ -260,7 +262,8 @@ def start_viewer(path, web: bool = False, port: int | None = None,
         w_port = None
         cmd = [*rerun_cli(), "--bind", HOST, "--port", str(grpc_port),
                "--expect-data-soon", str(path)]
-    return _launch(cmd, path, grpc_port, w_port, timeout_s, stdout, env)
+    return _launch(cmd, path, grpc_port, w_port, timeout_s, stdout, env,
+                   hint="" if web else " (no display? try --web)")
 
 
 # ------------------------------------------------------------------ screenshots
