@@ -21,6 +21,7 @@ import numpy as np
 
 from analytic import diagnostics
 from analytic.config import AmapsConfig
+from analytic.errors import AmapsError
 
 
 class Column(NamedTuple):
@@ -165,6 +166,21 @@ class Run:
         return np.column_stack([self.h_body(), c["alpha_rad"],
                                 iz * (c["wz_rad_s"] + c["alpha_dot_rad_s"]), c["e_diss_J"],
                                 c["qw"], c["qx"], c["qy"], c["qz"]])
+
+    def to_dataframe(self):
+        """The columns as a pandas DataFrame (one row per sample, the columns in contract
+        order; names carry the SI unit, :data:`COLUMNS` says what each is).
+
+        pandas is an optional dependency (``pip install 'amaps-mj[pandas]'``); without it
+        this raises one :class:`analytic.errors.AmapsError` line saying so. The arrays
+        themselves are :attr:`columns` (numpy, no pandas needed).
+        """
+        try:
+            import pandas as pd
+        except ImportError:
+            raise AmapsError("Run.to_dataframe needs pandas: pip install 'amaps-mj[pandas]' "
+                             "(or use run.columns, a dict of numpy arrays)") from None
+        return pd.DataFrame(self.columns)
 
     def summary(self) -> dict:
         """:func:`analytic.diagnostics.summarize` of the columns.
