@@ -271,3 +271,22 @@ def test_notebook_runs(tmp_path):
     # Nothing written outside the temporary folder, and that folder removed again.
     assert list(work.iterdir()) == [] and list(tmp.iterdir()) == []
     assert _listing() == before
+
+
+def test_readme_example_runs(tmp_path):
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = text.split("\n## Python API\n", 1)[1].split("\n## ", 1)[0]
+    code = section.split("```python\n", 1)[1].split("```", 1)[0]
+    assert "amaps_mj.run(" in code and "replace(" in code
+    runner = (RUNNER.split("nb = json.load", 1)[0]
+              + "exec(compile(open(sys.argv[1]).read(), 'README', 'exec'), {})\n"
+              + "ax = plt.gca()\n"
+              + "print(json.dumps([t.get_text() for t in ax.get_legend().get_texts()]))\n")
+    script = tmp_path / "readme_example.py"
+    script.write_text(code, encoding="utf-8")
+    p = subprocess.run([sys.executable, "-c", runner, str(script)], cwd=tmp_path,
+                       env={**os.environ, "MPLBACKEND": "Agg"}, capture_output=True, text=True,
+                       timeout=120)
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert json.loads(p.stdout.strip().splitlines()[-1]) == ["analytic", "mujoco"]
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["readme_example.py"]
