@@ -39,9 +39,18 @@ the cfunc): ``model address -> (slug dof address, energy ctrl index, K)``. A mod
 not registered gets nothing added: a rigid model, and any model being compiled (MuJoCo
 4.0.1 evaluates one step on the new mjModel inside the compiler, calling mjcb_passive once,
 four times with RK4, before Python holds the model; registration comes after compiling).
-Registration, K and removal are managed by the context manager :func:`blasius_damping`,
-which also restores the callback that was installed before (or None) on exit, exceptions
-included. The registry must not be changed while another thread is stepping a model.
+Registration, K and removal are managed by the context manager :func:`blasius_damping`.
+
+Blocks may overlap in any order, also on threads (``mj_step`` releases the GIL, so models
+really step at the same time): installation is reference-counted under a lock. The first
+registration saves the callback installed before (or None) and installs the Blasius one;
+the last removal restores it; blocks in between only add and remove registry entries.
+The native callback reads the registry without a lock while other threads change it, so
+entries never move: an entry is written completely before its key (the model address) is
+published, and removal clears only the key, one aligned 8-byte store. A reader therefore
+sees each entry either whole or absent, and the entries of other models not at all
+changed. Native and Python blocks cannot be open at the same time (one callback serves
+all registered models).
 
 Energy state, integrated inside the integrator
 ----------------------------------------------
@@ -70,6 +79,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import math
+import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -96,13 +106,32 @@ _CAPACITY = 64
 """Models that can be registered at the same time."""
 
 # Registry, read by the native callback through its address (never reallocated):
-#   word 0: number n of entries; entry i (0 <= i < n) at words 1+4i .. 4+4i:
-#   model address, slug dof address, energy ctrl index (-1: none), K as float64 bits.
+#   word 0: number n of slots in use; slot i (0 <= i < n) at words 1+4i .. 4+4i:
+#   model address (0: free slot), slug dof address, energy ctrl index (-1: none),
+#   K as float64 bits. Slots never move while models are registered (module docstring).
 _ENTRY = 4
 _REG = np.zeros(1 + _ENTRY * _CAPACITY, dtype=np.int64)
 _REG_F = _REG.view(np.float64)
 # Mirror for the Python implementation: model address -> (dof, ctrl index, K).
 _PY_REG: dict[int, tuple[int, int, float]] = {}
+
+
+@dataclass
+class _Installation:
+    """The process-wide installation state, changed only under ``_LOCK``."""
+
+    count: int = 0
+    """Open :func:`blasius_damping` blocks."""
+    previous: object = None
+    """The mjcb_passive that was installed before the first open block."""
+    native: bool | None = None
+    """Kind of the installed callback while count > 0."""
+    callback: object = None
+    """The installed callback object (kept alive while MuJoCo holds its pointer)."""
+
+
+_LOCK = threading.Lock()
+_STATE = _Installation()
 
 
 def blasius_law(alpha_dot: float, K: float) -> tuple[float, float]:
@@ -205,34 +234,41 @@ def native_callback():
 
 def registered_models() -> list[int]:
     """Addresses of the models currently registered (for diagnostics and tests)."""
-    n = int(_REG[0])
-    return [int(_REG[1 + _ENTRY * i]) for i in range(n)]
+    with _LOCK:
+        n = int(_REG[0])
+        keys = (int(_REG[1 + _ENTRY * i]) for i in range(n))
+        return [k for k in keys if k != 0]
 
 
 def _register(model_address: int, dof: int, ctrl: int, K: float) -> None:
+    """Add an entry (caller holds ``_LOCK``): payload first, then the key, then n."""
     if model_address in _PY_REG:
         raise ValueError("Blasius damping is already installed for this model")
     n = int(_REG[0])
-    if n >= _CAPACITY:
+    free = [i for i in range(n) if _REG[1 + _ENTRY * i] == 0]
+    slot = free[0] if free else n
+    if slot >= _CAPACITY:
         raise RuntimeError(f"more than {_CAPACITY} models with Blasius damping at once")
-    base = 1 + _ENTRY * n
-    _REG[base:base + 3] = (model_address, dof, ctrl)
+    base = 1 + _ENTRY * slot
+    _REG[base + 1:base + 3] = (dof, ctrl)
     _REG_F[base + 3] = K
-    _REG[0] = n + 1  # publish the entry after it is complete
+    _REG[base] = model_address  # publish the entry after it is complete
+    if slot == n:
+        _REG[0] = n + 1
     _PY_REG[model_address] = (dof, ctrl, K)
 
 
 def _unregister(model_address: int) -> None:
+    """Remove an entry (caller holds ``_LOCK``) by clearing its key alone."""
     _PY_REG.pop(model_address, None)
     n = int(_REG[0])
     for i in range(n):
         base = 1 + _ENTRY * i
         if int(_REG[base]) == model_address:
-            last = 1 + _ENTRY * (n - 1)
-            _REG[base:base + _ENTRY] = _REG[last:last + _ENTRY]
-            _REG[0] = n - 1
-            _REG[last:last + _ENTRY] = 0
-            return
+            _REG[base] = 0
+            break
+    if not _PY_REG:
+        _REG[:] = 0  # nothing registered: no reader can match any slot
 
 
 def _resolve_dof(model: mujoco.MjModel, dof: int | str) -> int:
@@ -323,9 +359,10 @@ def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
             or None for no energy state.
         native: True for the numba cfunc, False for the Python reference callable.
 
-    Other registered models keep their damping; unregistered models get none. On exit
-    the model is unregistered and the previously installed ``mjcb_passive`` (or None)
-    is restored, also on exceptions.
+    Other registered models keep their damping; unregistered models get none. Blocks may
+    overlap and end in any order, on any threads: the first open block installs the
+    callback, the last one to close restores the ``mjcb_passive`` installed before it
+    (or None), also on exceptions. Native and Python blocks cannot be open together.
     """
     K = float(K)
     if not (math.isfinite(K) and K >= 0.0):
@@ -335,15 +372,31 @@ def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
     handle = BlasiusDamping(K=K, dof=dof_adr, actuator=uid,
                             act_adr=int(model.actuator_actadr[uid]) if uid >= 0 else -1,
                             native=bool(native))
-    callback = native_callback().ctypes if native else python_passive
-    previous = mujoco.get_mjcb_passive()
-    _register(model._address, dof_adr, uid, K)
+    key = model._address
+    with _LOCK:
+        if _STATE.count and _STATE.native != bool(native):
+            raise ValueError("native and Python Blasius damping cannot be active at the same "
+                             "time (one mjcb_passive serves all models)")
+        _register(key, dof_adr, uid, K)
+        if _STATE.count == 0:
+            try:
+                callback = native_callback().ctypes if native else python_passive
+                previous = mujoco.get_mjcb_passive()
+                mujoco.set_mjcb_passive(callback)
+            except BaseException:
+                _unregister(key)
+                raise
+            _STATE.previous, _STATE.native, _STATE.callback = previous, bool(native), callback
+        _STATE.count += 1
     try:
-        mujoco.set_mjcb_passive(callback)
         yield handle
     finally:
-        _unregister(model._address)
-        mujoco.set_mjcb_passive(previous)
+        with _LOCK:
+            _unregister(key)
+            _STATE.count -= 1
+            if _STATE.count == 0:
+                mujoco.set_mjcb_passive(_STATE.previous)
+                _STATE.previous = _STATE.native = _STATE.callback = None
 
 
 def add_energy_state(spec: mujoco.MjSpec, name: str = ENERGY_ACTUATOR, *,

@@ -194,6 +194,101 @@ def test_two_slug_models_and_a_rigid_model_in_one_process():
     np.testing.assert_array_equal(np.array(mixed["r"]), solo_r)
 
 
+def test_blocks_ending_out_of_order_keep_the_other_model_damped():
+    """A in, B in, A out: B stays registered and the callback stays installed; the
+    callback installed before the first block comes back only when the last one ends."""
+    ma, mb = slug_model(), slug_model()
+
+    def previous(model, data):
+        pass
+
+    mujoco.set_mjcb_passive(previous)
+    try:
+        block_a = damping.blasius_damping(ma, 0.5, dof="slug", energy_act=0)
+        block_b = damping.blasius_damping(mb, 3.0, dof="slug", energy_act=0)
+        block_a.__enter__()
+        block_b.__enter__()
+        installed = mujoco.get_mjcb_passive()
+        assert installed is not previous
+        block_a.__exit__(None, None, None)
+        assert damping.registered_models() == [mb._address]
+        assert mujoco.get_mjcb_passive() is installed
+        d = slug_data(mb)
+        mujoco.mj_forward(mb, d)
+        assert d.qfrc_passive[3] == damping.blasius_law(SLUG_QVEL0[3], 3.0)[0]
+        block_b.__exit__(None, None, None)
+        assert mujoco.get_mjcb_passive() is previous
+        assert damping.registered_models() == []
+    finally:
+        mujoco.set_mjcb_passive(None)
+
+
+def test_native_and_python_blocks_cannot_be_open_together():
+    ma, mb = slug_model(), slug_model()
+    with damping.blasius_damping(ma, 0.5, dof="slug", energy_act=0):
+        with pytest.raises(ValueError, match="cannot be active at the same time"):
+            with damping.blasius_damping(mb, 0.5, dof="slug", energy_act=0, native=False):
+                pass
+        assert damping.registered_models() == [ma._address]
+
+
+def test_two_models_on_two_threads_with_overlapping_blocks():
+    """Thread A opens its block, thread B opens its block, A steps and closes it while B
+    is still stepping (mj_step releases the GIL: the steps really run concurrently).
+    Both trajectories, dissipated energy included, equal their solo runs bitwise."""
+    import threading
+
+    n = 400
+    ka, kb = 0.5, 3.0
+    ma, mb = slug_model(), slug_model()
+    with damping.blasius_damping(ma, ka, dof="slug", energy_act=0):
+        solo_a = trajectory(ma, slug_data(ma), n)
+    with damping.blasius_damping(mb, kb, dof="slug", energy_act=0):
+        solo_b = trajectory(mb, slug_data(mb), n)
+    assert solo_a[-1, -1] > 0.1 and solo_b[-1, -1] > 0.1  # both really dissipate (J)
+
+    a_in, b_in, a_out = threading.Event(), threading.Event(), threading.Event()
+    out, errors = {}, []
+    timeout = 60.0
+
+    def run_a():
+        try:
+            with damping.blasius_damping(ma, ka, dof="slug", energy_act=0):
+                a_in.set()
+                assert b_in.wait(timeout)
+                out["a"] = trajectory(ma, slug_data(ma), n)
+        except BaseException as exc:  # reported by the main thread
+            errors.append(exc)
+        finally:
+            a_in.set()
+            a_out.set()
+
+    def run_b():
+        try:
+            assert a_in.wait(timeout)
+            with damping.blasius_damping(mb, kb, dof="slug", energy_act=0):
+                b_in.set()
+                d = slug_data(mb)
+                first = trajectory(mb, d, n // 2)
+                assert a_out.wait(timeout)
+                out["b_after_a"] = damping.registered_models()
+                out["b"] = np.vstack([first, trajectory(mb, d, n - n // 2)])
+        except BaseException as exc:
+            errors.append(exc)
+        finally:
+            b_in.set()
+
+    threads = [threading.Thread(target=run_a), threading.Thread(target=run_b)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout)
+    assert not errors, errors
+    assert out["b_after_a"] == [mb._address]
+    np.testing.assert_array_equal(out["a"], solo_a)
+    np.testing.assert_array_equal(out["b"], solo_b)
+
+
 def test_survives_compiling_a_model_inside_the_block():
     """MuJoCo calls mjcb_passive while compiling; the native one ignores unknown models."""
     K = 1.2
