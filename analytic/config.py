@@ -64,6 +64,9 @@ class AmapsConfig:
     """Axial angular momentum h_r of an optional gyrostat rotor on a frictionless hinge
     about body +z (constant; 0 = no rotor). It adds to hz; its transverse inertia is
     counted in A, B, C. |h| stays C w0 for the whole assembly."""
+    friction_law: str = "blasius"
+    """Wall-friction law of the slug, a name in :data:`analytic.slug.FRICTION_LAWS`
+    (only ``blasius`` for now); resolved once by :attr:`friction`."""
     name: str = field(default="custom", compare=False)
     """A label: the Table 1 case letter, or 'custom'."""
 
@@ -72,6 +75,13 @@ class AmapsConfig:
             if f.name == "name":
                 if not isinstance(self.name, str):
                     raise ConfigError("name must be a string")
+                continue
+            if f.name == "friction_law":
+                if not (isinstance(self.friction_law, str)
+                        and self.friction_law in slug.FRICTION_LAWS):
+                    raise ConfigError(
+                        f"unknown friction_law {self.friction_law!r}; choose one of "
+                        f"{', '.join(slug.FRICTION_LAWS)}")
                 continue
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -145,6 +155,18 @@ class AmapsConfig:
         return slug.blasius_coefficient(self.density_kg_m3, self.viscosity_m2_s,
                                         self.ring_radius_m, self.slug_angle_rad,
                                         self.tube_diameter_ratio)
+
+    @property
+    def friction(self) -> slug.FrictionLaw:
+        """The friction law named by ``friction_law`` (its kernels and coefficient)."""
+        return slug.friction_law(self.friction_law)
+
+    @property
+    def friction_coefficient(self) -> float:
+        """The friction law's coefficient for this slug (Blasius: :attr:`blasius_K`)."""
+        return self.friction.coefficient(self.density_kg_m3, self.viscosity_m2_s,
+                                         self.ring_radius_m, self.slug_angle_rad,
+                                         self.tube_diameter_ratio)
 
     @property
     def slug_centroid_offset_m(self) -> float:

@@ -31,18 +31,23 @@ rotor's own axial energy h_r^2 / (2 J_r), a constant: T = ((h - h_r e_z).w +
 p_alpha alpha-dot) / 2. With h_r = 0 the equations are exactly the plain model.
 
 The right-hand side is written once, as scalar Python, and compiled with numba
-for the integrator; the un-compiled function is the readable reference.
+for the integrator; the un-compiled function is the readable reference. The slug's
+thin-ring moments and its friction law are the scalar kernels of
+:mod:`analytic.slug`; the law is the configuration's (``AmapsConfig.friction_law``).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from analytic import slug
 from analytic.config import AmapsConfig, ConfigError
 from analytic.quaternion import quat_313
+from analytic.slug import ring_moments
 
 FIDELITIES = ("paper", "full")
 N_STATE = 10
@@ -56,31 +61,27 @@ IDX_Q = slice(6, 10)
 P_A, P_B, P_C, P_SCALE, P_BETA, P_K, P_FULL, P_HR = range(8)
 N_PARAMS = 8
 
+DEFAULT_FRICTION_LAW = "blasius"
+"""The law of :func:`derivative_into` called directly, and of a bare :func:`compiled`."""
+_friction = slug.friction_law(DEFAULT_FRICTION_LAW).law
+"""The friction kernel :func:`derivative_into` calls: (a', K) -> (Q, P)."""
+
 
 def params_vector(cfg: AmapsConfig, fidelity: str) -> np.ndarray:
-    """Pack (A, B, C, rho S R^3/4, beta, K, full flag, h_r) for the right-hand side, SI."""
+    """Pack (A, B, C, rho S R^3/4, beta, K, full flag, h_r) for the right-hand side, SI.
+
+    K is the friction law's coefficient (Blasius: N m s^(7/4))."""
     if fidelity not in FIDELITIES:
         raise ConfigError(f"unknown model fidelity {fidelity!r}; choose one of "
                           f"{', '.join(FIDELITIES)}")
     return np.array([cfg.A_kg_m2, cfg.B_kg_m2, cfg.C_kg_m2, cfg.ring_inertia_scale_kg_m2,
-                     cfg.slug_angle_rad, cfg.blasius_K, 1.0 if fidelity == "full" else 0.0,
-                     cfg.rotor_momentum_kg_m2_s])
-
-
-def _slug_terms(alpha, scale, beta):
-    """(Ix, Iy, Iz, Pxy) of the thin-ring slug (spec section 1), scalar form for numba."""
-    s2a = math.sin(2.0 * alpha)
-    s2ab = math.sin(2.0 * (alpha + beta))
-    ix = scale * (2.0 * beta - s2ab + s2a)
-    iy = scale * (2.0 * beta + s2ab - s2a)
-    iz = 4.0 * scale * beta
-    pxy = scale * (math.cos(2.0 * alpha) - math.cos(2.0 * (alpha + beta)))
-    return ix, iy, iz, pxy
+                     cfg.slug_angle_rad, cfg.friction_coefficient,
+                     1.0 if fidelity == "full" else 0.0, cfg.rotor_momentum_kg_m2_s])
 
 
 def _rates(y, p):
     """Body rates (wx, wy, wz) and alpha-dot from the state (see module docstring)."""
-    ix, iy, iz, pxy = _slug_terms(y[3], p[P_SCALE], p[P_BETA])
+    ix, iy, iz, pxy = ring_moments(y[3], p[P_BETA], p[P_SCALE])
     f = p[P_FULL]
     jxx = p[P_B] + ix
     jyy = p[P_C] + iy
@@ -101,12 +102,9 @@ def derivative_into(dy, t, y, p):
     dy[1] = hz * wx - hx * wz
     dy[2] = hx * wy - hy * wx
     dy[3] = adot
-    mag = abs(adot)
-    q_blasius = 0.0
-    if mag > 0.0:
-        q_blasius = -p[P_K] * math.copysign(mag**1.75, adot)
-    dy[4] = pxy * (wx * wx - wy * wy) - p[P_FULL] * (iy - ix) * wx * wy + q_blasius
-    dy[5] = p[P_K] * mag**2.75
+    q_friction, power = _friction(adot, p[P_K])
+    dy[4] = pxy * (wx * wx - wy * wy) - p[P_FULL] * (iy - ix) * wx * wy + q_friction
+    dy[5] = power
     qw, qx, qy, qz = y[6], y[7], y[8], y[9]
     dy[6] = 0.5 * (-qx * wx - qy * wy - qz * wz)
     dy[7] = 0.5 * (qw * wx + qy * wz - qz * wy)
@@ -114,11 +112,21 @@ def derivative_into(dy, t, y, p):
     dy[9] = 0.5 * (qw * wz + qx * wy - qy * wx)
 
 
-def derivative_numpy(t: float, y: np.ndarray, p: np.ndarray) -> np.ndarray:
+def derivative_numpy(t: float, y: np.ndarray, p: np.ndarray,
+                     friction_law: str = DEFAULT_FRICTION_LAW) -> np.ndarray:
     """dy/dt as a new array (plain Python reference; the same code numba compiles)."""
     dy = np.empty(N_STATE)
-    derivative_into(dy, t, y, p)
+    _python_derivative(friction_law)(dy, t, y, p)
     return dy
+
+
+@functools.cache
+def _python_derivative(friction_law: str):
+    """:func:`derivative_into` with the named law's friction kernel, plain Python."""
+    if friction_law == DEFAULT_FRICTION_LAW:
+        return derivative_into
+    return _copy_with_globals(derivative_into,
+                              {"_friction": slug.friction_law(friction_law).law})
 
 
 def body_rates(y: np.ndarray, p: np.ndarray):
@@ -129,7 +137,7 @@ def body_rates(y: np.ndarray, p: np.ndarray):
 
 def inertia_matrix(alpha: float, p: np.ndarray) -> np.ndarray:
     """The whole system's inertia about the ring centre with the slug locked, body axes."""
-    ix, iy, iz, pxy = _slug_terms(alpha, p[P_SCALE], p[P_BETA])
+    ix, iy, iz, pxy = ring_moments(alpha, p[P_BETA], p[P_SCALE])
     jxy = -p[P_FULL] * pxy
     return np.array([[p[P_B] + ix, jxy, 0.0], [jxy, p[P_C] + iy, 0.0],
                      [0.0, 0.0, p[P_A] + iz]])
@@ -156,7 +164,7 @@ def initial_state(cfg: AmapsConfig, fidelity: str) -> np.ndarray:
     """
     p = params_vector(cfg, fidelity)
     h = cfg.h0_body()
-    iz = 4.0 * p[P_SCALE] * p[P_BETA]
+    iz = ring_moments(cfg.alpha0_rad, p[P_BETA], p[P_SCALE])[2]
     wz = (h[2] - cfg.rotor_momentum_kg_m2_s - iz * cfg.alpha_dot0_rad_s) / (cfg.A_kg_m2 + iz)
     y = np.zeros(N_STATE)
     y[IDX_H] = h
@@ -187,38 +195,81 @@ class CompiledModel:
 
     address: int
     rates_batch_into: object
+    rhs: object = None
+    """The numba cfunc behind ``address`` (its ``cache_hits`` tell a disk-cache hit)."""
 
 
-_COMPILED: CompiledModel | None = None
+_COMPILED: dict[str, CompiledModel] = {}
 _KEEP_ALIVE: list = []
 
 
-def compiled() -> CompiledModel:
-    """Compile (once per process; numba caches to disk) the right-hand side for CyRK."""
-    global _COMPILED
-    if _COMPILED is None:
+def compiled(friction_law: str = DEFAULT_FRICTION_LAW) -> CompiledModel:
+    """Compile the right-hand side for CyRK with the named friction law (once per process
+    and law; cached on disk by numba, the cache reused by later processes).
+
+    The kernels of :mod:`analytic.slug` and the functions above are compiled without a
+    disk cache of their own and linked into two cached entry points, the C callback and
+    the batch evaluator. numba keys a cached function by its own source file and, for
+    a closure, by the values it closes over: the entry points close over one integer,
+    a hash of the law's name and of this module's and :mod:`analytic.slug`'s source,
+    so an edited kernel or another law gets its own entry instead of a stale one, and
+    nothing in the key changes between processes (a closure over a compiled function
+    would: its pickle differs per process, and the cache would never hit).
+    """
+    if friction_law not in _COMPILED:
         import numba as nb
 
-        jit = nb.njit(cache=True)
-        slug_terms = jit(_slug_terms)
-        rates = jit(_copy_with_globals(_rates, {"_slug_terms": slug_terms}))
-        deriv = jit(_copy_with_globals(derivative_into, {"_rates": rates}))
-        batch = jit(_copy_with_globals(rates_batch_into, {"_rates": rates}))
-
+        law = slug.friction_law(friction_law)
+        jit = nb.njit  # linked into the cached entry points below
+        rates = jit(_copy_with_globals(_rates, {"ring_moments": jit(slug.ring_moments)}))
+        deriv = jit(_copy_with_globals(derivative_into, {"_rates": rates,
+                                                         "_friction": jit(law.law)}))
+        batch_impl = jit(_copy_with_globals(rates_batch_into, {"_rates": rates}))
+        rhs_py, batch_py = _entry_points(_source_key(friction_law))
         sig = nb.types.void(nb.types.CPointer(nb.types.float64), nb.types.float64,
                             nb.types.CPointer(nb.types.float64),
                             nb.types.CPointer(nb.types.float64))
-
-        @nb.cfunc(sig, cache=True)
-        def rhs(dy_ptr, t, y_ptr, p_ptr):  # pragma: no cover - runs in C
-            dy = nb.carray(dy_ptr, (N_STATE,))
-            y = nb.carray(y_ptr, (N_STATE,))
-            p = nb.carray(p_ptr, (N_PARAMS,))
-            deriv(dy, t, y, p)
-
+        rhs = nb.cfunc(sig, cache=True)(_copy_with_globals(
+            rhs_py, {"carray": nb.carray, "derivative_into": deriv}))
+        batch = nb.njit(cache=True)(_copy_with_globals(
+            batch_py, {"rates_batch_into": batch_impl}))
         _KEEP_ALIVE.append(rhs)
-        _COMPILED = CompiledModel(address=rhs.address, rates_batch_into=batch)
-    return _COMPILED
+        _COMPILED[friction_law] = CompiledModel(address=rhs.address, rates_batch_into=batch,
+                                                rhs=rhs)
+    return _COMPILED[friction_law]
+
+
+def _source_key(friction_law: str) -> int:
+    """A 62-bit hash of the law's name and of the source this model is compiled from."""
+    import hashlib
+    import inspect
+    import sys
+
+    digest = hashlib.sha256(friction_law.encode())
+    for module in (sys.modules[__name__], slug):
+        digest.update(inspect.getsource(module).encode())
+    return int.from_bytes(digest.digest()[:8], "little") >> 2
+
+
+def _entry_points(key: int):
+    """The C callback and the batch evaluator, closing over ``key`` alone (see
+    :func:`compiled`; ``carray``, ``derivative_into`` and ``rates_batch_into`` are
+    bound to their compiled versions through the globals)."""
+
+    def rhs(dy_ptr, t, y_ptr, p_ptr):  # pragma: no cover - runs in C
+        if key < 0:  # never: ties the cache entry to the key
+            return
+        dy = carray(dy_ptr, (N_STATE,))  # noqa: F821 - bound in compiled()
+        y = carray(y_ptr, (N_STATE,))  # noqa: F821
+        p = carray(p_ptr, (N_PARAMS,))  # noqa: F821
+        derivative_into(dy, t, y, p)
+
+    def batch(w_out, adot_out, energy_out, ys, p):  # pragma: no cover - compiled
+        if key < 0:  # never: ties the cache entry to the key
+            return
+        rates_batch_into(w_out, adot_out, energy_out, ys, p)
+
+    return rhs, batch
 
 
 def _copy_with_globals(fn, extra):

@@ -49,7 +49,7 @@ class SampleBlock:
 def sample_columns(cfg: AmapsConfig, t: np.ndarray, y: np.ndarray,
                    p: np.ndarray) -> dict[str, np.ndarray]:
     """The output columns for states y (N, 10) at times t (N,), SI units."""
-    comp = discrete_model.compiled()
+    comp = discrete_model.compiled(cfg.friction_law)
     n = t.size
     w = np.empty((n, 3))
     adot = np.empty(n)
@@ -128,7 +128,7 @@ def integrate(cfg: AmapsConfig, fidelity: str = "full", t_end_s: float = 1800.0,
     from analytic._cyrk import solve_segment
 
     p = discrete_model.params_vector(cfg, fidelity)
-    comp = discrete_model.compiled()
+    comp = discrete_model.compiled(cfg.friction_law)
     y = discrete_model.initial_state(cfg, fidelity) if y0 is None else np.array(y0, float)
     rtols, atols = _tolerances(cfg, y, p, rtol)
     n_total = math.floor(t_end_s / dt + 1e-9) + 1

@@ -1,11 +1,30 @@
-"""The fluid slug of the ring damper: thin-ring inertia and Blasius friction.
+"""The fluid slug of the ring damper: thin-ring inertia and wall friction.
 
-All functions take SI inputs (m, rad, kg/m^3, m^2/s) and return SI outputs.
-Spec sections 1 and 2 (AMAPS-MODEL.md). The slug occupies the ring arc
+All functions take SI inputs (m, rad, kg/m^3, m^2/s) and return SI outputs
+(docs/model.md, state and equations). The slug occupies the ring arc
 alpha <= s <= alpha + beta, in the body x-y plane, about body z.
+
+Scalar kernels: the one home of each slug equation
+--------------------------------------------------
+:func:`ring_moments` (the thin-ring moments) and the friction laws
+(:func:`blasius_law`, :func:`blasius_law_slope`, gathered in :data:`FRICTION_LAWS`)
+are written once, with numpy functions on scalars, so the same source runs
+
+* as plain Python or numpy (scalars, or arrays where noted),
+* inside numba nopython code, the caller compiling it with ``numba.njit(kernel)``
+  (the analytic right-hand side, the energy sink's slug equation),
+* inside a numba ``cfunc`` (the native MuJoCo damping callback),
+
+with the same IEEE operations in the same order everywhere. Every other module calls
+them. A friction law is a :class:`FrictionLaw`; the configuration names it
+(``AmapsConfig.friction_law``) and resolves it once with :func:`friction_law`.
 """
 
+from __future__ import annotations
+
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -39,23 +58,31 @@ def slug_centroid_offset_m(ring_radius_m: float, slug_angle_rad: float) -> float
     return ring_radius_m * math.sin(half) / half
 
 
-def thin_ring_moments(alpha, beta, scale):
-    """Slug inertia about the ring centre in body axes (thin-ring formulas, spec 1).
+def ring_moments(alpha, beta, scale):
+    """Slug inertia about the ring centre in body axes (thin-ring formulas), a kernel.
 
-    ``scale`` is rho S R^3 / 4 (kg m^2). Returns (Ix, Iy, Iz, Pxy) in kg m^2, with
+    ``scale`` is rho S R^3 / 4 (kg m^2), ``alpha`` and ``beta`` in rad. Returns
+    (Ix, Iy, Iz, Pxy) in kg m^2, with
         Ix  = scale [2 beta - sin 2(alpha+beta) + sin 2 alpha]
         Iy  = scale [2 beta + sin 2(alpha+beta) - sin 2 alpha]
         Iz  = 4 scale beta             (= rho S beta R^3)
         Pxy = scale [cos 2 alpha - cos 2(alpha+beta)]   (integral of x y dm)
-    ``alpha`` may be an array.
+    so that dIx/dalpha = 2 Pxy, dIy/dalpha = -2 Pxy, dPxy/dalpha = Iy - Ix.
+    ``alpha`` may be an array (Iz is then still a scalar).
     """
     s2a = np.sin(2.0 * alpha)
     s2ab = np.sin(2.0 * (alpha + beta))
     ix = scale * (2.0 * beta - s2ab + s2a)
     iy = scale * (2.0 * beta + s2ab - s2a)
-    iz = 4.0 * scale * beta + 0.0 * alpha
+    iz = 4.0 * scale * beta
     pxy = scale * (np.cos(2.0 * alpha) - np.cos(2.0 * (alpha + beta)))
     return ix, iy, iz, pxy
+
+
+def thin_ring_moments(alpha, beta, scale):
+    """:func:`ring_moments` with Iz broadcast to the shape of ``alpha``, kg m^2."""
+    ix, iy, iz, pxy = ring_moments(alpha, beta, scale)
+    return ix, iy, iz + 0.0 * np.asarray(alpha, dtype=float), pxy
 
 
 def blasius_coefficient(density_kg_m3, viscosity_m2_s, ring_radius_m, slug_angle_rad,
@@ -78,11 +105,60 @@ def reynolds_number(alpha_dot_rad_s, ring_radius_m, tube_diameter_ratio, viscosi
     return ring_radius_m * d * np.abs(alpha_dot_rad_s) / viscosity_m2_s
 
 
+def blasius_law(alpha_dot_rad_s, k):
+    """(Q, P) of the Blasius wall friction, a kernel: Q = -K sign(a')|a'|^(7/4) (N m),
+    the generalized torque on the slug, and P = K|a'|^(11/4) = -Q a' >= 0 (W), the power
+    it dissipates; a' in rad/s, K in N m s^(7/4) (:func:`blasius_coefficient`).
+
+    Arrays accepted; NaN rates give NaN. The powers are ``pow`` calls (the analytic
+    reference's arithmetic since it was written); Python, numpy and numba all call
+    the C library's ``pow`` for them, so the three agree bitwise.
+    """
+    mag = np.abs(alpha_dot_rad_s)
+    return -k * np.copysign(mag**1.75, alpha_dot_rad_s), k * mag**2.75
+
+
+def blasius_law_slope(alpha_dot_rad_s, k):
+    """dQ/da' = -(7/4) K |a'|^(3/4) of the Blasius torque, N m s (0 at a' = 0), a kernel."""
+    return -1.75 * k * np.abs(alpha_dot_rad_s) ** 0.75
+
+
 def blasius_torque(alpha_dot_rad_s, k):
-    """Q = -K sign(a') |a'|^(7/4), N m."""
-    return -k * np.sign(alpha_dot_rad_s) * np.abs(alpha_dot_rad_s) ** 1.75
+    """Q = -K sign(a') |a'|^(7/4), N m (:func:`blasius_law`)."""
+    return blasius_law(alpha_dot_rad_s, k)[0]
 
 
 def blasius_power(alpha_dot_rad_s, k):
     """Dissipation rate K |a'|^(11/4) >= 0, W (the energy leaving the system, -Q a')."""
-    return k * np.abs(alpha_dot_rad_s) ** 2.75
+    return blasius_law(alpha_dot_rad_s, k)[1]
+
+
+# ------------------------------------------------------------------- friction laws
+@dataclass(frozen=True)
+class FrictionLaw:
+    """A wall-friction law of the slug: its kernels and its coefficient.
+
+    Adding a law is one new entry of :data:`FRICTION_LAWS` (kernels of the same
+    signatures) plus its tests; the analytic right-hand side, the energy sink, the
+    stability code and the MuJoCo damping callback all take the law from here.
+    """
+
+    name: str
+    law: Callable
+    """Kernel (a' rad/s, coefficient) -> (Q N m, P W)."""
+    slope: Callable
+    """Kernel (a' rad/s, coefficient) -> dQ/da', N m s."""
+    coefficient: Callable
+    """(density kg/m^3, viscosity m^2/s, R m, beta rad, D/R) -> the law's coefficient."""
+
+
+FRICTION_LAWS: dict[str, FrictionLaw] = {
+    "blasius": FrictionLaw("blasius", blasius_law, blasius_law_slope, blasius_coefficient),
+}
+"""Friction laws by configuration name (``AmapsConfig.friction_law``)."""
+
+
+def friction_law(name: str) -> FrictionLaw:
+    """The law called ``name``; KeyError for an unknown one (the configuration checks
+    the name first and raises a one-line ConfigError)."""
+    return FRICTION_LAWS[name]
