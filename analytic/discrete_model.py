@@ -40,11 +40,13 @@ from __future__ import annotations
 
 import functools
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
 
 from analytic import slug
+from analytic._jit import source_key, with_globals
 from analytic.config import AmapsConfig, ConfigError
 from analytic.quaternion import quat_313
 from analytic.slug import ring_moments
@@ -125,7 +127,7 @@ def _python_derivative(friction_law: str):
     """:func:`derivative_into` with the named law's friction kernel, plain Python."""
     if friction_law == DEFAULT_FRICTION_LAW:
         return derivative_into
-    return _copy_with_globals(derivative_into,
+    return with_globals(derivative_into,
                               {"_friction": slug.friction_law(friction_law).law})
 
 
@@ -209,46 +211,32 @@ def compiled(friction_law: str = DEFAULT_FRICTION_LAW) -> CompiledModel:
 
     The kernels of :mod:`analytic.slug` and the functions above are compiled without a
     disk cache of their own and linked into two cached entry points, the C callback and
-    the batch evaluator. numba keys a cached function by its own source file and, for
-    a closure, by the values it closes over: the entry points close over one integer,
-    a hash of the law's name and of this module's and :mod:`analytic.slug`'s source,
-    so an edited kernel or another law gets its own entry instead of a stale one, and
-    nothing in the key changes between processes (a closure over a compiled function
-    would: its pickle differs per process, and the cache would never hit).
+    the batch evaluator, which close over one integer (:mod:`analytic._jit`): a hash of
+    the law's name and of this module's and :mod:`analytic.slug`'s source. An edited
+    kernel or another law gets its own cache entry instead of a stale one, and nothing
+    in the key changes between processes, so a fresh process loads the entry points.
     """
     if friction_law not in _COMPILED:
         import numba as nb
 
         law = slug.friction_law(friction_law)
         jit = nb.njit  # linked into the cached entry points below
-        rates = jit(_copy_with_globals(_rates, {"ring_moments": jit(slug.ring_moments)}))
-        deriv = jit(_copy_with_globals(derivative_into, {"_rates": rates,
+        rates = jit(with_globals(_rates, {"ring_moments": jit(slug.ring_moments)}))
+        deriv = jit(with_globals(derivative_into, {"_rates": rates,
                                                          "_friction": jit(law.law)}))
-        batch_impl = jit(_copy_with_globals(rates_batch_into, {"_rates": rates}))
-        rhs_py, batch_py = _entry_points(_source_key(friction_law))
+        batch_impl = jit(with_globals(rates_batch_into, {"_rates": rates}))
+        rhs_py, batch_py = _entry_points(source_key(friction_law, sys.modules[__name__], slug))
         sig = nb.types.void(nb.types.CPointer(nb.types.float64), nb.types.float64,
                             nb.types.CPointer(nb.types.float64),
                             nb.types.CPointer(nb.types.float64))
-        rhs = nb.cfunc(sig, cache=True)(_copy_with_globals(
+        rhs = nb.cfunc(sig, cache=True)(with_globals(
             rhs_py, {"carray": nb.carray, "derivative_into": deriv}))
-        batch = nb.njit(cache=True)(_copy_with_globals(
+        batch = nb.njit(cache=True)(with_globals(
             batch_py, {"rates_batch_into": batch_impl}))
         _KEEP_ALIVE.append(rhs)
         _COMPILED[friction_law] = CompiledModel(address=rhs.address, rates_batch_into=batch,
                                                 rhs=rhs)
     return _COMPILED[friction_law]
-
-
-def _source_key(friction_law: str) -> int:
-    """A 62-bit hash of the law's name and of the source this model is compiled from."""
-    import hashlib
-    import inspect
-    import sys
-
-    digest = hashlib.sha256(friction_law.encode())
-    for module in (sys.modules[__name__], slug):
-        digest.update(inspect.getsource(module).encode())
-    return int.from_bytes(digest.digest()[:8], "little") >> 2
 
 
 def _entry_points(key: int):
@@ -270,13 +258,3 @@ def _entry_points(key: int):
         rates_batch_into(w_out, adot_out, energy_out, ys, p)
 
     return rhs, batch
-
-
-def _copy_with_globals(fn, extra):
-    """The same function with some globals swapped for their compiled versions (numba
-    resolves a callee through the caller's globals)."""
-    import types
-
-    g = dict(fn.__globals__)
-    g.update(extra)
-    return types.FunctionType(fn.__code__, g, fn.__name__, fn.__defaults__, fn.__closure__)

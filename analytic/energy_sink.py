@@ -147,15 +147,20 @@ Units: SI throughout (J, W, s, rad, kg m^2); names carry the unit.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
+import sys
 from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
-from scipy.special import ellipj, ellipk
 
+from analytic import slug as _slug
+from analytic._jit import source_key, with_globals
 from analytic.config import AmapsConfig, ConfigError
+from analytic.rigid_exact import RigidSolution
+from analytic.slug import ring_moments
 
 CLOSURES = ("paper", "driven")
 BRANCHES = ("follow", "ensemble")
@@ -205,7 +210,8 @@ class Polhode:
     """The torque-free motion of energy ``energy_J`` at |h| = ``h_mag`` (module docstring).
 
     ``family`` is "major" (h circles +z) or "minor" (h circles +y); t = 0 is the
-    point hx = 0, hy > 0, hz > 0.
+    point hx = 0, hy > 0, hz > 0. The motion itself is the exact solution of
+    :mod:`analytic.rigid_exact` from that point (``solution``).
     """
 
     J: np.ndarray
@@ -213,21 +219,18 @@ class Polhode:
     energy_J: float
     family: str
     omega_p: float
+    """lam of :class:`analytic.rigid_exact.RigidSolution`, 1/s."""
     m: float
-    amp_zxy: tuple[float, float, float]
+    solution: RigidSolution
 
     @property
     def period_s(self) -> float:
         """Period of the body rates, P = 4 K(m) / omega_p, s."""
-        return 4.0 * float(ellipk(self.m)) / self.omega_p
+        return self.solution.period
 
     def rates(self, t) -> np.ndarray:
         """Body rates (..., 3) = (wx, wy, wz) at times t (s), rad/s."""
-        sn, cn, dn, _ = ellipj(self.omega_p * np.asarray(t, dtype=float), self.m)
-        az, ax, ay = self.amp_zxy
-        if self.family == "major":
-            return np.stack([ax * sn, ay * cn, az * dn], axis=-1)
-        return np.stack([ax * sn, ay * dn, az * cn], axis=-1)
+        return self.solution.omega(t)
 
     def momenta(self, t) -> np.ndarray:
         """Body-frame angular momentum (..., 3) at times t, kg m^2/s."""
@@ -237,35 +240,28 @@ class Polhode:
         """n times uniform over one period, [0, P) (n defaults to one that resolves the
         narrow excursions near the separatrix: 64 per unit of tau, at least 1024)."""
         if n is None:
-            n = max(1024, math.ceil(64 * 4.0 * float(ellipk(self.m))))
+            n = max(1024, math.ceil(64 * self.period_s * self.omega_p))
         return np.arange(n) * (self.period_s / n)
 
 
 def polhode(J: np.ndarray, h_mag: float, energy_J: float) -> Polhode:
-    """The polhode of energy T (J) at |h| (kg m^2/s) on the body (Jx, Jy, Jz)."""
+    """The polhode of energy T (J) at |h| (kg m^2/s) on the body (Jx, Jy, Jz).
+
+    Its t = 0 point hx = 0 solves hy^2/Jy + hz^2/Jz = 2T with hy^2 + hz^2 = |h|^2:
+    wy = sqrt((2 T Jz - h^2) / (Jy (Jz - Jy))), wz = sqrt((h^2 - 2 T Jy) / (Jz (Jz - Jy))).
+    """
     jx, jy, jz = (float(v) for v in J)
-    i1, i2, i3 = jz, jx, jy
     h2 = h_mag * h_mag
     t_final, t_sep, t_max = energy_levels(J, h_mag)
     if not t_final < energy_J < t_max or energy_J == t_sep:
         raise ConfigError(f"polhode energy {energy_J!r} J outside ({t_final:g}, {t_max:g}) J "
                           "or on the separatrix")
-    e1 = 2.0 * energy_J * i1 - h2
-    e3 = h2 - 2.0 * energy_J * i3
-    az = math.sqrt(e3 / (i1 * (i1 - i3)))
-    ay = math.sqrt(e1 / (i3 * (i1 - i3)))
-    if energy_J < t_sep:
-        wp = math.sqrt((i1 - i2) * e3 / (i1 * i2 * i3))
-        m = (i2 - i3) * e1 / ((i1 - i2) * e3)
-        ax = -math.sqrt(e1 / (i2 * (i1 - i2)))
-        family = "major"
-    else:
-        wp = math.sqrt((i2 - i3) * e1 / (i1 * i2 * i3))
-        m = (i1 - i2) * e3 / ((i2 - i3) * e1)
-        ax = -math.sqrt(e3 / (i2 * (i2 - i3)))
-        family = "minor"
+    wy = math.sqrt((2.0 * energy_J * jz - h2) / (jy * (jz - jy)))
+    wz = math.sqrt((h2 - 2.0 * energy_J * jy) / (jz * (jz - jy)))
+    sol = RigidSolution(np.array([jx, jy, jz]), np.array([0.0, wy, wz]))
+    family = "major" if energy_J < t_sep else "minor"
     return Polhode(J=np.array([jx, jy, jz]), h_mag=float(h_mag), energy_J=float(energy_J),
-                   family=family, omega_p=wp, m=min(m, 1.0 - 1e-16), amp_zxy=(az, ax, ay))
+                   family=family, omega_p=sol.lam, m=sol.m, solution=sol)
 
 
 def theta_stats(pol: Polhode, n: int | None = None) -> tuple[float, float, float]:
@@ -301,32 +297,30 @@ class CycleResult:
     converged: bool
 
 
-def paper_cycle(pol: Polhode, blasius_K: float, n: int | None = None) -> CycleResult:
-    """Closure 1: rate = K <|psi-dot|^(11/4)> over one period (periodic trapezoid), W."""
+def paper_cycle(pol: Polhode, blasius_K: float, n: int | None = None,
+                friction_law: str = "blasius") -> CycleResult:
+    """Closure 1: rate = <P(psi-dot)> over one period (periodic trapezoid), W; for the
+    Blasius law P(a') = K |a'|^(11/4) (``blasius_K`` is the law's coefficient)."""
     pd = psi_dot(pol.J, pol.rates(pol.sample_times(n)))
-    rate = blasius_K * float(np.mean(np.abs(pd) ** 2.75))
+    rate = float(np.mean(_slug.friction_law(friction_law).law(pd, blasius_K)[1]))
     return CycleResult(rate, rate, rate, rate * pol.period_s, pol.period_s,
                        float(np.sqrt(np.mean(pd * pd))), True)
 
 
-@nb.njit(cache=True)
-def _slug_acc(alpha, adot, wx, wy, wzdot, scale, beta, iz, k, full):  # pragma: no cover
-    """alpha-ddot of equation (3), rad/s^2."""
-    pxy = scale * (math.cos(2.0 * alpha) - math.cos(2.0 * (alpha + beta)))
-    iy_minus_ix = 2.0 * scale * (math.sin(2.0 * (alpha + beta)) - math.sin(2.0 * alpha))
-    mag = abs(adot)
-    q = 0.0
-    if mag > 0.0:
-        q = -k * math.copysign(mag**1.75, adot)
-    return (pxy * (wx * wx - wy * wy) - full * iy_minus_ix * wx * wy + q) / iz - wzdot
+def _slug_acc(alpha, adot, wx, wy, wzdot, scale, beta, k, full):  # pragma: no cover
+    """(alpha-ddot of equation (3) rad/s^2, dissipated power W)."""
+    ix, iy, iz, pxy = ring_moments(alpha, beta, scale)
+    q, power = _friction(adot, k)
+    return (pxy * (wx * wx - wy * wy) - full * (iy - ix) * wx * wy + q) / iz - wzdot, power
 
 
-@nb.njit(cache=True)
-def _run_cycles(states, w, wzdot, dt, n_cycles, scale, beta, iz, k, full):  # pragma: no cover
+def _run_cycles(states, w, wzdot, dt, n_cycles, scale, beta, k, full):  # pragma: no cover
     """RK4 of equation (3) for each slug state (rows of ``states``: alpha, alpha-dot)
     over ``n_cycles`` periods of the forcing sampled at half steps (w: (2n+1, 3)).
     Updates ``states``; returns (energy dissipated per cycle (n_ic, n_cycles) J,
-    integral of alpha-dot^2 per cycle (n_ic, n_cycles) rad^2/s)."""
+    integral of alpha-dot^2 per cycle (n_ic, n_cycles) rad^2/s).
+
+    Compiled by :func:`_cycle_runner` with the friction law's kernel as ``_friction``."""
     n = (w.shape[0] - 1) // 2
     n_ic = states.shape[0]
     e_out = np.zeros((n_ic, n_cycles))
@@ -341,18 +335,17 @@ def _run_cycles(states, w, wzdot, dt, n_cycles, scale, beta, iz, k, full):  # pr
             for i in range(n):
                 j = 2 * i
                 v1 = ad
-                f1 = _slug_acc(al, v1, w[j, 0], w[j, 1], wzdot[j], scale, beta, iz, k, full)
+                f1, p1 = _slug_acc(al, v1, w[j, 0], w[j, 1], wzdot[j], scale, beta, k, full)
                 v2 = ad + 0.5 * dt * f1
-                f2 = _slug_acc(al + 0.5 * dt * v1, v2, w[j + 1, 0], w[j + 1, 1], wzdot[j + 1],
-                               scale, beta, iz, k, full)
+                f2, p2 = _slug_acc(al + 0.5 * dt * v1, v2, w[j + 1, 0], w[j + 1, 1],
+                                   wzdot[j + 1], scale, beta, k, full)
                 v3 = ad + 0.5 * dt * f2
-                f3 = _slug_acc(al + 0.5 * dt * v2, v3, w[j + 1, 0], w[j + 1, 1], wzdot[j + 1],
-                               scale, beta, iz, k, full)
+                f3, p3 = _slug_acc(al + 0.5 * dt * v2, v3, w[j + 1, 0], w[j + 1, 1],
+                                   wzdot[j + 1], scale, beta, k, full)
                 v4 = ad + dt * f3
-                f4 = _slug_acc(al + dt * v3, v4, w[j + 2, 0], w[j + 2, 1], wzdot[j + 2],
-                               scale, beta, iz, k, full)
-                e += h6 * k * (abs(v1)**2.75 + 2.0 * abs(v2)**2.75 + 2.0 * abs(v3)**2.75
-                               + abs(v4)**2.75)
+                f4, p4 = _slug_acc(al + dt * v3, v4, w[j + 2, 0], w[j + 2, 1], wzdot[j + 2],
+                                   scale, beta, k, full)
+                e += h6 * (p1 + 2.0 * p2 + 2.0 * p3 + p4)
                 s2 += h6 * (v1 * v1 + 2.0 * v2 * v2 + 2.0 * v3 * v3 + v4 * v4)
                 al += h6 * (v1 + 2.0 * v2 + 2.0 * v3 + v4)
                 ad += h6 * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
@@ -363,6 +356,28 @@ def _run_cycles(states, w, wzdot, dt, n_cycles, scale, beta, iz, k, full):  # pr
     return e_out, s_out
 
 
+_friction = _slug.blasius_law
+"""The friction kernel of the un-compiled :func:`_slug_acc` (plain Python reference)."""
+
+
+@functools.cache
+def _cycle_runner(friction_law: str):
+    """:func:`_run_cycles` compiled with the named law, disk-cached (:mod:`analytic._jit`)."""
+    jit = nb.njit  # linked into the cached entry point
+    acc = jit(with_globals(_slug_acc, {
+        "ring_moments": jit(_slug.ring_moments),
+        "_friction": jit(_slug.friction_law(friction_law).law)}))
+    impl = jit(with_globals(_run_cycles, {"_slug_acc": acc}))
+    key = source_key(friction_law, sys.modules[__name__], _slug)
+
+    def run(states, w, wzdot, dt, n_cycles, scale, beta, k, full):  # pragma: no cover
+        if key < 0:  # never: ties the cache entry to the key
+            raise RuntimeError("bad cache key")
+        return _run_cycles(states, w, wzdot, dt, n_cycles, scale, beta, k, full)
+
+    return nb.njit(cache=True)(with_globals(run, {"_run_cycles": impl}))
+
+
 @dataclass(frozen=True)
 class SlugParams:
     """The slug constants equation (3) needs, SI."""
@@ -370,18 +385,19 @@ class SlugParams:
     scale_kg_m2: float
     """rho S R^3 / 4."""
     beta_rad: float
-    iz_kg_m2: float
     blasius_K: float
+    """The friction law's coefficient (Blasius: K, N m s^(7/4))."""
     full: float
     """1.0 to keep the product-of-inertia term (full fidelity), 0.0 to drop it."""
+    friction_law: str = "blasius"
 
     @classmethod
     def from_config(cls, cfg: AmapsConfig, slug_fidelity: str = "full") -> SlugParams:
         if slug_fidelity not in SLUG_FIDELITIES:
             raise ConfigError(f"unknown slug fidelity {slug_fidelity!r}; choose one of "
                               f"{', '.join(SLUG_FIDELITIES)}")
-        return cls(cfg.ring_inertia_scale_kg_m2, cfg.slug_angle_rad, cfg.slug_Iz_kg_m2,
-                   cfg.blasius_K, 1.0 if slug_fidelity == "full" else 0.0)
+        return cls(cfg.ring_inertia_scale_kg_m2, cfg.slug_angle_rad, cfg.friction_coefficient,
+                   1.0 if slug_fidelity == "full" else 0.0, cfg.friction_law)
 
 
 def _forcing(pol: Polhode, dt_max_s: float | None):
@@ -406,8 +422,9 @@ def drive_slug(pol: Polhode, slug: SlugParams, states: np.ndarray, n_cycles: int
     minor-axis spin period 2 pi Jy / |h|).
     """
     dt, w, wzdot = _forcing(pol, dt_max_s)
-    return _run_cycles(states, w, wzdot, dt, int(n_cycles), slug.scale_kg_m2, slug.beta_rad,
-                       slug.iz_kg_m2, slug.blasius_K, slug.full)
+    return _cycle_runner(slug.friction_law)(states, w, wzdot, dt, int(n_cycles),
+                                            slug.scale_kg_m2, slug.beta_rad, slug.blasius_K,
+                                            slug.full)
 
 
 def driven_cycle(pol: Polhode, slug: SlugParams, states: np.ndarray, *,
@@ -431,8 +448,7 @@ def driven_cycle(pol: Polhode, slug: SlugParams, states: np.ndarray, *,
     done = np.zeros(n_ic, dtype=bool)
     cycles = 0
     while True:
-        e, s2 = _run_cycles(states, w, wzdot, dt, _BLOCK_CYCLES, slug.scale_kg_m2,
-                            slug.beta_rad, slug.iz_kg_m2, slug.blasius_K, slug.full)
+        e, s2 = drive_slug(pol, slug, states, _BLOCK_CYCLES, dt_max_s)
         cycles += _BLOCK_CYCLES
         blocks_e.append(e.mean(axis=1))
         blocks_s.append(s2.mean(axis=1))
@@ -590,7 +606,7 @@ def rate_table(cfg: AmapsConfig, closure: str = "paper", *, T_start_J: float | N
         T = float(_T_of_sigma(s, sd, t_final, t_sep, t_max))
         pol = polhode(J, h, T)
         if closure == "paper":
-            res = paper_cycle(pol, cfg.blasius_K)
+            res = paper_cycle(pol, cfg.friction_coefficient, friction_law=cfg.friction_law)
         else:
             res = driven_cycle(pol, slug, states, max_cycles=max_cycles, max_time_s=max_time_s)
         th = theta_stats(pol)
