@@ -1,14 +1,17 @@
 """Blasius wall friction on the mercury slug, as a MuJoCo passive-force callback.
 
-The law (AMAPS-MODEL.md section 2), on the slug hinge with rate a' = qvel[dof] (rad/s):
+The law (docs/model.md, state and equations), on the slug hinge with rate a' = qvel[dof]
+(rad/s):
 
     Q = -K sign(a') |a'|^(7/4)          generalized torque, N m, ADDED to qfrc_passive[dof]
     P = -Q a' = K |a'|^(11/4) >= 0      dissipated power, W
 
-with K in N m s^(7/4) (:attr:`analytic.config.AmapsConfig.blasius_K`). The powers are
-evaluated as |a'|^(3/4) = sqrt(|a'|) sqrt(sqrt(|a'|)): square roots are correctly rounded
-in IEEE 754, so the native and the Python implementations give bitwise equal results
-(a ``pow`` from two different maths libraries need not), and it is faster than ``pow``.
+with K in N m s^(7/4) (:attr:`analytic.config.AmapsConfig.blasius_K`). The law is not
+written here: the native callback and its Python twin both call the friction kernel of
+:mod:`analytic.slug` (the configured law, ``friction_law``; Blasius by default), the one
+the analytic right-hand side calls. numba compiles it into the callback; its powers are
+calls of the C library's ``pow``, which the Python twin calls too, so within one process
+the native and the Python implementations give bitwise equal results (tested).
 
 Mechanism: a numba ``cfunc``
 ----------------------------
@@ -87,6 +90,9 @@ import mujoco
 import numpy as np
 
 from amaps_mj import _mjstruct
+from analytic import slug
+
+DEFAULT_FRICTION_LAW = "blasius"
 
 __all__ = [
     "ENERGY_ACTUATOR",
@@ -126,6 +132,10 @@ class _Installation:
     """The mjcb_passive that was installed before the first open block."""
     native: bool | None = None
     """Kind of the installed callback while count > 0."""
+    friction_law: str | None = None
+    """Name of the installed callback's friction law while count > 0."""
+    law: object = None
+    """That law's kernel (a', K) -> (Q, P), for the Python callback."""
     callback: object = None
     """The installed callback object (kept alive while MuJoCo holds its pointer)."""
 
@@ -137,13 +147,11 @@ _STATE = _Installation()
 def blasius_law(alpha_dot: float, K: float) -> tuple[float, float]:
     """(Q, P) for a slug rate ``alpha_dot`` (rad/s) and K (N m s^(7/4)), scalar floats.
 
-    Q = -K sign(a')|a'|^(7/4) (N m), P = K|a'|^(11/4) (W), in exactly the arithmetic of the
-    native callback (bitwise equal results). NaN rates give NaN.
+    Q = -K sign(a')|a'|^(7/4) (N m), P = K|a'|^(11/4) (W): :func:`analytic.slug.blasius_law`,
+    the kernel the native callback runs (bitwise equal results). NaN rates give NaN.
     """
-    a = abs(alpha_dot)
-    r = math.sqrt(a)
-    q = K * (a * (r * math.sqrt(r)))
-    return (q if alpha_dot < 0.0 else -q), q * a
+    q, p = slug.blasius_law(float(alpha_dot), float(K))
+    return float(q), float(p)
 
 
 def python_passive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
@@ -156,25 +164,25 @@ def python_passive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
     if entry is None:
         return
     dof, ctrl, K = entry
-    v = d.qvel[dof]
-    a = abs(v)
-    r = math.sqrt(a)
-    q = K * (a * (r * math.sqrt(r)))
-    d.qfrc_passive[dof] += q if v < 0.0 else -q
+    q, p = _STATE.law(float(d.qvel[dof]), K)
+    d.qfrc_passive[dof] += q
     if ctrl >= 0:
-        d.ctrl[ctrl] = q * a
+        d.ctrl[ctrl] = p
 
 
 @functools.cache
-def native_callback():
-    """The compiled callback (a numba ``cfunc``; pass ``.ctypes`` to set_mjcb_passive).
+def native_callback(friction_law: str = DEFAULT_FRICTION_LAW):
+    """The compiled callback (a numba ``cfunc``; pass ``.ctypes`` to set_mjcb_passive)
+    applying the named law of :data:`analytic.slug.FRICTION_LAWS`.
 
-    Compiled once per process, with the registry address and the verified mjData offsets
-    as constants (hence not cached on disk: both change between processes).
+    Compiled once per process and law, with the registry address and the verified mjData
+    offsets as constants (hence not cached on disk: both change between processes).
     """
     from llvmlite import ir
-    from numba import cfunc, types
+    from numba import cfunc, njit, types
     from numba.extending import intrinsic
+
+    law = njit(slug.friction_law(friction_law).law)
 
     @intrinsic
     def addr(typingctx, p):
@@ -219,14 +227,11 @@ def native_callback():
             ctrl = load_i64(entry + 16)
             K = load_f64(entry + 24)
             dp = addr(d)
-            v = load_f64(load_i64(dp + off_qvel) + 8 * dof)
-            a = abs(v)
-            r = math.sqrt(a)
-            q = K * (a * (r * math.sqrt(r)))
+            q, p = law(load_f64(load_i64(dp + off_qvel) + 8 * dof), K)
             slot = load_i64(dp + off_qfrc) + 8 * dof
-            store_f64(slot, load_f64(slot) + (q if v < 0.0 else -q))
+            store_f64(slot, load_f64(slot) + q)
             if ctrl >= 0:
-                store_f64(load_i64(dp + off_ctrl) + 8 * ctrl, q * a)
+                store_f64(load_i64(dp + off_ctrl) + 8 * ctrl, p)
             return
 
     return blasius_passive
@@ -343,8 +348,8 @@ class BlasiusDamping:
 
 @contextlib.contextmanager
 def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
-                    energy_act: int | str | None = None,
-                    native: bool = True) -> Iterator[BlasiusDamping]:
+                    energy_act: int | str | None = None, native: bool = True,
+                    friction_law: str = DEFAULT_FRICTION_LAW) -> Iterator[BlasiusDamping]:
     """Install the Blasius slug friction for ``model`` for the duration of a ``with`` block.
 
     Adds Q = -K sign(a')|a'|^(7/4) (N m) to ``qfrc_passive[dof]``, a' = ``qvel[dof]``
@@ -358,13 +363,19 @@ def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
         energy_act: the energy-state actuator (id or name, see :func:`add_energy_state`),
             or None for no energy state.
         native: True for the numba cfunc, False for the Python reference callable.
+        friction_law: the law of :data:`analytic.slug.FRICTION_LAWS` (``AmapsConfig.
+            friction_law``); K is then that law's coefficient.
 
     Other registered models keep their damping; unregistered models get none. Blocks may
     overlap and end in any order, on any threads: the first open block installs the
     callback, the last one to close restores the ``mjcb_passive`` installed before it
-    (or None), also on exceptions. Native and Python blocks cannot be open together.
+    (or None), also on exceptions. Native and Python blocks, or blocks of two friction
+    laws, cannot be open together (one callback serves all models).
     """
     K = float(K)
+    if friction_law not in slug.FRICTION_LAWS:
+        raise ValueError(f"unknown friction_law {friction_law!r}; choose one of "
+                         f"{', '.join(slug.FRICTION_LAWS)}")
     if not (math.isfinite(K) and K >= 0.0):
         raise ValueError(f"K must be finite and >= 0, got {K!r}")
     dof_adr = _resolve_dof(model, dof)
@@ -377,16 +388,22 @@ def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
         if _STATE.count and _STATE.native != bool(native):
             raise ValueError("native and Python Blasius damping cannot be active at the same "
                              "time (one mjcb_passive serves all models)")
+        if _STATE.count and _STATE.friction_law != friction_law:
+            raise ValueError(f"friction law {friction_law!r} cannot be active at the same "
+                             f"time as {_STATE.friction_law!r} (one mjcb_passive serves all "
+                             "models)")
         _register(key, dof_adr, uid, K)
         if _STATE.count == 0:
             try:
-                callback = native_callback().ctypes if native else python_passive
+                callback = native_callback(friction_law).ctypes if native else python_passive
                 previous = mujoco.get_mjcb_passive()
                 mujoco.set_mjcb_passive(callback)
             except BaseException:
                 _unregister(key)
                 raise
             _STATE.previous, _STATE.native, _STATE.callback = previous, bool(native), callback
+            _STATE.friction_law = friction_law
+            _STATE.law = slug.friction_law(friction_law).law
         _STATE.count += 1
     try:
         yield handle
@@ -397,6 +414,7 @@ def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
             if _STATE.count == 0:
                 mujoco.set_mjcb_passive(_STATE.previous)
                 _STATE.previous = _STATE.native = _STATE.callback = None
+                _STATE.friction_law = _STATE.law = None
 
 
 def add_energy_state(spec: mujoco.MjSpec, name: str = ENERGY_ACTUATOR, *,

@@ -53,6 +53,7 @@ import numpy as np
 import sympy as sp
 
 from analytic import discrete_model as dm
+from analytic import slug
 
 FIDELITIES = dm.FIDELITIES
 
@@ -345,7 +346,11 @@ def compare_with_paper(fidelity: str = "paper") -> tuple[EquationComparison, ...
 
 # ------------------------------------------------------------ numeric form
 def _thin_ring_subs():
-    """Replace the generic Ix, Iy, Pxy, Iz by the thin-ring formulas of spec section 1."""
+    """Replace the generic Ix, Iy, Pxy, Iz by the thin-ring formulas (docs/model.md).
+
+    A second, symbolic statement of :func:`analytic.slug.ring_moments`, kept on purpose:
+    this module derives the equations of motion independently of the numeric model,
+    and tests/test_euler_symbolic.py checks the two forms agree."""
     a = sp.Dummy("a")
     return {
         IX_F: sp.Lambda(a, SCALE * (2 * BETA - sp.sin(2 * (a + BETA)) + sp.sin(2 * a))),
@@ -412,7 +417,7 @@ def rhs(t: float, x: np.ndarray, p: np.ndarray) -> np.ndarray:
     m, f = mass_matrix_and_forcing(x, p)
     ad = x[7]
     q = np.zeros(4)
-    q[3] = -p[dm.P_K] * math.copysign(abs(ad) ** 1.75, ad)
+    q[3] = slug.blasius_law(ad, p[dm.P_K])[0]
     qdd = np.linalg.solve(m, q - f)
     return np.concatenate([x[4:8], qdd])
 

@@ -73,6 +73,7 @@ import sympy as sp
 
 from analytic import discrete_model as dm
 from analytic import euler_symbolic as es
+from analytic import slug
 from analytic.config import AmapsConfig
 
 AXES = ("x", "y", "z")
@@ -99,6 +100,9 @@ def _symbolic():
     """Lambdified conservative right-hand side, its Jacobian and grad(alpha'), in z."""
     hx, hy, hz, al, pa = _Z
     wx, wy, wz = sp.symbols("w_x w_y w_z", real=True)
+    # The thin-ring moments in sympy form: a second derivation kept on purpose (the
+    # symbolic linearization needs them as expressions); tests/test_euler_symbolic.py
+    # holds it against the numeric kernel analytic.slug.ring_moments.
     subs = es._thin_ring_subs()
     ix = subs[es.IX_F](al)
     iy = subs[es.IY_F](al)
@@ -144,7 +148,7 @@ def jacobian(z: np.ndarray, p: np.ndarray, damping: float = 0.0,
     ad, grad = _symbolic()[2](*_args(z, p))
     dq = -damping
     if blasius:
-        dq -= 1.75 * p[dm.P_K] * abs(float(ad)) ** 0.75
+        dq += slug.blasius_law_slope(float(ad), p[dm.P_K])
     jac[4, :] += dq * np.asarray(grad, dtype=float).reshape(5)
     return jac
 
@@ -199,7 +203,7 @@ def equivalent_viscous_coefficient(cfg: AmapsConfig, rate_ref: float | None = No
     for small c.
     """
     r = cfg.spin_rate_rad_s if rate_ref is None else float(rate_ref)
-    return cfg.blasius_K * r**0.75
+    return float(cfg.friction.law(r, cfg.friction_coefficient)[1]) / (r * r)
 
 
 # ------------------------------------------------------------ verdicts

@@ -175,3 +175,25 @@ def test_z_equation_in_body_rates_is_euler():
     expected = (es.A * wzd + es.IZ * (wzd + es.QDD_SYMS[3])
                 + es.WX * es.WY * ((es.C + iy) - (es.B + ix)))
     assert sp.expand(lhs - expected) == 0
+
+
+def test_symbolic_thin_ring_moments_equal_the_numeric_kernel(rng):
+    """The sympy thin-ring moments (kept as an independent statement) and the kernel
+    analytic.slug.ring_moments agree."""
+    from analytic import slug
+
+    cfg = case_config("K")
+    subs = es._thin_ring_subs()
+    beta, scale = cfg.slug_angle_rad, cfg.ring_inertia_scale_kg_m2
+    num = {es.BETA: beta, es.SCALE: scale}
+    for alpha in rng.uniform(-2.0 * math.pi, 2.0 * math.pi, 8):
+        ix, iy, iz, pxy = slug.ring_moments(alpha, beta, scale)
+        ref = [float(subs[f](alpha).subs(num)) for f in (es.IX_F, es.IY_F, es.PXY_F)]
+        # 4 ulp of the moment scale 4 beta scale: the sines are evaluated twice by
+        # different libraries (sympy/mpmath and the C library), each correctly rounded
+        # or within 1 ulp, then combined by three additions.
+        tol = 4 * EPS * 4.0 * beta * scale
+        assert ix == pytest.approx(ref[0], abs=tol)
+        assert iy == pytest.approx(ref[1], abs=tol)
+        assert pxy == pytest.approx(ref[2], abs=tol)
+        assert iz == pytest.approx(float(subs[es.IZ].subs(num)), rel=2 * EPS)

@@ -235,6 +235,7 @@ def findings_task() -> dict:
 
     from amaps_mj import damping
     from amaps_mj import mujoco_engine as me
+    from analytic import slug
     from analytic.config import case_config
 
     out = {"mujoco_version": mujoco.__version__}
@@ -271,7 +272,7 @@ def findings_task() -> dict:
         e = np.zeros(len(v0))
         e[k] = 1.0
         explicit = h * np.linalg.solve(mf - h * dm, q0 * e)
-        dq_dv = -1.75 * cfg.blasius_K * 0.5 ** 0.75
+        dq_dv = slug.blasius_law_slope(0.5, cfg.blasius_K)
         implicit = h * np.linalg.solve(mf - h * (dm + dq_dv * np.outer(e, e)), q0 * e)
         dv = v1 - v0
         out[f"callback_{integ}"] = {
