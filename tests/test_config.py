@@ -102,6 +102,39 @@ def test_toml_round_trip_is_exact(tmp_path):
     assert back == cfg  # every float survives repr() exactly
 
 
+def test_friction_law_is_in_the_toml_and_round_trips(tmp_path):
+    cfg = case_config("K")
+    assert cfg.friction_law == "blasius"
+    assert 'friction_law = "blasius"' in cfg.to_toml().splitlines()
+    path = tmp_path / "k.toml"
+    path.write_text(cfg.to_toml())
+    assert load_toml(path) == cfg
+
+
+def test_a_toml_written_before_friction_law_existed_loads_with_blasius(tmp_path):
+    """Old files (no friction_law key) keep meaning what they meant: the Blasius law."""
+    cfg = case_config("K")
+    old = [ln for ln in cfg.to_toml().splitlines() if not ln.startswith("friction_law")]
+    path = tmp_path / "old.toml"
+    path.write_text("\n".join(old) + "\n")
+    back = load_toml(path)
+    assert back.friction_law == "blasius" and back == cfg
+
+
+@pytest.mark.parametrize("law", ["laminar", "", 3, None])
+def test_unknown_friction_law_is_refused_with_one_line(law, tmp_path):
+    with pytest.raises(ConfigError, match="unknown friction_law") as err:
+        case_config("K", friction_law=law)
+    assert "\n" not in str(err.value) and "blasius" in str(err.value)
+
+
+def test_unknown_friction_law_in_a_toml_file(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text(case_config("K").to_toml().replace('"blasius"', '"laminar"'))
+    with pytest.raises(ConfigError, match="unknown friction_law 'laminar'; choose one of"):
+        load_toml(path)
+
+
 def test_toml_unknown_key_is_an_error(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text(case_config("K").to_toml() + "spin_rpm = 3.0\n")

@@ -1,0 +1,155 @@
+"""The scalar kernels of analytic.slug (one home per slug equation) and the disk cache
+of the compiled right-hand side built from them."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from analytic import _jit, slug
+from analytic.config import case_config
+
+EPS = np.finfo(float).eps
+CFG = case_config("K")
+LAWS = sorted(slug.FRICTION_LAWS)
+
+
+# ------------------------------------------------------------------ thin-ring moments
+def test_ring_moments_derivative_identities_and_alpha_average(rng):
+    """dIx/da = 2 Pxy, dIy/da = -2 Pxy, dPxy/da = Iy - Ix (central differences), and the
+    alpha-average <Ix> = <Iy> = Iz/2, <Pxy> = 0 (the energy sink's polhode inertia)."""
+    beta, scale = CFG.slug_angle_rad, CFG.ring_inertia_scale_kg_m2
+    h = 1e-5
+    for a in rng.uniform(-math.pi, math.pi, 6):
+        ix, iy, iz, pxy = slug.ring_moments(a, beta, scale)
+        up = slug.ring_moments(a + h, beta, scale)
+        dn = slug.ring_moments(a - h, beta, scale)
+        d = [(u - v) / (2 * h) for u, v in zip(up, dn, strict=True)]
+        # Central difference: truncation (h^2/6) |f'''| ~ 2e-11 of the scale 4 beta scale,
+        # rounding eps * scale / h ~ 1e-11 of it; 1e-9 leaves a factor 50.
+        tol = 1e-9 * 4.0 * beta * scale
+        assert d[0] == pytest.approx(2.0 * pxy, abs=tol)
+        assert d[1] == pytest.approx(-2.0 * pxy, abs=tol)
+        assert d[3] == pytest.approx(iy - ix, abs=tol)
+        assert d[2] == 0.0 and iz == 4.0 * scale * beta
+    alphas = np.arange(256) * (2.0 * math.pi / 256)
+    ix, iy, iz, pxy = slug.thin_ring_moments(alphas, beta, scale)
+    assert iz.shape == alphas.shape
+    # The periodic trapezoid rule is exact for these trigonometric polynomials (degree 2
+    # << 256): rounding only.
+    assert ix.mean() == pytest.approx(iz[0] / 2.0, rel=1e-13)
+    assert iy.mean() == pytest.approx(iz[0] / 2.0, rel=1e-13)
+    assert abs(pxy.mean()) < 1e-13 * iz[0]
+
+
+# ------------------------------------------------------------------ friction laws
+@pytest.mark.parametrize("name", LAWS)
+def test_friction_law_power_slope_and_sign(name):
+    law = slug.friction_law(name)
+    k = law.coefficient(CFG.density_kg_m3, CFG.viscosity_m2_s, CFG.ring_radius_m,
+                        CFG.slug_angle_rad, CFG.tube_diameter_ratio)
+    assert k > 0.0
+    for v in (-3.0, -0.2, -1e-6, 1e-6, 0.05, 2.5):
+        q, p = law.law(v, k)
+        assert q * v < 0.0  # the torque opposes the slip
+        # P = -Q a': the two are different roundings of one product, 4 ulp.
+        assert p == pytest.approx(-q * v, rel=4 * EPS)
+        h = 1e-6 * abs(v)
+        num = (law.law(v + h, k)[0] - law.law(v - h, k)[0]) / (2 * h)
+        # Central difference at relative step 1e-6: truncation ~1e-12 relative, rounding
+        # ~eps/1e-6 = 2e-10 relative; 1e-8 leaves a factor 50.
+        assert float(law.slope(v, k)) == pytest.approx(num, rel=1e-8)
+    q0, p0 = law.law(0.0, k)
+    assert q0 == 0.0 and p0 == 0.0
+    assert all(math.isnan(x) for x in law.law(math.nan, k))
+
+
+def test_blasius_law_is_the_written_formula():
+    """Against the law written out independently (a test oracle, not the kernel)."""
+    k = CFG.blasius_K
+    for v in (-4.0, -0.3, 0.01, 1.7):
+        q, p = slug.blasius_law(v, k)
+        assert q == pytest.approx(-k * math.copysign(abs(v) ** (7 / 4), v), rel=2 * EPS)
+        assert p == pytest.approx(k * abs(v) ** (11 / 4), rel=2 * EPS)
+        assert slug.blasius_law_slope(v, k) == pytest.approx(
+            -(7 / 4) * k * abs(v) ** (3 / 4), rel=2 * EPS)
+
+
+def test_kernels_compile_for_numba_and_agree_bitwise_with_python(rng):
+    """The same source in numba nopython code and in plain Python: the same operations,
+    the same C library calls, bitwise equal results."""
+    import numba as nb
+
+    ring = nb.njit(slug.ring_moments)
+    law = nb.njit(slug.blasius_law)
+    beta, scale, k = CFG.slug_angle_rad, CFG.ring_inertia_scale_kg_m2, CFG.blasius_K
+    for a in rng.normal(0.0, 3.0, 50):
+        assert ring(a, beta, scale) == tuple(float(x) for x in slug.ring_moments(a, beta, scale))
+        assert law(a, k) == tuple(float(x) for x in slug.blasius_law(a, k))
+
+
+# ------------------------------------------------------------------ config resolution
+def test_the_config_resolves_the_law_once_and_the_rhs_uses_it():
+    from analytic import discrete_model as dm
+
+    assert CFG.friction is slug.FRICTION_LAWS["blasius"]
+    assert CFG.friction_coefficient == CFG.blasius_K
+    p = dm.params_vector(CFG, "full")
+    assert p[dm.P_K] == CFG.friction_coefficient
+    y = dm.initial_state(CFG, "full")
+    y[dm.IDX_P] += 0.3 * CFG.slug_Iz_kg_m2  # a slipping slug: the law is exercised
+    _, adot = dm.body_rates(y, p)
+    dy = dm.derivative_numpy(0.0, y, p, friction_law="blasius")
+    assert dy[dm.IDX_E] == slug.blasius_law(adot, p[dm.P_K])[1]
+
+
+def test_source_key_depends_on_the_law_and_the_source():
+    from analytic import discrete_model as dm
+
+    a = _jit.source_key("blasius", dm, slug)
+    assert a == _jit.source_key("blasius", dm, slug)  # deterministic
+    assert a != _jit.source_key("other", dm, slug)
+    assert a != _jit.source_key("blasius", dm)
+    assert 0 <= a < 2**62
+
+
+# ------------------------------------------------------------------ disk cache
+_PROBE = """
+import json, sys
+from analytic import discrete_model as dm
+from analytic.config import case_config
+from analytic.integrate import integrate
+c = dm.compiled()
+tr = integrate(case_config("K"), t_end_s=5.0)
+st = c.rates_batch_into.stats
+print(json.dumps({"rhs_hits": c.rhs.cache_hits, "batch_hits": sum(st.cache_hits.values()),
+                  "batch_misses": sum(st.cache_misses.values()), "y_end": tr.y[-1].tolist()}))
+"""
+
+
+def test_a_fresh_process_reuses_the_compiled_right_hand_side(tmp_path):
+    """Two fresh processes sharing a NUMBA_CACHE_DIR: the first compiles and writes the
+    cache, the second loads everything from it (no compilation, no new file) and
+    integrates to the bitwise same state."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+
+    def run():
+        out = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True,
+                             text=True, check=True, cwd=tmp_path)
+        files = sorted(p.name for p in (tmp_path / "numba").rglob("*") if p.is_file())
+        return json.loads(out.stdout.strip().splitlines()[-1]), files
+
+    first, files_first = run()
+    assert first["rhs_hits"] == 0 and first["batch_misses"] == 1
+    second, files_second = run()
+    assert second["rhs_hits"] == 1
+    assert second["batch_hits"] == 1 and second["batch_misses"] == 0
+    assert files_second == files_first
+    assert len([f for f in files_first if f.endswith(".nbc")]) == 2  # rhs and batch
+    assert second["y_end"] == first["y_end"]
