@@ -18,7 +18,8 @@ Mechanism: a numba ``cfunc``
 ``mujoco.set_mjcb_passive`` accepts a ``ctypes`` function pointer and then stores the raw
 pointer in ``mjcb_passive``: MuJoCo calls it with no Python and no GIL (MuJoCo Python
 docs, "Callbacks"). The callback here is a numba ``cfunc`` of C type
-``void (const mjModel*, mjData*)``, compiled at first use (0.3 to 0.5 s). Chosen over
+``void (const mjModel*, mjData*)``, compiled at first use and cached on disk by numba
+(a fresh process loads it: about 0.35 s of CPU instead of 0.55 s). Chosen over
 
 * a C library compiled at install or first use: needs a C compiler on every machine,
   and a build step in packaging; numba is already a dependency (analytic engine);
@@ -32,16 +33,20 @@ struct layout is rebuilt from ``mujoco.introspect`` (the wheel's own header in m
 form) with ``ctypes``, then checked against the live pointers of a probe ``MjData``
 (each pointer value found where the headers put it, nowhere else except empty-array
 aliases). Any disagreement raises before a native callback is ever installed. mjModel is
-not read at all: the model pointer is only the key of the registry.
+not read at all: the model pointer is only the key of the registry. The offsets and the
+registry address are not compiled in (the cached code must serve every process): the
+callback reads them from a small context block (``_CTX``) that it finds by symbol name,
+filled in from this process's verified offsets before the callback is handed out.
 
 Registry (the callback is process-global)
 -----------------------------------------
 ``mjcb_passive`` is one global pointer for all models. The callback therefore looks the
-model pointer up in a fixed-capacity registry (a numpy buffer whose address is baked into
-the cfunc): ``model address -> (slug dof address, energy ctrl index, K)``. A model that is
-not registered gets nothing added: a rigid model, and any model being compiled (MuJoCo
-4.0.1 evaluates one step on the new mjModel inside the compiler, calling mjcb_passive once,
-four times with RK4, before Python holds the model; registration comes after compiling).
+model pointer up in a fixed-capacity registry (a numpy buffer, never reallocated, whose
+address is in the context block): ``model address -> (slug dof address, energy ctrl
+index, K)``. A model that is not registered gets nothing added: a rigid model, and any
+model being compiled (MuJoCo 4.0.1 evaluates one step on the new mjModel inside the
+compiler, calling mjcb_passive once, four times with RK4, before Python holds the model;
+registration comes after compiling).
 Registration, K and removal are managed by the context manager :func:`blasius_damping`.
 
 Blocks may overlap in any order, also on threads (``mj_step`` releases the GIL, so models
@@ -80,6 +85,7 @@ fail while it is installed (the bindings cannot wrap the model still being compi
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import functools
 import math
 import threading
@@ -170,19 +176,52 @@ def python_passive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
         d.ctrl[ctrl] = p
 
 
-@functools.cache
+_CTX_SYMBOL = "amaps_mj_damping_context_v1"
+# What the native callback reads at run time, through the external symbol above (so
+# the compiled code holds no process-specific address and can be cached on disk):
+#   word 0: registry address; words 1..3: byte offsets of d->qvel, d->qfrc_passive,
+#   d->ctrl (verified by _mjstruct in this process before any callback is installed).
+_CTX = (ctypes.c_int64 * 4)()
+
+
 def native_callback(friction_law: str = DEFAULT_FRICTION_LAW):
     """The compiled callback (a numba ``cfunc``; pass ``.ctypes`` to set_mjcb_passive)
     applying the named law of :data:`analytic.slug.FRICTION_LAWS`.
 
-    Compiled once per process and law, with the registry address and the verified mjData
-    offsets as constants (hence not cached on disk: both change between processes).
+    Built once per process and law, and cached on disk by numba: the registry address
+    and the verified mjData offsets are read at run time from a context block that
+    the compiled code finds by symbol name (:data:`_CTX_SYMBOL`), filled in before the
+    callback is returned. The cache key is a hash of the law's name and of this
+    module's and :mod:`analytic.slug`'s source (:mod:`analytic._jit`).
     """
-    from llvmlite import ir
-    from numba import cfunc, njit, types
-    from numba.extending import intrinsic
+    return _native_callback(friction_law)
 
-    law = njit(slug.friction_law(friction_law).law)
+
+@functools.cache
+def _native_callback(friction_law: str):
+    import sys
+
+    from llvmlite import binding as llvm
+    from numba import cfunc, njit, types
+
+    from analytic._jit import source_key, with_globals
+
+    off = _mjstruct.data_offsets()
+    _CTX[:] = (_REG.ctypes.data, off["qvel"], off["qfrc_passive"], off["ctrl"])
+    llvm.add_symbol(_CTX_SYMBOL, ctypes.addressof(_CTX))
+    prims = _primitives()
+    template = _passive_template(source_key(friction_law, sys.modules[__name__], slug))
+    fn = with_globals(template, {**prims, "law": njit(slug.friction_law(friction_law).law)})
+    return cfunc(types.void(types.voidptr, types.voidptr), nopython=True, cache=True)(fn)
+
+
+@functools.cache
+def _primitives() -> dict:
+    """numba intrinsics for raw memory access: addr (pointer -> int64), load_i64,
+    load_f64, store_f64 (at an int64 address) and ctx (the address of the context)."""
+    from llvmlite import ir
+    from numba import types
+    from numba.extending import intrinsic
 
     @intrinsic
     def addr(typingctx, p):
@@ -209,29 +248,44 @@ def native_callback(friction_law: str = DEFAULT_FRICTION_LAW):
             return context.get_dummy_value()
         return types.void(types.int64, types.float64), codegen
 
-    off = _mjstruct.data_offsets()
-    reg = _REG.ctypes.data
-    off_qvel = off["qvel"]
-    off_qfrc = off["qfrc_passive"]
-    off_ctrl = off["ctrl"]
+    @intrinsic
+    def ctx(typingctx):
+        def codegen(context, builder, signature, args):
+            gv = builder.module.globals.get(_CTX_SYMBOL)
+            if gv is None:  # an external declaration, resolved when the code is linked
+                gv = ir.GlobalVariable(builder.module, ir.IntType(64), _CTX_SYMBOL)
+            return builder.ptrtoint(gv, ir.IntType(64))
+        return types.int64(), codegen
 
-    @cfunc(types.void(types.voidptr, types.voidptr), nopython=True, cache=False)
-    def blasius_passive(m, d):
-        key = addr(m)
-        n = load_i64(reg)
+    return {"addr": addr, "load_i64": load_i64, "load_f64": load_f64,
+            "store_f64": store_f64, "ctx": ctx}
+
+
+def _passive_template(key: int):
+    """The callback's source, closing over the cache key alone (the primitives and the
+    law kernel are bound through the globals by :func:`native_callback`)."""
+
+    def blasius_passive(m, d):  # pragma: no cover - runs in C
+        if key < 0:  # never: ties the cache entry to the key
+            return
+        c = ctx()  # noqa: F821 - the primitives are bound in native_callback
+        reg = load_i64(c)  # noqa: F821
+        mkey = addr(m)  # noqa: F821
+        n = load_i64(reg)  # noqa: F821
         for i in range(n):
             entry = reg + 8 * (1 + _ENTRY * i)
-            if load_i64(entry) != key:
+            if load_i64(entry) != mkey:  # noqa: F821
                 continue
-            dof = load_i64(entry + 8)
-            ctrl = load_i64(entry + 16)
-            K = load_f64(entry + 24)
-            dp = addr(d)
-            q, p = law(load_f64(load_i64(dp + off_qvel) + 8 * dof), K)
-            slot = load_i64(dp + off_qfrc) + 8 * dof
-            store_f64(slot, load_f64(slot) + q)
+            dof = load_i64(entry + 8)  # noqa: F821
+            ctrl = load_i64(entry + 16)  # noqa: F821
+            K = load_f64(entry + 24)  # noqa: F821
+            dp = addr(d)  # noqa: F821
+            v = load_f64(load_i64(dp + load_i64(c + 8)) + 8 * dof)  # noqa: F821
+            q, p = law(v, K)  # noqa: F821
+            slot = load_i64(dp + load_i64(c + 16)) + 8 * dof  # noqa: F821
+            store_f64(slot, load_f64(slot) + q)  # noqa: F821
             if ctrl >= 0:
-                store_f64(load_i64(dp + off_ctrl) + 8 * ctrl, p)
+                store_f64(load_i64(dp + load_i64(c + 24)) + 8 * ctrl, p)  # noqa: F821
             return
 
     return blasius_passive

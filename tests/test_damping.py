@@ -528,3 +528,38 @@ def test_a_wrong_layout_is_refused():
     swapped = dict(good, qfrc_passive=good["qfrc_bias"], qfrc_bias=good["qfrc_passive"])
     with pytest.raises(_mjstruct.StructLayoutError, match="layout changed"):
         _mjstruct.verify_offsets(swapped, size)
+
+
+_CACHE_PROBE = """
+import json, mujoco
+from amaps_mj import damping
+spec = mujoco.MjSpec.from_string('''<mujoco><option gravity="0 0 0"/><worldbody><body>
+  <joint name="rotor" type="hinge" axis="0 0 1"/>
+  <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body></worldbody></mujoco>''')
+m = spec.compile()
+d = mujoco.MjData(m)
+d.qvel[0] = -1.3
+with damping.blasius_damping(m, 0.7, dof="rotor"):
+    mujoco.mj_forward(m, d)
+print(json.dumps({"hits": damping.native_callback().cache_hits,
+                  "force": d.qfrc_passive[0], "law": damping.blasius_law(-1.3, 0.7)[0]}))
+"""
+
+
+def test_a_fresh_process_loads_the_native_callback_from_the_disk_cache(tmp_path):
+    """The compiled callback holds no process-specific address, so a second fresh process
+    loads it from numba's cache, and the loaded code finds this process's registry and
+    offsets (the force is exactly the law's)."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    runs = [json.loads(subprocess.run([sys.executable, "-c", _CACHE_PROBE], env=env,
+                                      capture_output=True, text=True, check=True,
+                                      cwd=tmp_path).stdout.strip().splitlines()[-1])
+            for _ in range(2)]
+    assert [r["hits"] for r in runs] == [0, 1]
+    for r in runs:
+        assert r["force"] == r["law"]
