@@ -8,10 +8,12 @@ The law (docs/model.md, state and equations), on the slug hinge with rate a' = q
 
 with K in N m s^(7/4) (:attr:`analytic.config.AmapsConfig.blasius_K`). The law is not
 written here: the native callback and its Python twin both call the friction kernel of
-:mod:`analytic.slug` (the configured law, ``friction_law``; Blasius by default), the one
-the analytic right-hand side calls. numba compiles it into the callback; its powers are
-calls of the C library's ``pow``, which the Python twin calls too, so within one process
-the native and the Python implementations give bitwise equal results (tested).
+:mod:`analytic.slug` (``FrictionLaw.callback_law`` of the configured ``friction_law``;
+Blasius by default), which numba compiles into the callback. For Blasius that is
+:func:`analytic.slug.blasius_law_roots`: the powers as |a'|^(3/4) = sqrt(|a'|)
+sqrt(sqrt(|a'|)); square roots are correctly rounded in IEEE 754, so the native and the
+Python implementations give bitwise equal results (a ``pow`` from two different maths
+libraries need not), and it is faster than ``pow``.
 
 Mechanism: a numba ``cfunc``
 ----------------------------
@@ -153,11 +155,11 @@ _STATE = _Installation()
 def blasius_law(alpha_dot: float, K: float) -> tuple[float, float]:
     """(Q, P) for a slug rate ``alpha_dot`` (rad/s) and K (N m s^(7/4)), scalar floats.
 
-    Q = -K sign(a')|a'|^(7/4) (N m), P = K|a'|^(11/4) (W): :func:`analytic.slug.blasius_law`,
-    the kernel the native callback runs (bitwise equal results). NaN rates give NaN.
+    Q = -K sign(a')|a'|^(7/4) (N m), P = K|a'|^(11/4) (W):
+    :func:`analytic.slug.blasius_law_roots`, the kernel the native callback runs (bitwise
+    equal results). NaN rates give NaN.
     """
-    q, p = slug.blasius_law(float(alpha_dot), float(K))
-    return float(q), float(p)
+    return slug.blasius_law_roots(float(alpha_dot), float(K))
 
 
 def python_passive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
@@ -211,7 +213,8 @@ def _native_callback(friction_law: str):
     llvm.add_symbol(_CTX_SYMBOL, ctypes.addressof(_CTX))
     prims = _primitives()
     template = _passive_template(source_key(friction_law, sys.modules[__name__], slug))
-    fn = with_globals(template, {**prims, "law": njit(slug.friction_law(friction_law).law)})
+    law = njit(slug.friction_law(friction_law).callback_law)
+    fn = with_globals(template, {**prims, "law": law})
     return cfunc(types.void(types.voidptr, types.voidptr), nopython=True, cache=True)(fn)
 
 
@@ -457,7 +460,7 @@ def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
                 raise
             _STATE.previous, _STATE.native, _STATE.callback = previous, bool(native), callback
             _STATE.friction_law = friction_law
-            _STATE.law = slug.friction_law(friction_law).law
+            _STATE.law = slug.friction_law(friction_law).callback_law
         _STATE.count += 1
     try:
         yield handle

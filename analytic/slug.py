@@ -7,7 +7,8 @@ alpha <= s <= alpha + beta, in the body x-y plane, about body z.
 Scalar kernels: the one home of each slug equation
 --------------------------------------------------
 :func:`ring_moments` (the thin-ring moments) and the friction laws
-(:func:`blasius_law`, :func:`blasius_law_slope`, gathered in :data:`FRICTION_LAWS`)
+(:func:`blasius_law`, :func:`blasius_law_slope`, gathered in :data:`FRICTION_LAWS`;
+:func:`blasius_law_roots` is the same law in the MuJoCo callback's arithmetic)
 are written once, with numpy functions on scalars, so the same source runs
 
 * as plain Python or numpy (scalars, or arrays where noted),
@@ -118,6 +119,21 @@ def blasius_law(alpha_dot_rad_s, k):
     return -k * np.copysign(mag**1.75, alpha_dot_rad_s), k * mag**2.75
 
 
+def blasius_law_roots(alpha_dot_rad_s, k):
+    """The Blasius (Q, P) of :func:`blasius_law` in the MuJoCo damping callback's
+    arithmetic, a kernel (scalars only): |a'|^(3/4) = sqrt(|a'|) sqrt(sqrt(|a'|)),
+    Q = -sign(a') K |a'| |a'|^(3/4), P = |Q| |a'|. Square roots are correctly rounded,
+    so this is bitwise the same in every maths library; it agrees with
+    :func:`blasius_law` to a few ulp (tests/test_kernels.py). Kept as the callback's form
+    because the committed MuJoCo results depend on it bitwise: a final spin sense of the
+    paper report (case H, free-flying model) changes with the last bit of the friction.
+    """
+    a = abs(alpha_dot_rad_s)
+    r = math.sqrt(a)
+    q = k * (a * (r * math.sqrt(r)))
+    return (q if alpha_dot_rad_s < 0.0 else -q), q * a
+
+
 def blasius_law_slope(alpha_dot_rad_s, k):
     """dQ/da' = -(7/4) K |a'|^(3/4) of the Blasius torque, N m s (0 at a' = 0), a kernel."""
     return -1.75 * k * np.abs(alpha_dot_rad_s) ** 0.75
@@ -146,6 +162,9 @@ class FrictionLaw:
     name: str
     law: Callable
     """Kernel (a' rad/s, coefficient) -> (Q N m, P W)."""
+    callback_law: Callable
+    """The same law as the MuJoCo damping callback evaluates it (scalar kernel; may be
+    ``law`` itself, and should be for a new law)."""
     slope: Callable
     """Kernel (a' rad/s, coefficient) -> dQ/da', N m s."""
     coefficient: Callable
@@ -153,7 +172,8 @@ class FrictionLaw:
 
 
 FRICTION_LAWS: dict[str, FrictionLaw] = {
-    "blasius": FrictionLaw("blasius", blasius_law, blasius_law_slope, blasius_coefficient),
+    "blasius": FrictionLaw("blasius", blasius_law, blasius_law_roots, blasius_law_slope,
+                           blasius_coefficient),
 }
 """Friction laws by configuration name (``AmapsConfig.friction_law``)."""
 

@@ -120,7 +120,7 @@ def test_force_equals_the_blasius_law_at_set_velocities(native):
             mujoco.mj_forward(m, d)
             # The law written out independently here (a test oracle, not the kernel).
             expected = -K * math.copysign(abs(v) ** 1.75, v) if v else 0.0
-            # 1e-15 relative: a few ulp (2.2e-16 each) for the pow calls and one product.
+            # 1e-15 relative: sqrt(a) sqrt(sqrt(a)) versus pow, a few ulp (2.2e-16 each).
             assert d.qfrc_passive[3] == pytest.approx(expected, rel=1e-15, abs=0.0)
             assert d.ctrl[0] == pytest.approx(K * abs(v) ** 2.75, rel=1e-15, abs=0.0)
             # No joint damping on the ball: nothing else is passive, exactly.
@@ -138,10 +138,12 @@ def test_law_helper_matches_analytic_module():
 
     for v in (-3.0, -0.01, 0.0, 0.02, 4.0):
         q, p = damping.blasius_law(v, 2.5)
-        # The damping law is the analytic kernel itself: exactly equal.
-        assert (q, p) == tuple(float(x) for x in slug.blasius_law(v, 2.5))
-        # P = -Q a' up to the rounding of two different powers: 4 ulp.
-        assert p == pytest.approx(-q * v, rel=1e-15, abs=0.0)
+        # The damping law is the kernel slug.blasius_law_roots itself: exactly equal.
+        assert (q, p) == slug.blasius_law_roots(v, 2.5)
+        # 1e-15 relative against the analytic model's pow form: a few ulp (2.2e-16 each).
+        assert q == pytest.approx(float(slug.blasius_torque(v, 2.5)), rel=1e-15, abs=0.0)
+        assert p == pytest.approx(float(slug.blasius_power(v, 2.5)), rel=1e-15, abs=0.0)
+        assert p == -q * v  # P = q |a'| is the same product as -Q a': exact
 
 
 @pytest.mark.parametrize("native", [True, False])
@@ -402,8 +404,8 @@ def test_native_and_python_give_identical_trajectories(integrator):
         with damping.blasius_damping(m, 0.9, dof="slug", energy_act=0, native=native):
             runs[native] = trajectory(m, slug_data(m), n)
     assert np.any(runs[True][:, -1] > 0.1)  # real dissipation happened
-    # The same kernel, the same IEEE operations in the same order, the same C library
-    # pow: bitwise equal.
+    # The same kernel: the same IEEE operations in the same order (square roots only),
+    # bitwise equal.
     np.testing.assert_array_equal(runs[True], runs[False])
 
 

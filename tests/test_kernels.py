@@ -65,6 +65,12 @@ def test_friction_law_power_slope_and_sign(name):
         # Central difference at relative step 1e-6: truncation ~1e-12 relative, rounding
         # ~eps/1e-6 = 2e-10 relative; 1e-8 leaves a factor 50.
         assert float(law.slope(v, k)) == pytest.approx(num, rel=1e-8)
+    for v in (-3.0, -0.2, -1e-6, 0.0, 1e-6, 0.05, 2.5, math.nan):
+        q, p = law.law(v, k)
+        qc, pc = law.callback_law(v, k)
+        # The MuJoCo callback's evaluation of the same law: a few roundings apart (4 ulp).
+        assert qc == pytest.approx(q, rel=4 * EPS, abs=0.0, nan_ok=True)
+        assert pc == pytest.approx(p, rel=4 * EPS, abs=0.0, nan_ok=True)
     q0, p0 = law.law(0.0, k)
     assert q0 == 0.0 and p0 == 0.0
     assert all(math.isnan(x) for x in law.law(math.nan, k))
@@ -88,10 +94,12 @@ def test_kernels_compile_for_numba_and_agree_bitwise_with_python(rng):
 
     ring = nb.njit(slug.ring_moments)
     law = nb.njit(slug.blasius_law)
+    roots = nb.njit(slug.blasius_law_roots)
     beta, scale, k = CFG.slug_angle_rad, CFG.ring_inertia_scale_kg_m2, CFG.blasius_K
     for a in rng.normal(0.0, 3.0, 50):
         assert ring(a, beta, scale) == tuple(float(x) for x in slug.ring_moments(a, beta, scale))
         assert law(a, k) == tuple(float(x) for x in slug.blasius_law(a, k))
+        assert roots(a, k) == slug.blasius_law_roots(a, k)
 
 
 # ------------------------------------------------------------------ config resolution
