@@ -1,21 +1,27 @@
 """Blasius wall friction on the mercury slug, as a MuJoCo passive-force callback.
 
-The law (AMAPS-MODEL.md section 2), on the slug hinge with rate a' = qvel[dof] (rad/s):
+The law (docs/model.md, state and equations), on the slug hinge with rate a' = qvel[dof]
+(rad/s):
 
     Q = -K sign(a') |a'|^(7/4)          generalized torque, N m, ADDED to qfrc_passive[dof]
     P = -Q a' = K |a'|^(11/4) >= 0      dissipated power, W
 
-with K in N m s^(7/4) (:attr:`analytic.config.AmapsConfig.blasius_K`). The powers are
-evaluated as |a'|^(3/4) = sqrt(|a'|) sqrt(sqrt(|a'|)): square roots are correctly rounded
-in IEEE 754, so the native and the Python implementations give bitwise equal results
-(a ``pow`` from two different maths libraries need not), and it is faster than ``pow``.
+with K in N m s^(7/4) (:attr:`analytic.config.AmapsConfig.blasius_K`). The law is not
+written here: the native callback and its Python twin both call the friction kernel of
+:mod:`analytic.slug` (``FrictionLaw.callback_law`` of the configured ``friction_law``;
+Blasius by default), which numba compiles into the callback. For Blasius that is
+:func:`analytic.slug.blasius_law_roots`: the powers as |a'|^(3/4) = sqrt(|a'|)
+sqrt(sqrt(|a'|)); square roots are correctly rounded in IEEE 754, so the native and the
+Python implementations give bitwise equal results (a ``pow`` from two different maths
+libraries need not), and it is faster than ``pow``.
 
 Mechanism: a numba ``cfunc``
 ----------------------------
 ``mujoco.set_mjcb_passive`` accepts a ``ctypes`` function pointer and then stores the raw
 pointer in ``mjcb_passive``: MuJoCo calls it with no Python and no GIL (MuJoCo Python
 docs, "Callbacks"). The callback here is a numba ``cfunc`` of C type
-``void (const mjModel*, mjData*)``, compiled at first use (0.3 to 0.5 s). Chosen over
+``void (const mjModel*, mjData*)``, compiled at first use and cached on disk by numba
+(a fresh process loads it: about 0.35 s of CPU instead of 0.55 s). Chosen over
 
 * a C library compiled at install or first use: needs a C compiler on every machine,
   and a build step in packaging; numba is already a dependency (analytic engine);
@@ -29,19 +35,32 @@ struct layout is rebuilt from ``mujoco.introspect`` (the wheel's own header in m
 form) with ``ctypes``, then checked against the live pointers of a probe ``MjData``
 (each pointer value found where the headers put it, nowhere else except empty-array
 aliases). Any disagreement raises before a native callback is ever installed. mjModel is
-not read at all: the model pointer is only the key of the registry.
+not read at all: the model pointer is only the key of the registry. The offsets and the
+registry address are not compiled in (the cached code must serve every process): the
+callback reads them from a small context block (``_CTX``) that it finds by symbol name,
+filled in from this process's verified offsets before the callback is handed out.
 
 Registry (the callback is process-global)
 -----------------------------------------
 ``mjcb_passive`` is one global pointer for all models. The callback therefore looks the
-model pointer up in a fixed-capacity registry (a numpy buffer whose address is baked into
-the cfunc): ``model address -> (slug dof address, energy ctrl index, K)``. A model that is
-not registered gets nothing added: a rigid model, and any model being compiled (MuJoCo
-4.0.1 evaluates one step on the new mjModel inside the compiler, calling mjcb_passive once,
-four times with RK4, before Python holds the model; registration comes after compiling).
-Registration, K and removal are managed by the context manager :func:`blasius_damping`,
-which also restores the callback that was installed before (or None) on exit, exceptions
-included. The registry must not be changed while another thread is stepping a model.
+model pointer up in a fixed-capacity registry (a numpy buffer, never reallocated, whose
+address is in the context block): ``model address -> (slug dof address, energy ctrl
+index, K)``. A model that is not registered gets nothing added: a rigid model, and any
+model being compiled (MuJoCo 4.0.1 evaluates one step on the new mjModel inside the
+compiler, calling mjcb_passive once, four times with RK4, before Python holds the model;
+registration comes after compiling).
+Registration, K and removal are managed by the context manager :func:`blasius_damping`.
+
+Blocks may overlap in any order, also on threads (``mj_step`` releases the GIL, so models
+really step at the same time): installation is reference-counted under a lock. The first
+registration saves the callback installed before (or None) and installs the Blasius one;
+the last removal restores it; blocks in between only add and remove registry entries.
+The native callback reads the registry without a lock while other threads change it, so
+entries never move: an entry is written completely before its key (the model address) is
+published, and removal clears only the key, one aligned 8-byte store. A reader therefore
+sees each entry either whole or absent, and the entries of other models not at all
+changed. Native and Python blocks cannot be open at the same time (one callback serves
+all registered models).
 
 Energy state, integrated inside the integrator
 ----------------------------------------------
@@ -68,8 +87,10 @@ fail while it is installed (the bindings cannot wrap the model still being compi
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import functools
 import math
+import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -77,6 +98,9 @@ import mujoco
 import numpy as np
 
 from amaps_mj import _mjstruct
+from analytic import slug
+
+DEFAULT_FRICTION_LAW = "blasius"
 
 __all__ = [
     "ENERGY_ACTUATOR",
@@ -96,8 +120,9 @@ _CAPACITY = 64
 """Models that can be registered at the same time."""
 
 # Registry, read by the native callback through its address (never reallocated):
-#   word 0: number n of entries; entry i (0 <= i < n) at words 1+4i .. 4+4i:
-#   model address, slug dof address, energy ctrl index (-1: none), K as float64 bits.
+#   word 0: number n of slots in use; slot i (0 <= i < n) at words 1+4i .. 4+4i:
+#   model address (0: free slot), slug dof address, energy ctrl index (-1: none),
+#   K as float64 bits. Slots never move while models are registered (module docstring).
 _ENTRY = 4
 _REG = np.zeros(1 + _ENTRY * _CAPACITY, dtype=np.int64)
 _REG_F = _REG.view(np.float64)
@@ -105,16 +130,36 @@ _REG_F = _REG.view(np.float64)
 _PY_REG: dict[int, tuple[int, int, float]] = {}
 
 
+@dataclass
+class _Installation:
+    """The process-wide installation state, changed only under ``_LOCK``."""
+
+    count: int = 0
+    """Open :func:`blasius_damping` blocks."""
+    previous: object = None
+    """The mjcb_passive that was installed before the first open block."""
+    native: bool | None = None
+    """Kind of the installed callback while count > 0."""
+    friction_law: str | None = None
+    """Name of the installed callback's friction law while count > 0."""
+    law: object = None
+    """That law's kernel (a', K) -> (Q, P), for the Python callback."""
+    callback: object = None
+    """The installed callback object (kept alive while MuJoCo holds its pointer)."""
+
+
+_LOCK = threading.Lock()
+_STATE = _Installation()
+
+
 def blasius_law(alpha_dot: float, K: float) -> tuple[float, float]:
     """(Q, P) for a slug rate ``alpha_dot`` (rad/s) and K (N m s^(7/4)), scalar floats.
 
-    Q = -K sign(a')|a'|^(7/4) (N m), P = K|a'|^(11/4) (W), in exactly the arithmetic of the
-    native callback (bitwise equal results). NaN rates give NaN.
+    Q = -K sign(a')|a'|^(7/4) (N m), P = K|a'|^(11/4) (W):
+    :func:`analytic.slug.blasius_law_roots`, the kernel the native callback runs (bitwise
+    equal results). NaN rates give NaN.
     """
-    a = abs(alpha_dot)
-    r = math.sqrt(a)
-    q = K * (a * (r * math.sqrt(r)))
-    return (q if alpha_dot < 0.0 else -q), q * a
+    return slug.blasius_law_roots(float(alpha_dot), float(K))
 
 
 def python_passive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
@@ -127,24 +172,58 @@ def python_passive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
     if entry is None:
         return
     dof, ctrl, K = entry
-    v = d.qvel[dof]
-    a = abs(v)
-    r = math.sqrt(a)
-    q = K * (a * (r * math.sqrt(r)))
-    d.qfrc_passive[dof] += q if v < 0.0 else -q
+    q, p = _STATE.law(float(d.qvel[dof]), K)
+    d.qfrc_passive[dof] += q
     if ctrl >= 0:
-        d.ctrl[ctrl] = q * a
+        d.ctrl[ctrl] = p
+
+
+_CTX_SYMBOL = "amaps_mj_damping_context_v1"
+# What the native callback reads at run time, through the external symbol above (so
+# the compiled code holds no process-specific address and can be cached on disk):
+#   word 0: registry address; words 1..3: byte offsets of d->qvel, d->qfrc_passive,
+#   d->ctrl (verified by _mjstruct in this process before any callback is installed).
+_CTX = (ctypes.c_int64 * 4)()
+
+
+def native_callback(friction_law: str = DEFAULT_FRICTION_LAW):
+    """The compiled callback (a numba ``cfunc``; pass ``.ctypes`` to set_mjcb_passive)
+    applying the named law of :data:`analytic.slug.FRICTION_LAWS`.
+
+    Built once per process and law, and cached on disk by numba: the registry address
+    and the verified mjData offsets are read at run time from a context block that
+    the compiled code finds by symbol name (:data:`_CTX_SYMBOL`), filled in before the
+    callback is returned. The cache key is a hash of the law's name and of this
+    module's and :mod:`analytic.slug`'s source (:mod:`analytic._jit`).
+    """
+    return _native_callback(friction_law)
 
 
 @functools.cache
-def native_callback():
-    """The compiled callback (a numba ``cfunc``; pass ``.ctypes`` to set_mjcb_passive).
+def _native_callback(friction_law: str):
+    import sys
 
-    Compiled once per process, with the registry address and the verified mjData offsets
-    as constants (hence not cached on disk: both change between processes).
-    """
+    from llvmlite import binding as llvm
+    from numba import cfunc, njit, types
+
+    from analytic._jit import source_key, with_globals
+
+    off = _mjstruct.data_offsets()
+    _CTX[:] = (_REG.ctypes.data, off["qvel"], off["qfrc_passive"], off["ctrl"])
+    llvm.add_symbol(_CTX_SYMBOL, ctypes.addressof(_CTX))
+    prims = _primitives()
+    template = _passive_template(source_key(friction_law, sys.modules[__name__], slug))
+    law = njit(slug.friction_law(friction_law).callback_law)
+    fn = with_globals(template, {**prims, "law": law})
+    return cfunc(types.void(types.voidptr, types.voidptr), nopython=True, cache=True)(fn)
+
+
+@functools.cache
+def _primitives() -> dict:
+    """numba intrinsics for raw memory access: addr (pointer -> int64), load_i64,
+    load_f64, store_f64 (at an int64 address) and ctx (the address of the context)."""
     from llvmlite import ir
-    from numba import cfunc, types
+    from numba import types
     from numba.extending import intrinsic
 
     @intrinsic
@@ -172,32 +251,44 @@ def native_callback():
             return context.get_dummy_value()
         return types.void(types.int64, types.float64), codegen
 
-    off = _mjstruct.data_offsets()
-    reg = _REG.ctypes.data
-    off_qvel = off["qvel"]
-    off_qfrc = off["qfrc_passive"]
-    off_ctrl = off["ctrl"]
+    @intrinsic
+    def ctx(typingctx):
+        def codegen(context, builder, signature, args):
+            gv = builder.module.globals.get(_CTX_SYMBOL)
+            if gv is None:  # an external declaration, resolved when the code is linked
+                gv = ir.GlobalVariable(builder.module, ir.IntType(64), _CTX_SYMBOL)
+            return builder.ptrtoint(gv, ir.IntType(64))
+        return types.int64(), codegen
 
-    @cfunc(types.void(types.voidptr, types.voidptr), nopython=True, cache=False)
-    def blasius_passive(m, d):
-        key = addr(m)
-        n = load_i64(reg)
+    return {"addr": addr, "load_i64": load_i64, "load_f64": load_f64,
+            "store_f64": store_f64, "ctx": ctx}
+
+
+def _passive_template(key: int):
+    """The callback's source, closing over the cache key alone (the primitives and the
+    law kernel are bound through the globals by :func:`native_callback`)."""
+
+    def blasius_passive(m, d):  # pragma: no cover - runs in C
+        if key < 0:  # never: ties the cache entry to the key
+            return
+        c = ctx()  # noqa: F821 - the primitives are bound in native_callback
+        reg = load_i64(c)  # noqa: F821
+        mkey = addr(m)  # noqa: F821
+        n = load_i64(reg)  # noqa: F821
         for i in range(n):
             entry = reg + 8 * (1 + _ENTRY * i)
-            if load_i64(entry) != key:
+            if load_i64(entry) != mkey:  # noqa: F821
                 continue
-            dof = load_i64(entry + 8)
-            ctrl = load_i64(entry + 16)
-            K = load_f64(entry + 24)
-            dp = addr(d)
-            v = load_f64(load_i64(dp + off_qvel) + 8 * dof)
-            a = abs(v)
-            r = math.sqrt(a)
-            q = K * (a * (r * math.sqrt(r)))
-            slot = load_i64(dp + off_qfrc) + 8 * dof
-            store_f64(slot, load_f64(slot) + (q if v < 0.0 else -q))
+            dof = load_i64(entry + 8)  # noqa: F821
+            ctrl = load_i64(entry + 16)  # noqa: F821
+            K = load_f64(entry + 24)  # noqa: F821
+            dp = addr(d)  # noqa: F821
+            v = load_f64(load_i64(dp + load_i64(c + 8)) + 8 * dof)  # noqa: F821
+            q, p = law(v, K)  # noqa: F821
+            slot = load_i64(dp + load_i64(c + 16)) + 8 * dof  # noqa: F821
+            store_f64(slot, load_f64(slot) + q)  # noqa: F821
             if ctrl >= 0:
-                store_f64(load_i64(dp + off_ctrl) + 8 * ctrl, q * a)
+                store_f64(load_i64(dp + load_i64(c + 24)) + 8 * ctrl, p)  # noqa: F821
             return
 
     return blasius_passive
@@ -205,34 +296,41 @@ def native_callback():
 
 def registered_models() -> list[int]:
     """Addresses of the models currently registered (for diagnostics and tests)."""
-    n = int(_REG[0])
-    return [int(_REG[1 + _ENTRY * i]) for i in range(n)]
+    with _LOCK:
+        n = int(_REG[0])
+        keys = (int(_REG[1 + _ENTRY * i]) for i in range(n))
+        return [k for k in keys if k != 0]
 
 
 def _register(model_address: int, dof: int, ctrl: int, K: float) -> None:
+    """Add an entry (caller holds ``_LOCK``): payload first, then the key, then n."""
     if model_address in _PY_REG:
         raise ValueError("Blasius damping is already installed for this model")
     n = int(_REG[0])
-    if n >= _CAPACITY:
+    free = [i for i in range(n) if _REG[1 + _ENTRY * i] == 0]
+    slot = free[0] if free else n
+    if slot >= _CAPACITY:
         raise RuntimeError(f"more than {_CAPACITY} models with Blasius damping at once")
-    base = 1 + _ENTRY * n
-    _REG[base:base + 3] = (model_address, dof, ctrl)
+    base = 1 + _ENTRY * slot
+    _REG[base + 1:base + 3] = (dof, ctrl)
     _REG_F[base + 3] = K
-    _REG[0] = n + 1  # publish the entry after it is complete
+    _REG[base] = model_address  # publish the entry after it is complete
+    if slot == n:
+        _REG[0] = n + 1
     _PY_REG[model_address] = (dof, ctrl, K)
 
 
 def _unregister(model_address: int) -> None:
+    """Remove an entry (caller holds ``_LOCK``) by clearing its key alone."""
     _PY_REG.pop(model_address, None)
     n = int(_REG[0])
     for i in range(n):
         base = 1 + _ENTRY * i
         if int(_REG[base]) == model_address:
-            last = 1 + _ENTRY * (n - 1)
-            _REG[base:base + _ENTRY] = _REG[last:last + _ENTRY]
-            _REG[0] = n - 1
-            _REG[last:last + _ENTRY] = 0
-            return
+            _REG[base] = 0
+            break
+    if not _PY_REG:
+        _REG[:] = 0  # nothing registered: no reader can match any slot
 
 
 def _resolve_dof(model: mujoco.MjModel, dof: int | str) -> int:
@@ -307,8 +405,8 @@ class BlasiusDamping:
 
 @contextlib.contextmanager
 def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
-                    energy_act: int | str | None = None,
-                    native: bool = True) -> Iterator[BlasiusDamping]:
+                    energy_act: int | str | None = None, native: bool = True,
+                    friction_law: str = DEFAULT_FRICTION_LAW) -> Iterator[BlasiusDamping]:
     """Install the Blasius slug friction for ``model`` for the duration of a ``with`` block.
 
     Adds Q = -K sign(a')|a'|^(7/4) (N m) to ``qfrc_passive[dof]``, a' = ``qvel[dof]``
@@ -322,12 +420,19 @@ def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
         energy_act: the energy-state actuator (id or name, see :func:`add_energy_state`),
             or None for no energy state.
         native: True for the numba cfunc, False for the Python reference callable.
+        friction_law: the law of :data:`analytic.slug.FRICTION_LAWS` (``AmapsConfig.
+            friction_law``); K is then that law's coefficient.
 
-    Other registered models keep their damping; unregistered models get none. On exit
-    the model is unregistered and the previously installed ``mjcb_passive`` (or None)
-    is restored, also on exceptions.
+    Other registered models keep their damping; unregistered models get none. Blocks may
+    overlap and end in any order, on any threads: the first open block installs the
+    callback, the last one to close restores the ``mjcb_passive`` installed before it
+    (or None), also on exceptions. Native and Python blocks, or blocks of two friction
+    laws, cannot be open together (one callback serves all models).
     """
     K = float(K)
+    if friction_law not in slug.FRICTION_LAWS:
+        raise ValueError(f"unknown friction_law {friction_law!r}; choose one of "
+                         f"{', '.join(slug.FRICTION_LAWS)}")
     if not (math.isfinite(K) and K >= 0.0):
         raise ValueError(f"K must be finite and >= 0, got {K!r}")
     dof_adr = _resolve_dof(model, dof)
@@ -335,15 +440,38 @@ def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
     handle = BlasiusDamping(K=K, dof=dof_adr, actuator=uid,
                             act_adr=int(model.actuator_actadr[uid]) if uid >= 0 else -1,
                             native=bool(native))
-    callback = native_callback().ctypes if native else python_passive
-    previous = mujoco.get_mjcb_passive()
-    _register(model._address, dof_adr, uid, K)
+    key = model._address
+    with _LOCK:
+        if _STATE.count and _STATE.native != bool(native):
+            raise ValueError("native and Python Blasius damping cannot be active at the same "
+                             "time (one mjcb_passive serves all models)")
+        if _STATE.count and _STATE.friction_law != friction_law:
+            raise ValueError(f"friction law {friction_law!r} cannot be active at the same "
+                             f"time as {_STATE.friction_law!r} (one mjcb_passive serves all "
+                             "models)")
+        _register(key, dof_adr, uid, K)
+        if _STATE.count == 0:
+            try:
+                callback = native_callback(friction_law).ctypes if native else python_passive
+                previous = mujoco.get_mjcb_passive()
+                mujoco.set_mjcb_passive(callback)
+            except BaseException:
+                _unregister(key)
+                raise
+            _STATE.previous, _STATE.native, _STATE.callback = previous, bool(native), callback
+            _STATE.friction_law = friction_law
+            _STATE.law = slug.friction_law(friction_law).callback_law
+        _STATE.count += 1
     try:
-        mujoco.set_mjcb_passive(callback)
         yield handle
     finally:
-        _unregister(model._address)
-        mujoco.set_mjcb_passive(previous)
+        with _LOCK:
+            _unregister(key)
+            _STATE.count -= 1
+            if _STATE.count == 0:
+                mujoco.set_mjcb_passive(_STATE.previous)
+                _STATE.previous = _STATE.native = _STATE.callback = None
+                _STATE.friction_law = _STATE.law = None
 
 
 def add_energy_state(spec: mujoco.MjSpec, name: str = ENERGY_ACTUATOR, *,

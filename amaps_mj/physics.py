@@ -240,13 +240,15 @@ class AmapsPhysics:
 
     @contextlib.contextmanager
     def damping(self, native: bool = True) -> Iterator[damping.BlasiusDamping | None]:
-        """The Blasius callback for this model (a no-op without a slug)."""
+        """The slug friction callback for this model, the configuration's friction law
+        (a no-op without a slug)."""
         if not self.has_slug:
             yield None
             return
-        with damping.blasius_damping(self.model, self.cfg.blasius_K, dof=mb.SLUG_JOINT,
-                                     energy_act=damping.ENERGY_ACTUATOR,
-                                     native=native) as handle:
+        with damping.blasius_damping(self.model, self.cfg.friction_coefficient,
+                                     dof=mb.SLUG_JOINT, energy_act=damping.ENERGY_ACTUATOR,
+                                     native=native,
+                                     friction_law=self.cfg.friction_law) as handle:
             yield handle
 
     # ---------------------------------------------------------------- initial state
