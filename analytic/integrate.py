@@ -25,6 +25,7 @@ from analytic import diagnostics, discrete_model
 from analytic.config import AmapsConfig, ConfigError
 from analytic.discrete_model import IDX_ALPHA, IDX_E, IDX_H, IDX_Q, N_STATE
 from analytic.run import Run
+from analytic.streaming import SampleGrid, StreamingSummary
 
 DEFAULT_RTOL = 1e-12
 """Default relative tolerance: 24 h of case K cost about 0.2 s at this level, so the
@@ -90,13 +91,18 @@ def integrate(cfg: AmapsConfig, fidelity: str = "full", t_end_s: float = 1800.0,
               sample_dt_s: float | None = None, rtol: float = DEFAULT_RTOL,
               chunk_s: float = DEFAULT_CHUNK_S, y0: np.ndarray | None = None,
               on_chunk: Callable[[dict[str, np.ndarray]], bool | None] | None = None,
-              ) -> Run:
+              keep: bool = True) -> Run:
     """Integrate the model from t = 0 to t_end_s (s), sampling every sample_dt_s (s).
 
     ``on_chunk(columns)`` is called with each new block of samples; returning True
     stops the run there (early stop). KeyboardInterrupt also stops it, keeping the
     samples computed so far (``Run.interrupted``). The columns are
     :data:`analytic.run.COLUMNS`; ``Run.states`` the raw states (N, 10).
+
+    ``keep=False`` keeps no trajectory (memory bounded for any run length): the Run holds
+    the last block's columns and states only (``Run.kept`` False), and its summary is a
+    :class:`analytic.streaming.StreamingSummary` fed exactly the blocks given to
+    on_chunk (the same entries as keeping; the Blasius band times to rounding).
     """
     if not (t_end_s > 0.0 and math.isfinite(t_end_s)):
         raise ConfigError(f"run length must be positive, got {t_end_s!r} s")
@@ -113,40 +119,36 @@ def integrate(cfg: AmapsConfig, fidelity: str = "full", t_end_s: float = 1800.0,
     comp = discrete_model.compiled()
     y = discrete_model.initial_state(cfg, fidelity) if y0 is None else np.array(y0, float)
     rtols, atols = _tolerances(cfg, y, p, rtol)
-    n_total = math.floor(t_end_s / dt + 1e-9) + 1
-    t_all = dt * np.arange(n_total)
-    if t_all[-1] < t_end_s - 1e-9 * t_end_s:
-        t_all = np.append(t_all, t_end_s)
-    blocks_t = [t_all[:1]]
+    grid = SampleGrid(t_end_s, dt)
+    stream = None if keep else StreamingSummary(cfg.energy_final_J)
+
+    def emit(cols) -> bool:
+        # The stream counts exactly the blocks handed to on_chunk.
+        if stream is not None:
+            stream.update(cols)
+        return bool(on_chunk(cols)) if on_chunk is not None else False
+
+    blocks_t = [grid.times(0, 1)]
     blocks_y = [y[None, :].copy()]
-    first = sample_columns(cfg, blocks_t[0], blocks_y[0], p)
-    if on_chunk is not None:
-        on_chunk(first)
+    emit(sample_columns(cfg, blocks_t[0], blocks_y[0], p))
     steps = 0
     interrupted = False
     wall0 = time.perf_counter()
-    i0 = 0
-    t_a = 0.0
-    k = 0
     try:
-        while i0 < t_all.size - 1:
-            k += 1
-            t_b = min(k * chunk_s, t_end_s)  # chunk boundaries on multiples of chunk_s
-            i1 = int(np.searchsorted(t_all, t_b + 1e-9 * max(1.0, t_b), side="right"))
-            t_eval = t_all[i0 + 1:i1]
-            if t_eval.size == 0:
-                continue  # no sample in this chunk (sampling coarser than chunks): extend it
-            t_b = float(t_eval[-1])
+        # Chunk boundaries on multiples of chunk_s; a chunk without samples joins the next.
+        for t_a, t_b, t_eval in grid.chunks(chunk_s):
             ys, n_steps = solve_segment(comp.address, t_a, t_b, y, t_eval, p, rtols, atols)
             steps += n_steps
             y = ys[-1].copy()
             # The quaternion is integrated freely; renormalize at chunk boundaries only
             # (the drift within a chunk is at the tolerance level).
             y[IDX_Q] /= np.linalg.norm(y[IDX_Q])
-            blocks_t.append(t_eval)
-            blocks_y.append(ys)
-            i0, t_a = i1 - 1, t_b
-            if on_chunk is not None and on_chunk(sample_columns(cfg, t_eval, ys, p)):
+            if keep:
+                blocks_t.append(t_eval)
+                blocks_y.append(ys)
+            else:
+                blocks_t, blocks_y = [t_eval], [ys]
+            if emit(sample_columns(cfg, t_eval, ys, p)):
                 break
     except KeyboardInterrupt:
         interrupted = True
@@ -155,4 +157,5 @@ def integrate(cfg: AmapsConfig, fidelity: str = "full", t_end_s: float = 1800.0,
     return Run(engine="analytic", model=fidelity, cfg=cfg,
                columns=sample_columns(cfg, t, ys, p), steps=steps,
                wall_s=time.perf_counter() - wall0, interrupted=interrupted,
-               options={"rtol": rtol}, states=ys)
+               options={"rtol": rtol}, states=ys, kept=keep,
+               streamed_summary=None if stream is None else stream.result())

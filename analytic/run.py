@@ -14,6 +14,7 @@ and the wall time. Options are also attributes (``run.rtol``, ``run.dt_s``).
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -114,6 +115,12 @@ class Run:
     ``columns`` holds the contract's columns (:data:`COLUMNS`, plus the engine's optional
     groups); ``states`` the raw states in the analytic state layout when the engine
     integrates that state (else None: :attr:`y` rebuilds it from the columns).
+
+    A run made with ``keep=False`` (the engines' bounded-memory mode) keeps only its last
+    block: ``columns`` (and ``states``) hold the samples of the last chunk streamed to
+    ``on_chunk``, ``kept`` is False, and ``streamed_summary`` holds the summary of every
+    sample streamed (:class:`analytic.streaming.StreamingSummary`), which
+    :meth:`summary` returns.
     """
 
     engine: str
@@ -129,6 +136,10 @@ class Run:
     extra_summary: dict = field(default_factory=dict)
     """Engine-specific summary entries (added to ``simulate --json``)."""
     states: np.ndarray | None = None
+    streamed_summary: dict | None = None
+    """The summary computed as the run streamed (runs made with keep=False), else None."""
+    kept: bool = True
+    """False when ``columns`` hold only the last streamed block (keep=False)."""
 
     def __getattr__(self, name: str):
         # Options read as attributes (run.rtol, run.dt_s), as scipy's OdeResult keys.
@@ -167,12 +178,15 @@ class Run:
                                 c["qw"], c["qx"], c["qy"], c["qz"]])
 
     def summary(self) -> dict:
-        """:func:`analytic.diagnostics.summarize` of the columns.
+        """:func:`analytic.diagnostics.summarize` of the columns (or, for a run made with
+        keep=False, ``streamed_summary``: the same entries over every streamed sample).
 
         T_final is the configuration's |h|^2 / (2 (A + Iz)); for MuJoCo's ``free`` model the
         final spin is about the system mass centre, whose inertia is smaller by M |rho|^2
         (7 kg m^2 of 10168 in case K), which the energy_lost_fraction ignores.
         """
+        if self.streamed_summary is not None:
+            return copy.deepcopy(self.streamed_summary)
         c = self.columns
         return diagnostics.summarize(c["t_s"], self.h_body(), c["T_J"], c["e_diss_J"],
                                      c["alpha_dot_rad_s"], c["reynolds"],

@@ -141,7 +141,8 @@ class MissingEngine:
     def versions(self):
         return {}
 
-    def run(self, cfg, model, *, t_end_s, sample_dt_s=None, on_chunk=None, **options):
+    def run(self, cfg, model, *, t_end_s, sample_dt_s=None, on_chunk=None, keep=True,
+            **options):  # keeps everything whatever keep says (the protocol allows it)
         raise AssertionError("an unavailable engine must not run")
 
 
@@ -215,7 +216,8 @@ class RigidStubEngine:
     def versions(self):
         return {}
 
-    def run(self, cfg, model, *, t_end_s, sample_dt_s=None, on_chunk=None, **options):
+    def run(self, cfg, model, *, t_end_s, sample_dt_s=None, on_chunk=None, keep=True,
+            **options):  # keeps everything whatever keep says (the protocol allows it)
         from analytic.integrate import default_sample_dt
         from analytic.rigid_exact import RigidSolution
 
@@ -280,3 +282,41 @@ def test_commands_and_reports_never_branch_on_an_engine_name():
     hits = [f"{p.name}: {m.group(0)}" for p in files
             for m in pattern.finditer(p.read_text(encoding="utf-8"))]
     assert hits == []
+
+
+# ------------------------------------------------------------------- bounded memory
+# Several chunks each (the analytic engine's chunk_s option; MuJoCo's chunks are 120 s).
+_KEEP_RUNS = {"analytic": (900.0, {"chunk_s": 200.0}), "mujoco": (250.0, {})}
+
+
+@pytest.mark.parametrize(("name", "model"), ENGINE_MODELS)
+def test_keep_false_gives_the_summary_of_keeping_everything(name, model):
+    """The streamed summary (keep=False) against diagnostics.summarize on the kept run."""
+    engine = get_engine(name)
+    t_end, opts = _KEEP_RUNS.get(name, (250.0, {}))
+    kept, streamed = [], []
+    full = engine.run(CFG, model, t_end_s=t_end, on_chunk=kept.append, keep=True, **opts)
+    lean = engine.run(CFG, model, t_end_s=t_end, on_chunk=streamed.append, keep=False,
+                      **opts)
+    assert len(streamed) == len(kept) >= 3
+    for a, b in zip(kept, streamed, strict=True):  # the same samples streamed
+        assert a.keys() == b.keys()
+        assert all(np.array_equal(a[k], b[k]) for k in a)
+    ref, got = full.summary(), lean.summary()
+    assert ref["samples"] == len(full.columns["t_s"]) == sum(len(c["t_s"]) for c in kept)
+    assert {k: v for k, v in got.items() if k != "blasius_band_time_s"} == \
+        {k: v for k, v in ref.items() if k != "blasius_band_time_s"}
+    # Band times: the same steps in each band, summed in another order (pairwise in
+    # summarize, compensated in the stream): at most (log2 N + 2) eps of the total apart.
+    tol = (math.log2(ref["samples"]) + 4) * np.finfo(float).eps * ref["t_end_s"]
+    for key, val in ref["blasius_band_time_s"].items():
+        assert got["blasius_band_time_s"][key] == pytest.approx(val, rel=0, abs=tol), key
+    # The MuJoCo-side (or other engine) entries: running maxima, bit for bit.
+    skip = {"steps_per_wall_s"}  # a wall-clock rate
+    assert {k: v for k, v in lean.extra_summary.items() if k not in skip} == \
+        {k: v for k, v in full.extra_summary.items() if k not in skip}
+    # Not keeping: the run holds the last block only, the tail of the kept run.
+    assert full.kept and not lean.kept
+    last = streamed[-1]
+    for k, v in lean.columns.items():
+        np.testing.assert_array_equal(v, full.columns[k][-len(last["t_s"]):], err_msg=k)

@@ -54,13 +54,14 @@ class AnalyticEngine:
 
     def run(self, cfg: AmapsConfig, model: str, *, t_end_s: float,
             sample_dt_s: float | None = None, on_chunk: OnChunk | None = None,
-            **options) -> Run:
+            keep: bool = True, **options) -> Run:
         from analytic.integrate import integrate
 
         check_model(self, model)
         opts = make_options(self, **options)
         return integrate(cfg, model, t_end_s=t_end_s, sample_dt_s=sample_dt_s,
-                         rtol=opts.rtol, chunk_s=opts.chunk_s, on_chunk=on_chunk)
+                         rtol=opts.rtol, chunk_s=opts.chunk_s, on_chunk=on_chunk,
+                         keep=keep)
 
 
 ENGINE = AnalyticEngine()

@@ -3,7 +3,7 @@
 An engine is one object (one module) with a name, the models it offers, a frozen
 dataclass of its options (each with a default and a command-line flag), an availability
 check with an install hint, the optional column groups it adds (:mod:`analytic.run`) and
-``run(cfg, model, *, t_end_s, sample_dt_s, on_chunk, **options) -> Run``.
+``run(cfg, model, *, t_end_s, sample_dt_s, on_chunk, keep=True, **options) -> Run``.
 """
 
 from __future__ import annotations
@@ -68,8 +68,15 @@ class Engine(Protocol):
 
     def run(self, cfg: AmapsConfig, model: str, *, t_end_s: float,
             sample_dt_s: float | None = None, on_chunk: OnChunk | None = None,
-            **options: Any) -> Run:
-        """Run ``model`` from the configuration's initial state for t_end_s, s."""
+            keep: bool = True, **options: Any) -> Run:
+        """Run ``model`` from the configuration's initial state for t_end_s, s.
+
+        ``keep=False`` allows the engine to keep no trajectory (bounded memory): the
+        Run's columns may then hold only the last block (``Run.kept`` False), but
+        ``Run.summary()`` and ``extra_summary`` must cover every sample given to
+        on_chunk, as with keep=True (the streaming forms of :mod:`analytic.streaming`).
+        An engine may ignore it and keep everything.
+        """
         ...
 
 

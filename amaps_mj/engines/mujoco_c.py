@@ -46,6 +46,7 @@ from amaps_mj.engines.base import (
 from amaps_mj.engines.base import option as _option
 from analytic.config import AmapsConfig
 from analytic.run import Run
+from analytic.streaming import StreamingSummary
 
 if TYPE_CHECKING:
     from amaps_mj.physics import AmapsPhysics
@@ -100,12 +101,12 @@ class MujocoEngine:
 
     def run(self, cfg: AmapsConfig, model: str, *, t_end_s: float,
             sample_dt_s: float | None = None, on_chunk: OnChunk | None = None,
-            **options) -> Run:
+            keep: bool = True, **options) -> Run:
         check_model(self, model)
         o = make_options(self, **options)
         return simulate(cfg, model, o.integrator, o.dt_s, o.inertia, t_end_s=t_end_s,
                         sample_dt_s=sample_dt_s, on_chunk=on_chunk,
-                        omega_dt_rad=o.omega_dt_rad)
+                        omega_dt_rad=o.omega_dt_rad, keep=keep)
 
 
 ENGINE = MujocoEngine()
@@ -161,12 +162,16 @@ def check_chunk(physics, before: list[int], t: np.ndarray, rows: np.ndarray,
 
 def run_loop(physics, t_end_s: float, sample_every: int, chunk_s: float = DEFAULT_CHUNK_S,
              on_chunk: Callable[[dict], bool | None] | None = None,
-             diagnostics_columns: bool = True) -> SampledRun:
+             diagnostics_columns: bool = True, keep: bool = True,
+             streams: tuple = ()) -> SampledRun:
     """Step ``physics`` (an :class:`amaps_mj.physics.AmapsPhysics`) from its current state
     (time 0) for t_end_s, sampling every sample_every steps (module docstring).
 
     Call inside ``physics.damping()``. on_chunk(columns) gets the t = 0 sample first, then
     each chunk; True stops. KeyboardInterrupt stops too, keeping the samples so far.
+    Each of ``streams`` (objects with ``update(columns)``: the streaming summaries) is fed
+    every block just before on_chunk gets it. ``keep=False`` keeps only the last block
+    (columns and states of it; memory bounded for any run length).
     """
     import mujoco
 
@@ -182,8 +187,13 @@ def run_loop(physics, t_end_s: float, sample_every: int, chunk_s: float = DEFAUL
     blocks = [first]
     blocks_t = [np.zeros(1)]
     cols = [physics.columns(blocks_t[0], first, diagnostics_columns)]
-    if on_chunk is not None:
-        on_chunk(cols[0])
+
+    def emit(c) -> bool:
+        for st in streams:
+            st.update(c)
+        return bool(on_chunk(c)) if on_chunk is not None else False
+
+    emit(cols[0])
     steps = 0
     interrupted = False
     stop = False
@@ -208,11 +218,14 @@ def run_loop(physics, t_end_s: float, sample_every: int, chunk_s: float = DEFAUL
             t = np.asarray(idx, float) * dt
             check_chunk(physics, before, t, rows, float(blocks_t[-1][-1]))
             c = physics.columns(t, rows, diagnostics_columns)
-            blocks.append(rows)
-            blocks_t.append(t)
-            cols.append(c)
+            if keep:
+                blocks.append(rows)
+                blocks_t.append(t)
+                cols.append(c)
+            else:
+                blocks, blocks_t, cols = [rows], [t], [c]
             try:
-                if on_chunk is not None and on_chunk(c):
+                if emit(c):
                     stop = True
             except KeyboardInterrupt:
                 interrupted = True
@@ -225,16 +238,21 @@ def run_loop(physics, t_end_s: float, sample_every: int, chunk_s: float = DEFAUL
 
 
 # -------------------------------------------------------------------------- simulate
+def _physics_entries(physics: AmapsPhysics) -> dict:
+    """The MuJoCo-side summary entries that depend on the physics only."""
+    return {"dt_rate_bound_rad_s": physics.rate_bound,
+            "dt_times_rate_bound_rad": physics.dt * physics.rate_bound,
+            "dt_limit_s": physics.dt_limit_s,
+            "dt_rule": step_size.rule_text(physics.integrator),
+            "bus_moments_kg_m2": {"A": physics.cfg.A_kg_m2, "B": physics.cfg.B_kg_m2,
+                                  "C": physics.cfg.C_kg_m2},
+            "bus_inertia_offdiag_rel": physics.mass.bus_offdiag_rel}
+
+
 def mujoco_side_summary(physics: AmapsPhysics, c: dict) -> dict:
     """MuJoCo-side diagnostics of sampled columns (the extra_summary entries)."""
     h = np.column_stack([c["hx_kg_m2_s"], c["hy_kg_m2_s"], c["hz_kg_m2_s"]])
-    out = {"dt_rate_bound_rad_s": physics.rate_bound,
-           "dt_times_rate_bound_rad": physics.dt * physics.rate_bound,
-           "dt_limit_s": physics.dt_limit_s,
-           "dt_rule": step_size.rule_text(physics.integrator),
-           "bus_moments_kg_m2": {"A": physics.cfg.A_kg_m2, "B": physics.cfg.B_kg_m2,
-                                 "C": physics.cfg.C_kg_m2},
-           "bus_inertia_offdiag_rel": physics.mass.bus_offdiag_rel}
+    out = _physics_entries(physics)
     if "mj_T_J" in c:
         mj_h = np.column_stack([c["mj_hx_kg_m2_s"], c["mj_hy_kg_m2_s"], c["mj_hz_kg_m2_s"]])
         h0 = float(np.linalg.norm(h[0]))
@@ -264,7 +282,8 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
              sample_dt_s: float | None = None,
              on_chunk: Callable[[dict], bool | None] | None = None,
              chunk_s: float = DEFAULT_CHUNK_S, free_initial: str = "momentum",
-             native: bool = True, omega_dt_rad: float | None = None) -> Run:
+             native: bool = True, omega_dt_rad: float | None = None,
+             keep: bool = True) -> Run:
     """Run the MuJoCo model ``full`` (ball) or ``free`` from the analytic initial state.
 
     Samples every round(sample_dt_s / dt) steps (default sample_dt: 1/20 of the spin
@@ -272,8 +291,13 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     :func:`analytic.integrate.integrate` (True stops; Ctrl-C keeps the samples).
     ``omega_dt_rad``: the step as Omega dt (:func:`amaps_mj.step_size.default_dt_s`),
     instead of ``dt_s``. A run that goes wrong (MuJoCo warns, or a value is not finite)
-    stops with one :class:`MujocoEngineError` (module docstring).
+    stops with one :class:`MujocoEngineError` (module docstring). ``keep=False`` keeps
+    no trajectory: the summary and the MuJoCo-side entries are computed as the run
+    streams (:class:`analytic.streaming.StreamingSummary`,
+    :class:`amaps_mj.mujoco_side_stream.MujocoSideStream`, fed exactly the blocks given
+    to on_chunk) and the Run holds the last block only (``Run.kept`` False).
     """
+    from amaps_mj.mujoco_side_stream import MujocoSideStream
     from amaps_mj.physics import AmapsPhysics, MujocoEngineError
     from analytic.integrate import default_sample_dt
 
@@ -291,9 +315,12 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
                            integrator=integrator, dt_s=dt_s, sample_dt_s=sample_dt,
                            free_initial=free_initial, omega_dt_rad=omega_dt_rad)
     every = max(1, round(sample_dt / physics.dt))
+    streams = () if keep else (StreamingSummary(physics.cfg.energy_final_J),
+                               MujocoSideStream(_physics_entries(physics)))
     with physics.damping(native=native):
-        raw = run_loop(physics, t_end_s, every, chunk_s=chunk_s, on_chunk=on_chunk)
-    extra = mujoco_side_summary(physics, raw.columns)
+        raw = run_loop(physics, t_end_s, every, chunk_s=chunk_s, on_chunk=on_chunk,
+                       keep=keep, streams=streams)
+    extra = mujoco_side_summary(physics, raw.columns) if keep else streams[1].result()
     extra.update({"dt": physics.dt,  # the step under its first simulate --json name
                   "sample_dt_effective_s": every * physics.dt,
                   "native_callback": bool(native),
@@ -302,7 +329,8 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     return Run(engine=ENGINE.name, model=model, cfg=physics.cfg, columns=raw.columns,
                steps=raw.steps, wall_s=raw.wall_s, interrupted=raw.interrupted,
                options={"integrator": integrator, "dt_s": physics.dt, "inertia": inertia},
-               extra_summary=extra)
+               extra_summary=extra, kept=keep,
+               streamed_summary=None if keep else streams[0].result())
 
 
 def _initial_note(physics: AmapsPhysics) -> str:
