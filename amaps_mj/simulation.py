@@ -51,6 +51,21 @@ def default_out(engine: str, model: str, cfg: AmapsConfig) -> Path:
     return Path("out") / f"simulate_{engine}_{model}_{run_name(cfg)}.parquet"
 
 
+def _check_output_fits(engine, model: str, t_end_s: float, sample_dt_s: float,
+                       out: Path) -> None:
+    """Refuse (one line) a run whose time-series file would not fit on the disk: its size
+    bounded by :func:`amaps_mj.output_size.estimated_output_bytes` of the sample count of
+    :class:`analytic.streaming.SampleGrid` (the analytic grid; MuJoCo samples at the same
+    interval) and the engine's columns."""
+    from amaps_mj.output_size import check_disk_space, estimated_output_bytes
+    from analytic.run import expected_columns
+    from analytic.streaming import SampleGrid
+
+    n_samples = SampleGrid(t_end_s, sample_dt_s).n
+    n_columns = len(expected_columns(engine.optional_columns(model)))
+    check_disk_space(out, estimated_output_bytes(n_samples, n_columns, str(out)))
+
+
 def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
                    progress: Callable[[float], None] | None = None,
                    notify: Callable[[str], None] | None = None) -> dict:
@@ -90,6 +105,7 @@ def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
         if notify is not None:
             notify(note)
     out_path = plan.paths["--out"]
+    _check_output_fits(engine, opts.model, t_end, sample_dt, out_path)
     meta = {"engine": engine.name, "model": opts.model, "case": cfg.name,
             "config_toml": cfg.to_toml(), "method": engine.description,
             "versions": json.dumps(versions(), sort_keys=True), "sample_dt_s": repr(sample_dt),
@@ -110,8 +126,9 @@ def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
             return False
 
         wall0 = time.perf_counter()
+        # Bounded memory unless the Rerun recording needs the whole run.
         run = engine.run(cfg, opts.model, t_end_s=t_end, sample_dt_s=sample_dt,
-                         on_chunk=on_chunk, **given)
+                         on_chunk=on_chunk, keep=opts.rrd is not None, **given)
         wall = time.perf_counter() - wall0
         # The options the run used (defaults resolved: the MuJoCo step, the tolerance).
         writer.update_metadata({**{k: repr(v) if isinstance(v, float) else str(v)
