@@ -103,7 +103,10 @@ def main() -> None:
                      f"{q['maxrss_ratio_long_over_60min']:.2f} | "
                      f"{q['extra_bytes_per_extra_sample']:.0f} |")
     lines += ["", "A bounded-memory run loop gives a ratio near 1 and a few bytes per extra "
-              "sample; keeping the whole trajectory gives hundreds.", ""]
+              "sample; keeping the whole trajectory gives hundreds.", "",
+              "What growth remains is per chunk, not per sample: the Parquet writer keeps "
+              "each row group's metadata (one row group a chunk: 600 s of motion analytic, "
+              "120 s MuJoCo, whose rows also have more columns) until the file is closed.", ""]
     (RESULTS / "memory.md").write_text("\n".join(lines))
     print(f"wrote {RESULTS / 'memory.md'} and memory.json")
 
