@@ -30,7 +30,7 @@ class AmapsConfig:
 
     Body axes as in the paper: A (major) about z, B (intermediate) about x,
     C (minor) about y; the ring damper lies in the body x-y plane about z.
-    The initial angular momentum is H = C w0 along inertial Z (spec 4).
+    The initial angular momentum is H = C w0 along inertial Z (docs/model.md §6).
     """
 
     A_kg_m2: float
@@ -55,7 +55,7 @@ class AmapsConfig:
     """Initial angle between body z and H, in [0, pi]; 90 deg is pure minor-axis spin."""
     tilt_direction_rad: float = 0.0
     """Direction of the initial tilt of body y from H, measured in the body z-x plane
-    from body z toward body x; 0 (the default, spec 4) tilts about body x."""
+    from body z toward body x; 0 (the default, docs/model.md §6) tilts about body x."""
     alpha0_rad: float = 0.0
     """Initial angle of the slug's trailing edge from body x."""
     alpha_dot0_rad_s: float = 0.0
@@ -201,7 +201,7 @@ class AmapsConfig:
                 / (2.0 * (self.A_kg_m2 + self.slug_Iz_kg_m2)))
 
     def h0_body(self) -> np.ndarray:
-        """Initial angular momentum in body axes, kg m^2/s (spec 4).
+        """Initial angular momentum in body axes, kg m^2/s (docs/model.md §6).
 
         Body y leans from H by delta = 90 deg - theta0, in the direction
         tilt_direction (chi) of the body z-x plane:

@@ -8,7 +8,7 @@ State vector y (10 entries, SI):
     y[5]    e_diss             energy dissipated by the Blasius friction so far, J
     y[6:10] q = (w, x, y, z)   attitude quaternion, body to inertial (MuJoCo's order)
 
-Equations (AMAPS-MODEL.md section 2, with the fidelities of section 3):
+Equations (docs/model.md §4, with the fidelities of §4.6):
 
     rates   [hx, hy] = [[B + Ix, -f Pxy], [-f Pxy, C + Iy]] [wx, wy]
             wz = (hz - p_alpha - h_r) / A,  alpha-dot = p_alpha / Iz - wz
@@ -146,7 +146,7 @@ def inertia_matrix(alpha: float, p: np.ndarray) -> np.ndarray:
 
 
 def kinetic_energy(y: np.ndarray, p: np.ndarray) -> float:
-    """T = (h - h_r e_z).w/2 + p_alpha alpha-dot/2 (the spec's sum of squares), J."""
+    """T = (h - h_r e_z).w/2 + p_alpha alpha-dot/2 (the sum of squares of docs/model.md §4.2), J."""
     w, adot = body_rates(y, p)
     h = y[IDX_H] - np.array([0.0, 0.0, p[P_HR]])
     return 0.5 * float(np.dot(h, w)) + 0.5 * y[IDX_P] * adot
@@ -158,7 +158,7 @@ def quat_from_313(phi: float, theta: float, psi: float) -> np.ndarray:
 
 
 def initial_state(cfg: AmapsConfig, fidelity: str) -> np.ndarray:
-    """y(0) of spec section 4: H = C w0 along inertial Z, tilt theta0, slug at alpha0.
+    """y(0) of docs/model.md §6: H = C w0 along inertial Z, tilt theta0, slug at alpha0.
 
     The body rates follow from h(0) = J(alpha0) w(0) with the slug rate alpha-dot0
     (0 by default): hz = A wz + Iz (wz + alpha-dot0). The attitude is the 3-1-3

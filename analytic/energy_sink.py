@@ -1,4 +1,4 @@
-r"""The energy-sink approximation of the AMAPS spin transfer (spec section 7).
+r"""The energy-sink approximation of the AMAPS spin transfer (docs/model.md §12.2).
 
 The idea (the paper's "energy sink method", Fitzgibbon and Smith): the damper
 takes so little energy per nutation cycle that, cycle by cycle, the assembly
@@ -9,7 +9,7 @@ the torque-free polhode of that energy, and
     dT/dt = - < K |alpha-dot|^(11/4) >                                   (1)
 
 with < . > the average over one polhode cycle and K the Blasius coefficient
-(spec section 2). T runs from T_start (the spec section 4 initial state)
+(docs/model.md §3). T runs from T_start (the initial state of docs/model.md §6)
 towards T_final = |h|^2 / (2 (A + Iz)) (pure spin about the major axis, the
 slug riding along). What is approximate is alpha-dot: the slug's rate relative
 to the ring has to be supplied by a *closure*.
@@ -21,9 +21,9 @@ ring and averaged over the slug angle alpha (``inertia="averaged"``, default):
 
     Jx = B + Iz/2,   Jy = C + Iz/2,   Jz = A + Iz,
 
-because the thin-ring moments of spec section 1 average over alpha to
+because the thin-ring moments of docs/model.md §2.3 average over alpha to
 <Ix> = <Iy> = rho S beta R^3 / 2 = Iz/2 and <Pxy> = 0. With Jz = A + Iz the
-polhode family ends exactly at the spec's T_final. ``inertia="bus"`` keeps
+polhode family ends exactly at T_final of docs/model.md §10. ``inertia="bus"`` keeps
 (B, C, A + Iz) instead. Jz > Jx > Jy holds either way.
 
 Body axes keep the paper's labels (z major, x intermediate, y minor). The
@@ -74,7 +74,7 @@ therefore reaches T_final in finite time, and T is held there afterwards.
 
 Closure 2, ``driven``: the slug driven by the prescribed polhode (one-way coupling)
 --------------------------------------------------------------------------------
-The slug obeys its own Lagrange equation (spec sections 2 and 3, full fidelity)
+The slug obeys its own Lagrange equation (docs/model.md §4.4 and §4.6, full fidelity)
 with the body rates w(t) of the rigid polhode prescribed:
 
     d/dt[ Iz (wz + alpha-dot) ] = Pxy (wx^2 - wy^2) - f (Iy - Ix) wx wy + Q
@@ -132,7 +132,7 @@ fraction of a second for the Table 1 cases. T(t) is the inverse of (4).
 
 Starting energy and comparison with the full model
 --------------------------------------------------
-T_start defaults to the spec section 4 momentum h(0) on the polhode body,
+T_start defaults to the initial momentum h(0) of docs/model.md §6 on the polhode body,
 sum h_i^2/(2 J_i); the discrete model's T(0) uses J(alpha0) and the slug's
 alpha0 (case K: 1049.0 J against T_start = 1040.8 J), and part of its energy
 sits in the slug's swing about its centrifugal equilibrium rather than in the
@@ -552,7 +552,7 @@ def _dT_dsigma(sigma, side, t_final, t_sep, t_max):
 
 
 def start_energy(cfg: AmapsConfig, J: np.ndarray) -> float:
-    """T_start: the spec section 4 initial momentum h(0) on the polhode body, J.
+    """T_start: the initial momentum h(0) of docs/model.md §6 on the polhode body, J.
 
     (Differs from the discrete model's T(0), which uses J(alpha0) and not the
     alpha-average, by a fraction of the slug's inertia; see the module docstring.)
@@ -706,7 +706,7 @@ def energy_sink(cfg: AmapsConfig, closure: str = "paper", t_end_s: float = 1800.
     inverted. ``n_out`` samples uniform in [0, t_end_s]. ``sense`` chooses the
     major-axis branch reported in theta below the separatrix: "+z" (theta -> 0)
     or "-z" (theta -> pi, the reversed spin; rates are the same by symmetry).
-    T_start defaults to the spec section 4 initial momentum on the polhode body.
+    T_start defaults to the initial momentum of docs/model.md §6 on the polhode body.
     After the last node (T - T_final < 1e-6 of T_sep - T_final) T is held there.
     """
     if not (t_end_s > 0.0 and math.isfinite(t_end_s)):
@@ -762,12 +762,12 @@ def compare_with_discrete(cfg: AmapsConfig, *, t_end_s: float = 1600.0,
     """Energy-sink closures against the full discrete-parameter model, SI numbers.
 
     The discrete model (:func:`analytic.integrate.integrate`, fidelity "full")
-    runs from the spec initial state for ``t_end_s``. Its polhode energy
+    runs from the initial state of docs/model.md §6 for ``t_end_s``. Its polhode energy
     T_p(t) = sum h_i^2 / (2 J_i) (body momenta on the polhode body J) is the
     quantity the energy sink predicts; its cycle mean is the mean over a
     ``rate_window_s`` window. Three comparisons per closure:
 
-    - ``from_start``: the sink from T_start (spec initial h) for t_end_s: its
+    - ``from_start``: the sink from T_start (h(0) of docs/model.md §6) for t_end_s: its
       energy lost vs the discrete model's dissipated energy e_diss, and the time
       of the separatrix crossing (discrete: first zero of hy);
     - ``matched``: for each window (t0, length) of ``matched_windows_s``, the sink

@@ -20,7 +20,7 @@ Body rates of the 3-1-3 sequence R = Rz(phi) Rx(theta) Rz(psi) (body to inertial
     wy = phi' sin(theta) cos(psi) - theta' sin(psi)
     wz = psi' + phi' cos(theta)
 
-Kinetic energy (J), spec AMAPS-MODEL.md sections 2 and 3, f = 0 (``paper``) or 1 (``full``):
+Kinetic energy (J), docs/model.md §4.2 and §4.6, f = 0 (``paper``) or 1 (``full``):
 
     T = (B + Ix) wx^2/2 + (C + Iy) wy^2/2 + A wz^2/2 + Iz (wz + alpha')^2/2 - f Pxy wx wy
 

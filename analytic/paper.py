@@ -66,4 +66,4 @@ STABILIZATION_TIME_BAINES_H = 2.5
 """Baines' older estimate for the same, h."""
 
 DEFAULT_THETA0_DEG = 89.0
-"""Default initial tilt of body z from H, deg. The paper gives no size (spec 4)."""
+"""Default initial tilt of body z from H, deg. The paper gives no size (docs/model.md §6)."""

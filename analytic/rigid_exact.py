@@ -1,6 +1,6 @@
 """Exact torque-free motion of a rigid body (Euler-Poinsot case), SI units.
 
-The reference the engine is held against for AMAPS-MODEL.md section 7: body
+The reference the engine is held against (docs/model.md §12.1): body
 angular velocity by Jacobi elliptic functions, attitude by the precession angle
 about H as an elliptic integral of the third kind. Pure numpy/scipy.
 

@@ -92,7 +92,7 @@ def blasius_coefficient(density_kg_m3, viscosity_m2_s, ring_radius_m, slug_angle
 
     K = 0.316 rho P beta R^(15/4) / (8 (D/nu)^(1/4)), from the wall shear
     tau0 = (f/4) rho v^2 / 2 with f = 0.316 Rn^(-1/4), v = R a', acting on the
-    wetted area P R beta at lever arm R (spec 2).
+    wetted area P R beta at lever arm R (docs/model.md §3).
     """
     d = tube_diameter_ratio * ring_radius_m
     p = wetted_perimeter_m(ring_radius_m, tube_diameter_ratio)
