@@ -24,7 +24,8 @@ from analytic.discrete_model import P_BETA, pivot_momentum_energy
 
 @dataclass(frozen=True)
 class MassProperties:
-    """The compiled model's masses and the spec formulas' parameters, SI."""
+    """The compiled model's masses and the parameters of the formulas of docs/model.md §4.2
+    and §8, SI."""
 
     params: np.ndarray
     """analytic.discrete_model.params_vector layout, A, B, C of the compiled bus (full)."""

@@ -26,7 +26,7 @@ Composite about the system mass centre G = sum(m_i c_i) / sum(m_i)::
 
     I_G = sum_i [ I_c,i + m_i (|c_i - G|^2 E - (c_i - G)(c_i - G)^T) ]
 
-The slug (thin-ring, spec 1) about the ring centre, from :mod:`analytic.slug`; the
+The slug (thin-ring, docs/model.md §2.3) about the ring centre, from :mod:`analytic.slug`; the
 tensor's xy element is -Pxy (Pxy = integral of x y dm)::
 
     I_ring = [[Ix, -Pxy, 0], [-Pxy, Iy, 0], [0, 0, Iz]]
@@ -62,7 +62,7 @@ major axis the spin ends on) at the centre, inside the ring.
   Two facts force the residual. (1) B + C - A = 2 sum(m z^2): two solid drums of radius
   r with axes in the x-y plane give at least 2 * 2 m r^2/4 = 991 kg m^2 for 700 kg drums,
   while the paper's set has 74.6 kg m^2 (55 slug ft^2): it is almost planar, which solid
-  Intelsat-size parts cannot be (spec 6). (2) The drums must sit outside the ring, so
+  Intelsat-size parts cannot be (docs/model.md §13). (2) The drums must sit outside the ring, so
   Syy >= 2 m (d^2 + r^2/4) with d >= 2.58 m: about 9800 kg m^2 > the paper's
   B = 7037 kg m^2. Hence the testbed keeps two inertia modes (paper and geometry).
 """

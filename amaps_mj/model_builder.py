@@ -7,7 +7,7 @@ Model (SI units: m, kg, s, rad; inertia kg m^2)
   C (minor) on y. Its joint ``bus_joint`` (:data:`BUS_JOINT`) is
 
   - ``ball``: the bus is held at the ring centre (world origin). This model obeys the
-    analytic ``full`` fidelity exactly (spec 3);
+    analytic ``full`` fidelity exactly (docs/model.md §4.6, §8);
   - ``free``: free flight; the slug's offset mass moves the system mass centre relative
     to the bus, so the bus translates slightly.
 
@@ -26,7 +26,9 @@ State layout (also from :func:`state_layout`)::
 
 The quaternion (w, x, y, z) rotates bus to world; w = (wx, wy, wz) is the bus angular
 velocity in bus axes (for ball: relative to the world, which is the parent); (vx, vy, vz)
-is the world-frame velocity of the bus origin (MuJoCo's conventions, ENGINE-NOTES).
+is the world-frame velocity of the bus origin (MuJoCo's joint conventions; the formulas
+that rely on them are checked against MuJoCo by
+tests/test_mujoco_engine.py::test_formulas_match_mujoco_after_steps).
 
 Slug inertial (explicit, so that MuJoCo's slug equals the thin-ring formulas exactly)
 ------------------------------------------------------------------------------------
@@ -45,8 +47,8 @@ about u, so its inertia about the centroid is diagonal::
 f is summed as its series sum_{j>=2} (-1)^j (j-1) beta^(2j+1) / (2j+2)! for beta <= 1,
 where the closed form cancels. The body gets ``ipos`` (centroid), ``iquat`` =
 (cos beta/4, 0, 0, sin beta/4) and ``diaginertia`` (I_u, I_v, I_z). Rotated by alpha and
-shifted back to the ring centre this gives Ix, Iy, Iz and the off-diagonal -Pxy of the
-spec (tests/test_model_builder.py checks it to 1e-12).
+shifted back to the ring centre this gives Ix, Iy, Iz and the off-diagonal -Pxy of
+docs/model.md §2.3 (tests/test_model_builder.py checks it to 1e-12).
 
 Bus inertia
 -----------
@@ -441,7 +443,7 @@ def state_layout(model) -> StateLayout:
 def to_xml(spec, header: str | None = None) -> str:
     """MJCF text of ``spec`` with every number exact, and an optional comment.
 
-    With ``compiler.savecompiled`` off, :meth:`mujoco.MjSpec.to_xml` writes the spec's
+    With ``compiler.savecompiled`` off, :meth:`mujoco.MjSpec.to_xml` writes the MjSpec's
     own doubles with full precision (MuJoCo's default writes 6 significant digits);
     mesh vertices (float32 in MuJoCo) are still printed with 6 digits, so the builder
     rounds them to 6 digits before they enter the spec (:func:`_round6`). A model loaded

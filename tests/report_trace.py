@@ -33,7 +33,8 @@ from amaps_mj.reports import common
 OPEN, MID, CLOSE = "\x02", "\x03", "\x04"
 SPAN = re.compile(OPEN + r"(\d+)" + MID + "(.*?)" + CLOSE, re.S)
 NUM = re.compile(r"(?<![\w.])[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?(?![\w.])")
-LABELS = re.compile(r"(Fig\.|Table|figure|issue|PR|section|spec) ?\d+|3-1-3|\d+(\.\d+)*\.png"
+LABELS = re.compile(r"(Fig\.|Table|figure|issue|PR|section) ?\d+|§\d+(\.\d+)?|3-1-3"
+                    r"|\d+(\.\d+)*\.png"
                     r"|\d{4}-\d{2}-\d{2} \d{2}:\d{2}")
 
 

@@ -18,7 +18,7 @@ from analytic.errors import AmapsError
 
 
 def engine_options(spec: SweepSpec) -> dict:
-    """The spec's options that the spec's engine has (its options dataclass's fields)."""
+    """The sweep's options that its engine has (the engine options dataclass's fields)."""
     import dataclasses
 
     from amaps_mj.engines import get_engine
@@ -33,7 +33,7 @@ def engine_options(spec: SweepSpec) -> dict:
 
 def run_engine(spec: SweepSpec, cfg: AmapsConfig, sample_dt: float,
                on_chunk: Callable[[dict], bool | None]):
-    """Run ``cfg`` on the spec's engine (from the registry) to the cap (``on_chunk``
+    """Run ``cfg`` on the sweep's engine (from the registry) to the cap (``on_chunk``
     returning True stops it). Returns the engine's :class:`analytic.run.Run` (its
     ``interrupted`` flag is read by :func:`run_one`)."""
     from amaps_mj.engines import get_engine

@@ -42,7 +42,7 @@ class Task:
 
 
 def default_workers() -> int:
-    """Both cores (the brief's budget): min(2, os.cpu_count())."""
+    """Both cores of the project's 2-core target machine: min(2, os.cpu_count())."""
     return max(1, min(2, os.cpu_count() or 1))
 
 

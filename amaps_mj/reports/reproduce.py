@@ -4,9 +4,10 @@ Runs every Table 1 case with the analytic engine (``paper``: Pxy neglected; ``fu
 kept) and MuJoCo (``full``: bus pinned at the ring centre by a ball joint; ``free``: free
 flight), collects the numbers into one JSON-serialisable dict (:func:`compute`), and
 renders the Markdown report and the figures from that dict only (:func:`render`,
-:func:`figures`). Nothing is tuned to the paper: the initial state is the spec's default
-(H = C w0 along inertial Z, body z tilted theta0 from H about body x, slug at alpha = 0 at
-rest relative to the ring) and the paper's numbers are read from :mod:`analytic.paper`.
+:func:`figures`). Nothing is tuned to the paper: the initial state is the default of
+docs/model.md §6 (H = C w0 along inertial Z, body z tilted theta0 from H about body x,
+slug at alpha = 0 at rest relative to the ring) and the paper's numbers are read from
+:mod:`analytic.paper`.
 
 Units: times in the JSON are s unless the key says otherwise (``_min``, ``_h``); energy
 fractions are in percent where the key ends in ``_pct``; angles in deg where it ends in
@@ -320,7 +321,8 @@ def render(res: dict, out_dir: Path | None = None) -> str:
     L += provenance_lines(res, "amaps-mj reproduce " + (
         "--quick" if res["mode"] == "quick" else "--out reports/paper"))
     L += ["", "## Set-up", "",
-          f"- Initial state (spec 4, the default, not fitted): H = C w0 along inertial Z, "
+          f"- Initial state (docs/model.md §6, the default, not fitted): H = C w0 along "
+          f"inertial Z, "
           f"body z tilted theta0 = {fmt(th0, 3)} deg from H about body x, slug at alpha0 = "
           f"{fmt(s['alpha0_deg'], 2)} deg at rest relative to the ring. The paper gives no "
           "tilt; the tilt sensitivity is below.",
@@ -673,7 +675,8 @@ def discussion(res: dict) -> list[str]:
         fsr = [x["closures"]["paper"]["from_start_ratio"] for x in sk]
         mr = [x["closures"]["paper"]["matched_ratio"] for x in sk
               if x["closures"]["paper"]["matched_ratio"] is not None]
-        out.append(f"- Energy sink, alpha-dot = psi-dot: from the spec's initial state it "
+        out.append(f"- Energy sink, alpha-dot = psi-dot: from the initial state of "
+                   f"docs/model.md §6 it "
                    f"dissipates {fmt(min(fsr), 2, 'e')} to {fmt(max(fsr), 2, 'e')} of the "
                    "discrete model's energy over the window; started at the discrete model's "
                    "own polhode energy after the start-up swing, "

@@ -254,7 +254,7 @@ def findings_task() -> dict:
     ph = me.AmapsPhysics(cfg, integrator="RK4")
     out["mjdata_has_qM"] = hasattr(ph.data, "qM")
     out["mjdata_has_M"] = hasattr(ph.data, "M")
-    # 2. Callback forces are explicit in the implicit integrators (issue 2433).
+    # 2. Callback forces are explicit in the implicit integrators (MuJoCo issue 2433).
     h = 0.005
     for integ in ("implicit", "implicitfast"):
         runs = {}
@@ -418,13 +418,18 @@ def derive(res: dict) -> dict:
                             "value": worst, "band": [0.0, r["phase_bound"]],
                             "threshold": "rigid_rk4_phase_bound",
                             "result": "pass" if worst <= r["phase_bound"] else "FAIL"})
-    # Documented signs of the first-order energy drift (ENGINE-NOTES).
+    # Documented signs of the first-order energy drift: Euler (and implicitfast, equal to
+    # it on this model, MuJoCo issue 3553) is explicit in the gyroscopic terms, so the
+    # energy grows; implicit includes the Coriolis derivatives and dissipates (pinned by
+    # tests/test_mujoco_rigid.py and
+    # tests/test_mujoco_engine.py::test_energy_drifts_as_documented_on_the_damped_model).
     for integ, sign in (("Euler", 1), ("implicitfast", 1), ("implicit", -1)):
         for r in _rows(res, "rigid", integ):
             ok = (r["T_signed_end"] > 0) if sign > 0 else (r["T_signed_end"] < 0)
             d["checks"].append({
                 "what": f"rigid {integ} dt {fmt(r['dt_s'], 3)} s: energy "
-                        + ("grows" if sign > 0 else "falls") + " (ENGINE-NOTES)",
+                        + ("grows (explicit gyroscopic terms)" if sign > 0
+                           else "falls (implicit Coriolis derivatives)"),
                 "value": r["T_signed_end"], "band": None, "threshold": None,
                 "result": "pass" if ok else "FAIL"})
     # MuJoCo vs analytic agreement at the finest RK4 step.
