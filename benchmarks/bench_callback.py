@@ -6,7 +6,7 @@ The model is the project's ball-jointed AMAPS assembly of case K (4 dofs). The s
 run in MuJoCo's own C loop (``mj_step(m, d, nstep=N)``), so the figures are the
 engine's cost per step, without Python loop overhead; each variant is timed
 ``repeats`` times, interleaved with the others, and the minimum is reported (least
-disturbed by other load on a shared machine). Target (issue 4): native overhead at
+disturbed by other load on a shared machine). Target (the project's): native overhead at
 most 5 % over no callback. The timing itself is bench_mujoco.per_step_costs, which
 the MuJoCo benchmark also reports (for RK4); this script adds Euler beside it.
 """

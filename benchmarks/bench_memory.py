@@ -1,4 +1,5 @@
-"""Peak memory of ``amaps-mj simulate`` against the length of the run (issue 11, Memory).
+"""Peak memory of ``amaps-mj simulate`` against the length of the run (the bounded-memory
+requirement: max RSS flat from 60 minutes to 24 h of motion).
 
 Runs ``amaps-mj simulate --case K --engine E --minutes M --json --no-progress --out F``
 for each engine at 60 minutes and a long run (24 h of motion; the MuJoCo engine's long

@@ -7,21 +7,21 @@ import pytest
 from analytic import paper, units
 from analytic.config import AmapsConfig, ConfigError, case_config, from_mapping, load_toml
 
-# Reference values printed in AMAPS-MODEL.md section 2 (paper units), to the digits printed.
-SPEC_REFERENCE = {
+# Reference values printed in docs/model.md §2.5 (paper units), to the digits printed.
+MODEL_DOC_REFERENCE = {
     3.26: {"m_s": 12.90, "Iz": 137.1, "K": 13.51, "Rn1": 5.1e5},
-    4.35: {"m_s": 30.65, "Iz": 579.9, "K": 49.46, "Rn1": 9.1e5},
+    4.35: {"m_s": 30.64, "Iz": 579.9, "K": 49.46, "Rn1": 9.1e5},
 }
 
 
 @pytest.mark.parametrize("case", ["A", "K"])
-def test_derived_quantities_match_the_spec_reference_values(case):
+def test_derived_quantities_match_the_model_doc_reference_values(case):
     cfg = case_config(case)
     r_ft = cfg.ring_radius_m / units.FT_M
-    ref = SPEC_REFERENCE[round(r_ft, 2)]
-    # The spec prints 4 significant digits (2 for Rn): compare to one unit in the last one
-    # (half a unit for rounding, and the spec's 30.65 slug comes from 30.6449..., so its
-    # authors rounded an intermediate value: allow the full unit).
+    ref = MODEL_DOC_REFERENCE[round(r_ft, 2)]
+    # docs/model.md §2.5 prints 4 significant digits (2 for Rn): compare to one unit in the
+    # last one (half a unit for rounding, the other half for an intermediate value rounded
+    # in printing).
     assert cfg.slug_mass_kg / units.SLUG_KG == pytest.approx(ref["m_s"], abs=0.01)
     assert cfg.slug_Iz_kg_m2 / units.SLUG_FT2_KG_M2 == pytest.approx(ref["Iz"], abs=0.05)
     assert cfg.blasius_K / units.LB_FT_S74_N_M_S74 == pytest.approx(ref["K"], abs=0.005)
@@ -30,7 +30,7 @@ def test_derived_quantities_match_the_spec_reference_values(case):
 
 def test_si_conversion_of_the_paper_constants():
     cfg = case_config("K")
-    # AMAPS-MODEL.md section 1 prints the SI values to 6 significant digits.
+    # docs/model.md §2.1 and §2.2 print the SI values to 6 significant digits.
     assert cfg.A_kg_m2 == pytest.approx(9382.26, abs=0.005)
     assert cfg.B_kg_m2 == pytest.approx(7036.70, abs=0.005)
     assert cfg.C_kg_m2 == pytest.approx(2420.14, abs=0.005)
@@ -162,7 +162,7 @@ def test_missing_file():
         load_toml("/nonexistent/amaps.toml")
 
 
-def test_from_mapping_defaults_are_mercury_and_spec_initial_state():
+def test_from_mapping_defaults_are_mercury_and_the_default_initial_state():
     cfg = from_mapping({"A_kg_m2": 3.0, "B_kg_m2": 2.0, "C_kg_m2": 1.5, "ring_radius_m": 1.0,
                         "slug_angle_rad": 1.0, "spin_rate_rad_s": 1.0})
     assert isinstance(cfg, AmapsConfig)

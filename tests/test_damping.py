@@ -334,7 +334,7 @@ def test_compiler_calls_the_passive_callback_on_the_new_model_pinned(integrator,
 
 
 def test_python_callable_makes_compiling_fail_pinned():
-    """Pinned engine behaviour (ENGINE-NOTES): with a Python mjcb_passive installed, any
+    """Pinned engine behaviour (mujoco 4.x bindings): with a Python mjcb_passive installed, any
     compile fails, because the bindings cannot wrap the model still being compiled."""
     m = slug_model()
     with damping.blasius_damping(m, 1.0, dof="slug", native=False):
@@ -449,7 +449,7 @@ def test_energy_balance_is_first_order_with_euler():
 # ------------------------------------------------------------------ integrators
 @pytest.mark.parametrize("integrator", INTEGRATORS)
 def test_callback_force_is_explicit_in_every_integrator(integrator):
-    """Pinned: MuJoCo never differentiates mjcb_passive forces (issue 2433,
+    """Pinned: MuJoCo never differentiates mjcb_passive forces (MuJoCo issue 2433,
     github.com/google-deepmind/mujoco/issues/2433), so Euler, implicit and implicitfast all
     step it explicitly, while the joint damping c is implicit in all three:
         v1 = v0 + h (Q(v0) - c v0) / (I + h c).
@@ -482,9 +482,10 @@ def test_callback_force_is_explicit_in_every_integrator(integrator):
 
 
 def test_implicitfast_equals_euler_on_the_slug_model_with_callback():
-    """Pinned (ENGINE-NOTES, MuJoCo issue 3553): implicitfast drops the Coriolis
-    derivatives on a ball body with a jointed child, and the callback is explicit in both,
-    so with joint damping present the two integrators give the same trajectory."""
+    """Pinned (MuJoCo issue 3553, github.com/google-deepmind/mujoco/issues/3553):
+    implicitfast drops the Coriolis derivatives on a ball body with a jointed child, and
+    the callback is explicit in both, so with joint damping present the two integrators
+    give the same trajectory."""
     runs = {}
     for integ in ("Euler", "implicitfast"):
         m = slug_model(integrator=integ, ball_damping=0.02, slug_damping=0.1)

@@ -1,7 +1,7 @@
 """The discrete-parameter model: identities, conservation, and an independent integrator.
 
-The kinetic energy used as reference here is the spec's sum of squares (section 2,
-with the -Pxy wx wy term of section 3), written out in this file, not the model's
+The kinetic energy used as reference here is the sum of squares of docs/model.md §4.2
+(with the -Pxy wx wy term of §4.6), written out in this file, not the model's
 own ``kinetic_energy``.
 """
 
@@ -19,7 +19,7 @@ from analytic.integrate import integrate
 FIDELITIES = ["paper", "full"]
 
 
-def spec_energy(y, cfg, fidelity):
+def sum_of_squares_energy(y, cfg, fidelity):
     """T = (B+Ix) wx^2/2 + (C+Iy) wy^2/2 + A wz^2/2 + Iz (wz + a')^2/2 - f Pxy wx wy."""
     p = dm.params_vector(cfg, fidelity)
     (wx, wy, wz), adot = dm.body_rates(y, p)
@@ -43,7 +43,7 @@ def random_state(rng, cfg):
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
 @pytest.mark.parametrize("case", ["B", "K"])
-def test_momentum_is_the_gradient_of_the_spec_energy(fidelity, case, rng):
+def test_momentum_is_the_gradient_of_the_sum_of_squares_energy(fidelity, case, rng):
     """h = dT/dw and p_alpha = dT/da' (the rates the model inverts are consistent)."""
     cfg = case_config(case)
     p = dm.params_vector(cfg, fidelity)
@@ -58,7 +58,7 @@ def test_momentum_is_the_gradient_of_the_spec_energy(fidelity, case, rng):
         # A 2x2 solve and back: a few ulps of |h|.
         np.testing.assert_allclose(h_expected, y[dm.IDX_H], rtol=0, atol=1e-13 * cfg.h_mag)
         assert iz * (w[2] + adot) == pytest.approx(y[dm.IDX_P], abs=1e-13 * cfg.h_mag)
-        assert dm.kinetic_energy(y, p) == pytest.approx(spec_energy(y, cfg, fidelity),
+        assert dm.kinetic_energy(y, p) == pytest.approx(sum_of_squares_energy(y, cfg, fidelity),
                                                         rel=1e-14)
 
 
@@ -67,7 +67,7 @@ def test_momentum_is_the_gradient_of_the_spec_energy(fidelity, case, rng):
 def test_energy_rate_equals_blasius_power_and_h_is_constant(fidelity, case, rng):
     """dT/dt = Q a' and d|h|/dt = 0 as identities at random states.
 
-    dT/dt is the directional derivative of the spec energy along the model's dy/dt,
+    dT/dt is the directional derivative of the sum-of-squares energy along the model's dy/dt,
     by a 4th-order central difference with step eps: truncation O(eps^4) and
     round-off O(1e-16/eps) relative to T times the fastest rate.
     """
@@ -81,11 +81,11 @@ def test_energy_rate_equals_blasius_power_and_h_is_constant(fidelity, case, rng)
         eps = 1e-4 / np.max(np.abs(dy[:5]) / np.r_[[cfg.h_mag] * 3, 1.0, cfg.h_mag])
 
         def energy_at(s, y=y, dy=dy):
-            return spec_energy(y + s * dy, cfg, fidelity)
+            return sum_of_squares_energy(y + s * dy, cfg, fidelity)
 
         dtdt = (8 * (energy_at(eps) - energy_at(-eps))
                 - (energy_at(2 * eps) - energy_at(-2 * eps))) / (12 * eps)
-        scale = spec_energy(y, cfg, fidelity) * np.max(np.abs(dy[:5]) / np.r_[
+        scale = sum_of_squares_energy(y, cfg, fidelity) * np.max(np.abs(dy[:5]) / np.r_[
             [cfg.h_mag] * 3, 1.0, cfg.h_mag])
         assert dtdt == pytest.approx(q_torque * adot, abs=1e-8 * scale)
         assert dy[dm.IDX_E] == pytest.approx(-q_torque * adot, rel=1e-14)
@@ -95,7 +95,7 @@ def test_energy_rate_equals_blasius_power_and_h_is_constant(fidelity, case, rng)
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_initial_state_follows_spec_section_4(fidelity):
+def test_initial_state_follows_model_section_6(fidelity):
     cfg = case_config("K", theta0_rad=math.radians(70.0), alpha0_rad=0.4)
     p = dm.params_vector(cfg, fidelity)
     y0 = dm.initial_state(cfg, fidelity)

@@ -124,7 +124,6 @@ def test_section_parser_reads_chained_citations():
 
 
 # ------------------------------------------------------------------------- the repository
-@pytest.mark.xfail(strict=True, reason="citations rewritten after the merge")
 def test_no_source_file_cites_an_outside_document():
     hits = [f"{_rel(p)}:{n}: {s}" for p in source_files()
             for n, s in forbidden_citations(p.read_text(encoding="utf-8"))]

@@ -199,7 +199,7 @@ def test_driven_kernel_is_the_tiny_slug_limit_of_the_discrete_model(case_k):
     """Equation (3) with the rigid polhode is the exact limit of the full discrete model as
     the slug's mass -> 0 (its reaction on the body vanishes, the slug's own equation is
     invariant under scaling the density): compare three polhode periods from the same
-    state (spec h(0) is the polhode's t = 0 point hx = 0, hy > 0, hz > 0)."""
+    state (h(0) of docs/model.md §6 is the polhode's t = 0 point hx = 0, hy > 0, hz > 0)."""
     fac = 1e-5
     cfg = case_k.replace(density_kg_m3=case_k.density_kg_m3 * fac,
                          theta0_rad=math.radians(60.0), alpha0_rad=0.3)
@@ -272,13 +272,14 @@ def test_case_k_against_the_discrete_model(case_k):
     minor_w, major_w = d["matched"]
     for key in ("paper", "driven-follow"):
         v = res["variants"][key]
-        # From the spec state (theta0 = 89 deg) the sink starts at 3.5e-4 of the way to the
-        # separatrix, where the cycle-averaged rate is ~1e-4 W and grows only like
-        # x^(11/8): it cannot lose more than a few J in 27 min. The discrete model is
-        # thrown off the minor axis within minutes by the slug's start-up swing (released
-        # 53 deg from its centrifugal equilibrium, ~50 J of pendulum energy) and its
-        # two-way coupling, and is past the separatrix. Less than 1 % of the discrete
-        # loss: a loose bound that only a qualitative change of either model would break.
+        # From the default initial state (docs/model.md §6, theta0 = 89 deg) the sink starts
+        # at 3.5e-4 of the way to the separatrix, where the cycle-averaged rate is ~1e-4 W
+        # and grows only like x^(11/8): it cannot lose more than a few J in 27 min. The
+        # discrete model is thrown off the minor axis within minutes by the slug's start-up
+        # swing (released 53 deg from its centrifugal equilibrium, ~50 J of pendulum
+        # energy) and its two-way coupling, and is past the separatrix. Less than 1 % of the
+        # discrete loss: a loose bound that only a qualitative change of either model would
+        # break.
         assert v["from_start_ratio"] < 0.01
         # Minor-axis side, started at the discrete model's own polhode energy after the
         # start-up transient: within the RATE_FACTOR band (see its docstring).

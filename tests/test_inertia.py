@@ -50,7 +50,7 @@ def test_part_formulas_known_values_and_mujoco():
         mass, ipos, tensor = _one_geom_inertia(part)
         assert math.isclose(mass, part.mass_kg, rel_tol=1e-15)  # density * volume, divided back
         np.testing.assert_allclose(ipos, part.centre_m, rtol=0, atol=1e-15)
-        # MuJoCo's geom inertia is exact for cylinders and ellipsoids (ENGINE-NOTES); its
+        # MuJoCo's geom inertia is exact for cylinders and ellipsoids (closed form); its
         # frame comes from a quaternion and an eigen-decomposition: ~1e-15 of the tensor.
         ref = part.inertia_c()
         np.testing.assert_allclose(tensor, ref, rtol=0, atol=1e-13 * np.max(np.abs(ref)))
@@ -89,7 +89,7 @@ def test_mujoco_equals_parallel_axis_sum(case, mode):
     cfg = case_config(case)
     rep = inertia_report(cfg, mode=mode)
     # Both sides evaluate exact formulas in double precision; MuJoCo diagonalizes the
-    # summed geom inertia (geometry mode). 1e-10 relative is the bound; observed 5e-15.
+    # summed geom inertia (geometry mode). 1e-10 relative is the project's bound; observed 5e-15.
     assert rep["mujoco_vs_parallel_axis_rel"] < 1e-10
     assert rep["ordering_ok"]
     assert rep["principal_axis_misalignment_rad"] <= geo.ALIGNMENT_TOL_RAD

@@ -137,7 +137,8 @@ def test_paper_inertia_survives_compile_exactly():
 
 
 def test_trap_unset_ipos_lets_geoms_override():
-    """MjSpec trap (ENGINE-NOTES): without ipos, a massive geom replaces the explicit inertial."""
+    """MjSpec trap (mujoco 4.x, pinned here): without ipos, a massive geom replaces the
+    explicit inertial."""
 
     def spec_with(set_ipos):
         s = mujoco.MjSpec()

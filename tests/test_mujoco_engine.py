@@ -1,6 +1,6 @@
 """The MuJoCo engine (amaps_mj.physics, amaps_mj.step_size, amaps_mj.engines.mujoco_c):
 state access, initial state, the time-step rule, the run loop, the command line, and
-regression test 4 (the MuJoCo integrators behave as documented on the AMAPS model).
+the integrator checks (the MuJoCo integrators behave as documented on the AMAPS model).
 
 Case K unless stated; short runs (seconds of motion) except where a test says why.
 """
@@ -55,7 +55,7 @@ def test_named_state_matches_the_layout(joint):
 @pytest.mark.parametrize("joint", ["ball", "free"])
 @pytest.mark.parametrize(("theta0_deg", "tilt_deg", "alpha0"), [(89.0, 0.0, 0.0),
                                                                 (60.0, 35.0, 0.7)])
-def test_initial_state_is_spec_section_4(joint, theta0_deg, tilt_deg, alpha0):
+def test_initial_state_is_model_section_6(joint, theta0_deg, tilt_deg, alpha0):
     """H = C w0 along world Z, theta(0) = theta0, slug at alpha0 at rest, from MuJoCo's
     own momentum (subtree angular momentum: about the pivot for ball, about the system
     mass centre for free). 1e-12 relative: rounding in MuJoCo's subtree sums and in the
@@ -90,7 +90,7 @@ def test_initial_state_is_spec_section_4(joint, theta0_deg, tilt_deg, alpha0):
 
 
 def test_formulas_match_mujoco_after_steps():
-    """The spec-formula momentum and energy from MuJoCo's state against MuJoCo's own
+    """The momentum and energy of docs/model.md §4.2 and §8 from MuJoCo's state against MuJoCo's own
     (subtree momentum + r x Mv about the pivot, energy flag after mj_forward), mid-run
     with a moving slug. 1e-12 relative: the builder's slug inertial equals the thin-ring
     formulas to 1e-12 (tests/test_model_builder.py), the rest is rounding."""
@@ -250,7 +250,7 @@ def test_native_and_python_callbacks_give_identical_runs():
         assert np.array_equal(a[key], b[key]), key
 
 
-# ------------------------------------------------------- regression test 4: integrators
+# -------------------------------------------- the integrators behave as documented
 def _trajectory(joint, integrator, slug=True, n=500, dt=0.002):
     ph = physics.AmapsPhysics(CFG, joint=joint, integrator=integrator, dt_s=dt, slug=slug)
     out = []
@@ -263,7 +263,7 @@ def _trajectory(joint, integrator, slug=True, n=500, dt=0.002):
 
 @pytest.mark.parametrize(("joint", "slug"), [("ball", True), ("free", True), ("ball", False)])
 def test_implicitfast_is_euler_on_this_model_pinned(joint, slug):
-    """Pinned (ENGINE-NOTES; MuJoCo issue 3553, PR 3554): implicitfast drops the Coriolis
+    """Pinned (MuJoCo issue 3553, PR 3554): implicitfast drops the Coriolis
     derivatives except for a free body without jointed descendants. The AMAPS bus is a
     ball body, or a free body with the hinged slug, so implicitfast is bitwise Euler here
     (the rigid ball bus too); implicit keeps the derivatives and differs (observed 9e-6
@@ -276,7 +276,7 @@ def test_implicitfast_is_euler_on_this_model_pinned(joint, slug):
 
 
 def test_implicitfast_is_implicit_on_the_free_rigid_bus_pinned():
-    """The other side of issue 3553 / PR 3554: the free rigid bus (no jointed descendant)
+    """The other side of MuJoCo issue 3553 / PR 3554: the free rigid bus (no jointed descendant)
     keeps its Coriolis derivatives in implicitfast, so it leaves Euler and follows implicit
     (observed 2e-19 apart after 1 s: the two assemble the same derivative differently)."""
     euler = _trajectory("free", "Euler", slug=False)
@@ -333,10 +333,11 @@ def test_callback_force_is_explicit_in_the_implicit_integrators_pinned(integrato
 
 
 def test_energy_drifts_as_documented_on_the_damped_model():
-    """ENGINE-NOTES: Euler (and implicitfast, the same here) is explicit in the gyroscopic
-    terms, so energy grows: T + E_diss - T0 >= 0 and |h| >= |h0| all along; implicit
-    dissipates: both <= 0; RK4 keeps both to its error (1e-8 and 1e-9, the issue's
-    bounds, over 2 min at 5 ms). Observed after 2 min at 5 ms: +1.5e-3, -1.4e-3, 3e-14."""
+    """Documented MuJoCo behaviour: Euler (and implicitfast, the same here) is explicit in
+    the gyroscopic terms, so energy grows: T + E_diss - T0 >= 0 and |h| >= |h0| all along;
+    implicit dissipates: both <= 0; RK4 keeps both to its error (1e-8 and 1e-9, the
+    30-minute bounds of tests/test_mujoco_vs_analytic.py, here over 2 min at 5 ms).
+    Observed after 2 min at 5 ms: +1.5e-3, -1.4e-3, 3e-14."""
     out = {}
     for integ in ("Euler", "implicitfast", "implicit", "RK4"):
         c = mujoco_c.simulate(CFG, "full", integ, 0.005, t_end_s=120.0).columns
@@ -369,7 +370,8 @@ def test_simulate_command_end_to_end(capsys, tmp_path, model):
     assert res["integrator"] == "RK4" and res["steps"] == math.ceil(120.0 / res["dt"])
     assert res["dt"] == pytest.approx(0.0058178, rel=1e-4)
     assert 2.0 <= res["minutes_run"] <= 2.0 + res["dt"] / 60.0
-    # RK4 at the default step over 2 min: both far below the issue's 1e-8 / 1e-9.
+    # RK4 at the default step over 2 min: both far below the 30-minute bounds 1e-8 / 1e-9
+    # (tests/test_mujoco_vs_analytic.py).
     assert res["energy_balance_rel"] < 1e-8 and res["h_drift_rel"] < 1e-9
     assert res["mj_h_vs_formula_max_rel"] < 1e-12
     assert ("com_excursion_max_m" in res) == (model == "free")

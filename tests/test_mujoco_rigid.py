@@ -1,4 +1,4 @@
-"""Regression test 1: the rigid bus in MuJoCo against the exact torque-free solution.
+"""The rigid bus in MuJoCo against the exact torque-free solution (docs/model.md §12.1).
 
 The builder's bus without the slug (``slug=False``: no hinge, no damping) on a ball joint
 (and once on a free joint), stepped by MuJoCo, against :mod:`analytic.rigid_exact`
@@ -142,7 +142,7 @@ def test_euler_is_first_order_and_gains_energy(name, theta0):
         for p in orders(errs, key):
             assert FIRST_ORDER[0] <= p <= FIRST_ORDER[1], (key, p)
     for e in errs:
-        # Documented (ENGINE-NOTES): Euler is explicit in the gyroscopic terms, so |h|
+        # Documented MuJoCo behaviour: Euler is explicit in the gyroscopic terms, so |h|
         # and T grow (h_{n+1} = h_n + dt h_n x w_n has |h_{n+1}| >= |h_n|).
         assert e["h_signed_end"] > 0.0 and e["T_signed_end"] > 0.0
 
@@ -166,7 +166,7 @@ def test_implicit_is_first_order_and_loses_energy(theta0):
 
 def test_rk4_free_joint_is_fourth_order_too():
     """MuJoCo 4.0: RK4 is 4th order for free-joint orientations as for ball joints
-    (ENGINE-NOTES). The rigid bus in free flight (its mass centre at rest) must follow
+    (pinned by this test). The rigid bus in free flight (its mass centre at rest) must follow
     the same exact solution, at the same orders as the ball joint above."""
     errs = [rigid_run("amaps", 89.0, "RK4", dt, 50, joint="free")[0] for dt in RK4_STEPS]
     for key in ("w", "attitude"):

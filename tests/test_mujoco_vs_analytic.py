@@ -1,10 +1,13 @@
-"""Regression tests 2 and 3: the damped MuJoCo models against the analytic ``full`` model.
+"""The damped MuJoCo models (pinned and free) against the analytic ``full`` model.
+
+The models and their formulas: docs/model.md §4.6 and §8.
 
 Case K (w0 = 60 rad/min, R = 4.35 ft, beta = 5 rad), theta0 = 89 deg, paper inertia,
 RK4 with the native Blasius callback. Reference values come only from the analytic side
 (:func:`analytic.integrate.integrate`, DOP853).
 
-Reference tolerance. The brief names rtol 1e-12; measured on this case, the analytic
+Reference tolerance. The analytic engine's default is rtol 1e-12
+(analytic.integrate.DEFAULT_RTOL); measured on this case, the analytic
 engine at 1e-12 differs from itself at 1e-14 by 4.5e-9 rad in theta over the first
 300 s, more than MuJoCo's RK4 error at dt = 0.025 s (7.9e-9 rad), so it would mask the
 convergence being measured. The reference is therefore rtol 1e-14, and its own error is
@@ -120,13 +123,14 @@ def test_rk4_converges_to_the_analytic_full_model_at_fourth_order(reference):
 
 
 def test_energy_balance_and_momentum_over_30_minutes_rk4_5ms():
-    """Issue 4: T0 - T(t) = E_diss to 1e-8 relative and |h| drift below 1e-9 over 30 min
-    of motion, RK4 at dt = 5 ms (Omega dt = 0.0085 rad). The dissipated energy is MuJoCo's
-    activation state, so the balance has RK4's order; the first crossing (1124 s) and the
-    passage to the major axis are inside the run. Also MuJoCo's own diagnostics: its
-    energy flag and subtree momentum must match the spec formulas, whose inputs are its
-    state, to 1e-12 (the builder's slug inertial equals the thin-ring formulas to 1e-12,
-    tests/test_model_builder.py; everything else is rounding)."""
+    """The MuJoCo engine's acceptance bounds: T0 - T(t) = E_diss to 1e-8 relative and |h|
+    drift below 1e-9 over 30 min of motion, RK4 at dt = 5 ms (Omega dt = 0.0085 rad). The
+    dissipated energy is MuJoCo's activation state, so the balance has RK4's order; the
+    first crossing (1124 s) and the passage to the major axis are inside the run. Also
+    MuJoCo's own diagnostics: its energy flag and subtree momentum must match the formulas
+    of docs/model.md §4.2 and §8, whose inputs are its state, to 1e-12 (the builder's slug
+    inertial equals the thin-ring formulas to 1e-12, tests/test_model_builder.py;
+    everything else is rounding)."""
     run = mujoco(0.005, t_end=1800.0, sample_dt=0.5)
     s, x = run.summary(), run.extra_summary
     print("\n30 min RK4 5 ms:", {k: s[k] for k in ("energy_balance_rel", "h_drift_rel",
@@ -160,7 +164,7 @@ def test_first_separatrix_crossing_time_matches_the_analytic_engine():
 
 
 def test_free_flight_keeps_the_mass_centre_and_reports_the_difference():
-    """Regression test 3. The free model's system mass centre stays at the origin; its
+    """Free flight (docs/model.md §8). The free model's system mass centre stays at the origin; its
     angular momentum about the mass centre and its energy balance hold as in the ball
     model (same reasons, same bounds). The free-vs-ball difference is a physical effect
     the paper ignores: :func:`amaps_mj.reports.free_vs_ball.free_vs_ball` reports it, this test

@@ -28,7 +28,7 @@ from analytic.rigid_exact import (
     rotation_angle,
 )
 
-# The AMAPS rigid assembly (spec section 1): B (intermediate) on x, C (minor) on y,
+# The AMAPS rigid assembly (docs/model.md §1, §2.1): B (intermediate) on x, C (minor) on y,
 # A (major) on z, kg m^2.
 A_SI, B_SI, C_SI = 9382.26, 7036.70, 2420.14
 AMAPS_I = np.array([B_SI, C_SI, A_SI])
@@ -384,7 +384,7 @@ def test_periodicity(case):
 
 
 def test_amaps_major_family_uses_body_z_euler_angles():
-    # With A on z and the polhode circling z, theta is the spec's nutation angle,
+    # With A on z and the polhode circling z, theta is the nutation angle of docs/model.md §9.1,
     # cos(theta) = hz / |h|, and psi = atan2(hx, hy).
     sol = RigidSolution(AMAPS_I, np.array([0.05, 0.02, 0.1]))
     t = np.linspace(0.0, 3.0 * sol.period, 600)

@@ -420,9 +420,9 @@ def derive(res: dict) -> dict:
                             "result": "pass" if worst <= r["phase_bound"] else "FAIL"})
     # Documented signs of the first-order energy drift: Euler (and implicitfast, equal to
     # it on this model, MuJoCo issue 3553) is explicit in the gyroscopic terms, so the
-    # energy grows; implicit includes the Coriolis derivatives and dissipates (pinned by
-    # tests/test_mujoco_rigid.py and
-    # tests/test_mujoco_engine.py::test_energy_drifts_as_documented_on_the_damped_model).
+    # energy grows; implicit includes the Coriolis derivatives and dissipates (pinned on
+    # the rigid bus by tests/test_mujoco_rigid.py, on the damped model by
+    # test_energy_drifts_as_documented_on_the_damped_model).
     for integ, sign in (("Euler", 1), ("implicitfast", 1), ("implicit", -1)):
         for r in _rows(res, "rigid", integ):
             ok = (r["T_signed_end"] > 0) if sign > 0 else (r["T_signed_end"] < 0)
