@@ -50,11 +50,6 @@ MAX_SAMPLES = 10**9
 columns are 144 GB of Parquet (a sample every 1/20 spin period of case K is 3.2 a second:
 10^9 samples are 10 years of motion)."""
 
-BYTES_PER_VALUE = {".parquet": 8, ".csv": 25}
-"""Bytes a float64 value takes in the output file: 8 in Parquet (the data compress little),
-25 in CSV (%.17g text and a separator); what the free-disk check multiplies."""
-
-
 def _positive(name: str, value: float, unit: str) -> float:
     if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
         raise AmapsError(f"{name} must be positive and finite, got {value!r}{unit}")
@@ -76,39 +71,27 @@ def check_run_length(t_end_s: float, sample_dt_s: float) -> int:
     return n
 
 
-def check_disk_space(path: Path, samples: int, columns: int) -> None:
-    """Refuse a run whose output (samples x columns values, :data:`BYTES_PER_VALUE`)
-    would not fit in the free space of the disk that holds ``path``."""
-    import shutil
-
-    size = samples * columns * BYTES_PER_VALUE.get(path.suffix.lower(), 8)
-    folder = path.absolute().parent
-    while not folder.exists() and folder != folder.parent:
-        folder = folder.parent
-    try:
-        free = shutil.disk_usage(folder).free
-    except OSError:
-        return  # no size to compare with: the write itself reports a full disk
-    if size > free:
-        raise AmapsError(f"the output {path} would take about {_size(size)} ({samples:.3g} "
-                         f"samples of {columns} columns) and {folder} has {_size(free)} free; "
-                         "shorten --minutes or raise --sample-dt")
-
-
-def _size(n_bytes: float) -> str:
-    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
-        if n_bytes < 1000 or unit == "PB":
-            return f"{n_bytes:.3g} {unit}"
-        n_bytes /= 1000.0
-    raise AssertionError  # unreachable
-
-
 def default_out(engine: str, model: str, cfg: AmapsConfig) -> Path:
     """out/simulate_<engine>_<model>_<name>.parquet, the name made a safe file name
     (``K-custom`` for a configuration that differs from its Table 1 case)."""
     from amaps_mj.output import run_name
 
     return Path("out") / f"simulate_{engine}_{model}_{run_name(cfg)}.parquet"
+
+
+def _check_output_fits(engine, model: str, t_end_s: float, sample_dt_s: float,
+                       out: Path) -> None:
+    """Refuse (one line) a run whose time-series file would not fit on the disk: its size
+    bounded by :func:`amaps_mj.output_size.estimated_output_bytes` of the sample count of
+    :class:`analytic.streaming.SampleGrid` (the analytic grid; MuJoCo samples at the same
+    interval) and the engine's columns."""
+    from amaps_mj.output_size import check_disk_space, estimated_output_bytes
+    from analytic.run import expected_columns
+    from analytic.streaming import SampleGrid
+
+    n_samples = SampleGrid(t_end_s, sample_dt_s).n
+    n_columns = len(expected_columns(engine.optional_columns(model)))
+    check_disk_space(out, estimated_output_bytes(n_samples, n_columns, str(out)))
 
 
 def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
@@ -122,7 +105,7 @@ def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
     (:func:`amaps_mj.output.prepare_outputs`); ``notify(line)`` hears which existing
     files ``force`` replaces. Limits: finite positive --minutes and --sample-dt, the
     interval at most the run, at most :data:`MAX_SAMPLES` samples and an output that fits
-    on its disk (:func:`check_disk_space`), --until-nutation in (0, 180) deg.
+    on its disk (:func:`amaps_mj.output_size.check_disk_space`), --until-nutation in (0, 180) deg.
 
     Interrupts: SIGINT or SIGTERM after the first sample ends the run after the block
     being written (:class:`amaps_mj.interrupts.HeldInterrupts`); the summary, with
@@ -138,7 +121,6 @@ def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
     from analytic import integrate
     from analytic.config import case_label
     from analytic.diagnostics import CycleMeanMonitor
-    from analytic.run import expected_columns
 
     minutes = _positive("--minutes", opts.minutes, "")
     engine = get_engine(opts.engine)
@@ -154,7 +136,7 @@ def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
         if not (math.isfinite(deg) and 0.0 < deg < 180.0):
             raise AmapsError(f"--until-nutation must lie in (0, 180) deg, got {deg!r}")
         threshold = math.radians(deg)
-    n_samples = check_run_length(t_end, sample_dt)
+    check_run_length(t_end, sample_dt)
     spin_period = 2.0 * math.pi / cfg.spin_rate_rad_s
     # Keep far more than one nutation cycle of samples (cycles last a few spin periods).
     monitor = CycleMeanMonitor(keep_s=200.0 * spin_period)
@@ -163,8 +145,7 @@ def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
                             "--rrd": opts.rrd},
                            force=opts.force, suffixes={"--out": SERIES_SUFFIXES})
     out_path = plan.paths["--out"]
-    check_disk_space(out_path, n_samples,
-                     len(expected_columns(tuple(engine.optional_columns(opts.model)))))
+    _check_output_fits(engine, opts.model, t_end, sample_dt, out_path)
     for note in plan.notes():
         if notify is not None:
             notify(note)
@@ -211,8 +192,9 @@ def _run_and_write(cfg, opts, engine, given, case, t_end, sample_dt, threshold, 
 
         wall0 = time.perf_counter()
         try:
+            # Bounded memory unless the Rerun recording needs the whole run.
             run = engine.run(cfg, opts.model, t_end_s=t_end, sample_dt_s=sample_dt,
-                             on_chunk=on_chunk, **given)
+                             on_chunk=on_chunk, keep=opts.rrd is not None, **given)
         except KeyboardInterrupt as exc:
             if writer.rows or str(exc):
                 raise

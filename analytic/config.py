@@ -30,7 +30,7 @@ class AmapsConfig:
 
     Body axes as in the paper: A (major) about z, B (intermediate) about x,
     C (minor) about y; the ring damper lies in the body x-y plane about z.
-    The initial angular momentum is H = C w0 along inertial Z (spec 4).
+    The initial angular momentum is H = C w0 along inertial Z (docs/model.md §6).
     """
 
     A_kg_m2: float
@@ -55,7 +55,7 @@ class AmapsConfig:
     """Initial angle between body z and H, in [0, pi]; 90 deg is pure minor-axis spin."""
     tilt_direction_rad: float = 0.0
     """Direction of the initial tilt of body y from H, measured in the body z-x plane
-    from body z toward body x; 0 (the default, spec 4) tilts about body x."""
+    from body z toward body x; 0 (the default, docs/model.md §6) tilts about body x."""
     alpha0_rad: float = 0.0
     """Initial angle of the slug's trailing edge from body x."""
     alpha_dot0_rad_s: float = 0.0
@@ -64,6 +64,9 @@ class AmapsConfig:
     """Axial angular momentum h_r of an optional gyrostat rotor on a frictionless hinge
     about body +z (constant; 0 = no rotor). It adds to hz; its transverse inertia is
     counted in A, B, C. |h| stays C w0 for the whole assembly."""
+    friction_law: str = "blasius"
+    """Wall-friction law of the slug, a name in :data:`analytic.slug.FRICTION_LAWS`
+    (only ``blasius`` for now); resolved once by :attr:`friction`."""
     name: str = field(default="custom", compare=False)
     """A label: the Table 1 case letter, or 'custom'."""
 
@@ -72,6 +75,13 @@ class AmapsConfig:
             if f.name == "name":
                 if not isinstance(self.name, str):
                     raise ConfigError("name must be a string")
+                continue
+            if f.name == "friction_law":
+                if not (isinstance(self.friction_law, str)
+                        and self.friction_law in slug.FRICTION_LAWS):
+                    raise ConfigError(
+                        f"unknown friction_law {self.friction_law!r}; choose one of "
+                        f"{', '.join(slug.FRICTION_LAWS)}")
                 continue
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -147,6 +157,18 @@ class AmapsConfig:
                                         self.tube_diameter_ratio)
 
     @property
+    def friction(self) -> slug.FrictionLaw:
+        """The friction law named by ``friction_law`` (its kernels and coefficient)."""
+        return slug.friction_law(self.friction_law)
+
+    @property
+    def friction_coefficient(self) -> float:
+        """The friction law's coefficient for this slug (Blasius: :attr:`blasius_K`)."""
+        return self.friction.coefficient(self.density_kg_m3, self.viscosity_m2_s,
+                                         self.ring_radius_m, self.slug_angle_rad,
+                                         self.tube_diameter_ratio)
+
+    @property
     def slug_centroid_offset_m(self) -> float:
         """Distance of the slug's centre of mass from the ring centre, m."""
         return slug.slug_centroid_offset_m(self.ring_radius_m, self.slug_angle_rad)
@@ -179,7 +201,7 @@ class AmapsConfig:
                 / (2.0 * (self.A_kg_m2 + self.slug_Iz_kg_m2)))
 
     def h0_body(self) -> np.ndarray:
-        """Initial angular momentum in body axes, kg m^2/s (spec 4).
+        """Initial angular momentum in body axes, kg m^2/s (docs/model.md §6).
 
         Body y leans from H by delta = 90 deg - theta0, in the direction
         tilt_direction (chi) of the body z-x plane:

@@ -1,5 +1,5 @@
 """Bad command-line values: each is answered with one ``amaps-mj: error:`` line on
-stderr and exit status 2, before anything is created (issue 11, "Bad values").
+stderr and exit status 2, before anything is created.
 
 The table runs in process (:func:`amaps_mj.cli.main`) in an empty folder; a few rows run
 again as real processes, where a traceback would show. The expected text is a part of
@@ -108,30 +108,6 @@ def test_bad_value_one_line_exit_2_nothing_created(argv, expected, tmp_path, mon
     assert re.search(expected, lines[0]), lines[0]
     assert "Traceback" not in cap.err + cap.out
     assert list(tmp_path.iterdir()) == []  # nothing created before the refusal
-
-
-def test_output_that_does_not_fit_on_the_disk_is_refused(tmp_path, monkeypatch, capsys):
-    """The size is samples x columns x 8 bytes (Parquet float64), the samples 30 min of
-    case K every 1/20 of the spin period 2 pi / w0 (and t = 0)."""
-    import math
-    import shutil
-    from collections import namedtuple
-
-    from analytic.config import case_config
-    from analytic.run import COLUMNS
-
-    n = math.floor(1800.0 / (2 * math.pi / case_config("K").spin_rate_rad_s / 20)) + 1
-    size_kb = n * len(COLUMNS) * 8 / 1000
-    usage = namedtuple("usage", "total used free")
-    monkeypatch.setattr(shutil, "disk_usage", lambda _p: usage(10**6, 10**6 - 1000, 1000))
-    monkeypatch.chdir(tmp_path)
-    assert main([*SIM, "--minutes", "30"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1
-    assert (f"would take about {size_kb:.3g} kB ({n:.3g} samples of {len(COLUMNS)} columns)"
-            in err[0]), err[0]
-    assert "has 1 kB free" in err[0]
-    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("argv", [

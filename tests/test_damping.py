@@ -108,7 +108,10 @@ def test_offsets_point_at_the_live_arrays_of_another_model():
 
 # ------------------------------------------------------------------ the force law
 @pytest.mark.parametrize("native", [True, False])
-def test_force_equals_the_blasius_law_at_set_velocities(native):
+def test_force_equals_the_blasius_law_at_set_velocities(native, tmp_path, monkeypatch):
+    # MuJoCo writes its warning about the NaN control below to MUJOCO_LOG.TXT in the
+    # working directory: keep it under tmp_path.
+    monkeypatch.chdir(tmp_path)
     K = 1.7
     m = slug_model()
     d = mujoco.MjData(m)
@@ -118,6 +121,7 @@ def test_force_equals_the_blasius_law_at_set_velocities(native):
         for v in (-10.0, -2.0, -0.5, -1e-3, -1e-12, 0.0, 1e-12, 1e-3, 0.5, 2.0, 10.0):
             d.qvel[:] = (0.1, -0.2, 0.3, v)
             mujoco.mj_forward(m, d)
+            # The law written out independently here (a test oracle, not the kernel).
             expected = -K * math.copysign(abs(v) ** 1.75, v) if v else 0.0
             # 1e-15 relative: sqrt(a) sqrt(sqrt(a)) versus pow, a few ulp (2.2e-16 each).
             assert d.qfrc_passive[3] == pytest.approx(expected, rel=1e-15, abs=0.0)
@@ -137,7 +141,9 @@ def test_law_helper_matches_analytic_module():
 
     for v in (-3.0, -0.01, 0.0, 0.02, 4.0):
         q, p = damping.blasius_law(v, 2.5)
-        # 1e-15 relative: same reason as above (analytic uses numpy pow).
+        # The damping law is the kernel slug.blasius_law_roots itself: exactly equal.
+        assert (q, p) == slug.blasius_law_roots(v, 2.5)
+        # 1e-15 relative against the analytic model's pow form: a few ulp (2.2e-16 each).
         assert q == pytest.approx(float(slug.blasius_torque(v, 2.5)), rel=1e-15, abs=0.0)
         assert p == pytest.approx(float(slug.blasius_power(v, 2.5)), rel=1e-15, abs=0.0)
         assert p == -q * v  # P = q |a'| is the same product as -Q a': exact
@@ -194,6 +200,101 @@ def test_two_slug_models_and_a_rigid_model_in_one_process():
     np.testing.assert_array_equal(np.array(mixed["r"]), solo_r)
 
 
+def test_blocks_ending_out_of_order_keep_the_other_model_damped():
+    """A in, B in, A out: B stays registered and the callback stays installed; the
+    callback installed before the first block comes back only when the last one ends."""
+    ma, mb = slug_model(), slug_model()
+
+    def previous(model, data):
+        pass
+
+    mujoco.set_mjcb_passive(previous)
+    try:
+        block_a = damping.blasius_damping(ma, 0.5, dof="slug", energy_act=0)
+        block_b = damping.blasius_damping(mb, 3.0, dof="slug", energy_act=0)
+        block_a.__enter__()
+        block_b.__enter__()
+        installed = mujoco.get_mjcb_passive()
+        assert installed is not previous
+        block_a.__exit__(None, None, None)
+        assert damping.registered_models() == [mb._address]
+        assert mujoco.get_mjcb_passive() is installed
+        d = slug_data(mb)
+        mujoco.mj_forward(mb, d)
+        assert d.qfrc_passive[3] == damping.blasius_law(SLUG_QVEL0[3], 3.0)[0]
+        block_b.__exit__(None, None, None)
+        assert mujoco.get_mjcb_passive() is previous
+        assert damping.registered_models() == []
+    finally:
+        mujoco.set_mjcb_passive(None)
+
+
+def test_native_and_python_blocks_cannot_be_open_together():
+    ma, mb = slug_model(), slug_model()
+    with damping.blasius_damping(ma, 0.5, dof="slug", energy_act=0):
+        with pytest.raises(ValueError, match="cannot be active at the same time"):
+            with damping.blasius_damping(mb, 0.5, dof="slug", energy_act=0, native=False):
+                pass
+        assert damping.registered_models() == [ma._address]
+
+
+def test_two_models_on_two_threads_with_overlapping_blocks():
+    """Thread A opens its block, thread B opens its block, A steps and closes it while B
+    is still stepping (mj_step releases the GIL: the steps really run concurrently).
+    Both trajectories, dissipated energy included, equal their solo runs bitwise."""
+    import threading
+
+    n = 400
+    ka, kb = 0.5, 3.0
+    ma, mb = slug_model(), slug_model()
+    with damping.blasius_damping(ma, ka, dof="slug", energy_act=0):
+        solo_a = trajectory(ma, slug_data(ma), n)
+    with damping.blasius_damping(mb, kb, dof="slug", energy_act=0):
+        solo_b = trajectory(mb, slug_data(mb), n)
+    assert solo_a[-1, -1] > 0.1 and solo_b[-1, -1] > 0.1  # both really dissipate (J)
+
+    a_in, b_in, a_out = threading.Event(), threading.Event(), threading.Event()
+    out, errors = {}, []
+    timeout = 60.0
+
+    def run_a():
+        try:
+            with damping.blasius_damping(ma, ka, dof="slug", energy_act=0):
+                a_in.set()
+                assert b_in.wait(timeout)
+                out["a"] = trajectory(ma, slug_data(ma), n)
+        except BaseException as exc:  # reported by the main thread
+            errors.append(exc)
+        finally:
+            a_in.set()
+            a_out.set()
+
+    def run_b():
+        try:
+            assert a_in.wait(timeout)
+            with damping.blasius_damping(mb, kb, dof="slug", energy_act=0):
+                b_in.set()
+                d = slug_data(mb)
+                first = trajectory(mb, d, n // 2)
+                assert a_out.wait(timeout)
+                out["b_after_a"] = damping.registered_models()
+                out["b"] = np.vstack([first, trajectory(mb, d, n - n // 2)])
+        except BaseException as exc:
+            errors.append(exc)
+        finally:
+            b_in.set()
+
+    threads = [threading.Thread(target=run_a), threading.Thread(target=run_b)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout)
+    assert not errors, errors
+    assert out["b_after_a"] == [mb._address]
+    np.testing.assert_array_equal(out["a"], solo_a)
+    np.testing.assert_array_equal(out["b"], solo_b)
+
+
 def test_survives_compiling_a_model_inside_the_block():
     """MuJoCo calls mjcb_passive while compiling; the native one ignores unknown models."""
     K = 1.2
@@ -233,7 +334,7 @@ def test_compiler_calls_the_passive_callback_on_the_new_model_pinned(integrator,
 
 
 def test_python_callable_makes_compiling_fail_pinned():
-    """Pinned engine behaviour (ENGINE-NOTES): with a Python mjcb_passive installed, any
+    """Pinned engine behaviour (mujoco 4.x bindings): with a Python mjcb_passive installed, any
     compile fails, because the bindings cannot wrap the model still being compiled."""
     m = slug_model()
     with damping.blasius_damping(m, 1.0, dof="slug", native=False):
@@ -306,7 +407,8 @@ def test_native_and_python_give_identical_trajectories(integrator):
         with damping.blasius_damping(m, 0.9, dof="slug", energy_act=0, native=native):
             runs[native] = trajectory(m, slug_data(m), n)
     assert np.any(runs[True][:, -1] > 0.1)  # real dissipation happened
-    # Same IEEE operations in the same order (square roots only): bitwise equal.
+    # The same kernel: the same IEEE operations in the same order (square roots only),
+    # bitwise equal.
     np.testing.assert_array_equal(runs[True], runs[False])
 
 
@@ -347,7 +449,7 @@ def test_energy_balance_is_first_order_with_euler():
 # ------------------------------------------------------------------ integrators
 @pytest.mark.parametrize("integrator", INTEGRATORS)
 def test_callback_force_is_explicit_in_every_integrator(integrator):
-    """Pinned: MuJoCo never differentiates mjcb_passive forces (issue 2433,
+    """Pinned: MuJoCo never differentiates mjcb_passive forces (MuJoCo issue 2433,
     github.com/google-deepmind/mujoco/issues/2433), so Euler, implicit and implicitfast all
     step it explicitly, while the joint damping c is implicit in all three:
         v1 = v0 + h (Q(v0) - c v0) / (I + h c).
@@ -380,9 +482,10 @@ def test_callback_force_is_explicit_in_every_integrator(integrator):
 
 
 def test_implicitfast_equals_euler_on_the_slug_model_with_callback():
-    """Pinned (ENGINE-NOTES, MuJoCo issue 3553): implicitfast drops the Coriolis
-    derivatives on a ball body with a jointed child, and the callback is explicit in both,
-    so with joint damping present the two integrators give the same trajectory."""
+    """Pinned (MuJoCo issue 3553, github.com/google-deepmind/mujoco/issues/3553):
+    implicitfast drops the Coriolis derivatives on a ball body with a jointed child, and
+    the callback is explicit in both, so with joint damping present the two integrators
+    give the same trajectory."""
     runs = {}
     for integ in ("Euler", "implicitfast"):
         m = slug_model(integrator=integ, ball_damping=0.02, slug_damping=0.1)
@@ -431,3 +534,38 @@ def test_a_wrong_layout_is_refused():
     swapped = dict(good, qfrc_passive=good["qfrc_bias"], qfrc_bias=good["qfrc_passive"])
     with pytest.raises(_mjstruct.StructLayoutError, match="layout changed"):
         _mjstruct.verify_offsets(swapped, size)
+
+
+_CACHE_PROBE = """
+import json, mujoco
+from amaps_mj import damping
+spec = mujoco.MjSpec.from_string('''<mujoco><option gravity="0 0 0"/><worldbody><body>
+  <joint name="rotor" type="hinge" axis="0 0 1"/>
+  <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body></worldbody></mujoco>''')
+m = spec.compile()
+d = mujoco.MjData(m)
+d.qvel[0] = -1.3
+with damping.blasius_damping(m, 0.7, dof="rotor"):
+    mujoco.mj_forward(m, d)
+print(json.dumps({"hits": damping.native_callback().cache_hits,
+                  "force": d.qfrc_passive[0], "law": damping.blasius_law(-1.3, 0.7)[0]}))
+"""
+
+
+def test_a_fresh_process_loads_the_native_callback_from_the_disk_cache(tmp_path):
+    """The compiled callback holds no process-specific address, so a second fresh process
+    loads it from numba's cache, and the loaded code finds this process's registry and
+    offsets (the force is exactly the law's)."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    runs = [json.loads(subprocess.run([sys.executable, "-c", _CACHE_PROBE], env=env,
+                                      capture_output=True, text=True, check=True,
+                                      cwd=tmp_path).stdout.strip().splitlines()[-1])
+            for _ in range(2)]
+    assert [r["hits"] for r in runs] == [0, 1]
+    for r in runs:
+        assert r["force"] == r["law"]

@@ -1,7 +1,7 @@
 """The discrete-parameter model: identities, conservation, and an independent integrator.
 
-The kinetic energy used as reference here is the spec's sum of squares (section 2,
-with the -Pxy wx wy term of section 3), written out in this file, not the model's
+The kinetic energy used as reference here is the sum of squares of docs/model.md §4.2
+(with the -Pxy wx wy term of §4.6), written out in this file, not the model's
 own ``kinetic_energy``.
 """
 
@@ -19,7 +19,7 @@ from analytic.integrate import integrate
 FIDELITIES = ["paper", "full"]
 
 
-def spec_energy(y, cfg, fidelity):
+def sum_of_squares_energy(y, cfg, fidelity):
     """T = (B+Ix) wx^2/2 + (C+Iy) wy^2/2 + A wz^2/2 + Iz (wz + a')^2/2 - f Pxy wx wy."""
     p = dm.params_vector(cfg, fidelity)
     (wx, wy, wz), adot = dm.body_rates(y, p)
@@ -43,7 +43,7 @@ def random_state(rng, cfg):
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
 @pytest.mark.parametrize("case", ["B", "K"])
-def test_momentum_is_the_gradient_of_the_spec_energy(fidelity, case, rng):
+def test_momentum_is_the_gradient_of_the_sum_of_squares_energy(fidelity, case, rng):
     """h = dT/dw and p_alpha = dT/da' (the rates the model inverts are consistent)."""
     cfg = case_config(case)
     p = dm.params_vector(cfg, fidelity)
@@ -58,7 +58,7 @@ def test_momentum_is_the_gradient_of_the_spec_energy(fidelity, case, rng):
         # A 2x2 solve and back: a few ulps of |h|.
         np.testing.assert_allclose(h_expected, y[dm.IDX_H], rtol=0, atol=1e-13 * cfg.h_mag)
         assert iz * (w[2] + adot) == pytest.approx(y[dm.IDX_P], abs=1e-13 * cfg.h_mag)
-        assert dm.kinetic_energy(y, p) == pytest.approx(spec_energy(y, cfg, fidelity),
+        assert dm.kinetic_energy(y, p) == pytest.approx(sum_of_squares_energy(y, cfg, fidelity),
                                                         rel=1e-14)
 
 
@@ -67,7 +67,7 @@ def test_momentum_is_the_gradient_of_the_spec_energy(fidelity, case, rng):
 def test_energy_rate_equals_blasius_power_and_h_is_constant(fidelity, case, rng):
     """dT/dt = Q a' and d|h|/dt = 0 as identities at random states.
 
-    dT/dt is the directional derivative of the spec energy along the model's dy/dt,
+    dT/dt is the directional derivative of the sum-of-squares energy along the model's dy/dt,
     by a 4th-order central difference with step eps: truncation O(eps^4) and
     round-off O(1e-16/eps) relative to T times the fastest rate.
     """
@@ -81,11 +81,11 @@ def test_energy_rate_equals_blasius_power_and_h_is_constant(fidelity, case, rng)
         eps = 1e-4 / np.max(np.abs(dy[:5]) / np.r_[[cfg.h_mag] * 3, 1.0, cfg.h_mag])
 
         def energy_at(s, y=y, dy=dy):
-            return spec_energy(y + s * dy, cfg, fidelity)
+            return sum_of_squares_energy(y + s * dy, cfg, fidelity)
 
         dtdt = (8 * (energy_at(eps) - energy_at(-eps))
                 - (energy_at(2 * eps) - energy_at(-2 * eps))) / (12 * eps)
-        scale = spec_energy(y, cfg, fidelity) * np.max(np.abs(dy[:5]) / np.r_[
+        scale = sum_of_squares_energy(y, cfg, fidelity) * np.max(np.abs(dy[:5]) / np.r_[
             [cfg.h_mag] * 3, 1.0, cfg.h_mag])
         assert dtdt == pytest.approx(q_torque * adot, abs=1e-8 * scale)
         assert dy[dm.IDX_E] == pytest.approx(-q_torque * adot, rel=1e-14)
@@ -95,7 +95,7 @@ def test_energy_rate_equals_blasius_power_and_h_is_constant(fidelity, case, rng)
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_initial_state_follows_spec_section_4(fidelity):
+def test_initial_state_follows_model_section_6(fidelity):
     cfg = case_config("K", theta0_rad=math.radians(70.0), alpha0_rad=0.4)
     p = dm.params_vector(cfg, fidelity)
     y0 = dm.initial_state(cfg, fidelity)
@@ -230,10 +230,30 @@ def test_gyrostat_rotor_keeps_the_identities(fidelity, rng):
         assert dtdt == pytest.approx(q_torque * adot, abs=1e-8 * scale)
 
 
-def test_rotor_of_zero_size_reproduces_the_plain_model_exactly():
-    plain = integrate(case_config("K"), "full", t_end_s=300.0)
-    rotor0 = integrate(case_config("K", rotor_momentum_kg_m2_s=0.0), "full", t_end_s=300.0)
-    assert np.array_equal(plain.y, rotor0.y)
+def test_a_small_rotor_converges_to_the_plain_model_at_first_order():
+    """The gyrostat with h_r = s |H| against the plain model (h_r = 0), 300 s of case K
+    (before the separatrix crossing near 20 min, where the flow amplifies differences
+    without bound). The solution is smooth in h_r, so y(s) - y(0) = c s + O(s^2): the
+    second difference y(2s) - 2 y(s) + y(0) is O(s^2), a fraction O(s) of y(s) - y(0).
+    Measured at s = 1e-4 (h over |H|, alpha in rad, p_alpha over |H|): the largest
+    difference 2.6e-4 (in alpha) and the second difference 9.6e-4 of it; bound 1e-2
+    (the O(s) term with a margin of 10, plus the integration noise at rtol 1e-12, about
+    1e-9 = 4e-6 of the difference). A rotor term that were dropped
+    gives a zero difference; a limit other than the plain model gives a second
+    difference as large as the first one."""
+    base = case_config("K")
+    s = 1e-4
+
+    def run(h_r):
+        y = integrate(base.replace(rotor_momentum_kg_m2_s=h_r), "full", t_end_s=300.0,
+                      rtol=1e-12).y
+        return np.column_stack([y[:, :3] / base.h_mag, y[:, dm.IDX_ALPHA],
+                                y[:, dm.IDX_P] / base.h_mag])
+
+    y0, y1, y2 = run(0.0), run(s * base.h_mag), run(2 * s * base.h_mag)
+    first = np.max(np.abs(y1 - y0))
+    assert first > 1e-2 * s  # the rotor acts (measured 2.6 s)
+    assert np.max(np.abs(y2 - 2 * y1 + y0)) < 1e-2 * first
 
 
 def test_rotor_makes_the_plus_z_final_state_the_lower_energy_one():
