@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-browser install lint bench reports clean
+.PHONY: demo test test-mjx test-browser install lint bench reports clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +21,13 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -n 2 -q
+
+# The MJX engine's tests (amaps_mj/engines/mjx.py): the mjx extra (mujoco-mjx, jax; CPU),
+# then the tests that need it. One compile of the MJX step per model, about 10 s each.
+test-mjx: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[test,mjx]"
+	$(BIN)/python -m pytest -p no:xdist -q tests/test_mjx_engine.py \
+	  tests/test_engines.py -k "mjx or contract"
 
 # The browser test of the web replay: Debian's Chromium (Playwright's own browser download
 # is not needed), a Vulkan driver for headless screenshots, websockets to drive Chromium.

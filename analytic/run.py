@@ -70,8 +70,8 @@ class ColumnGroup(NamedTuple):
 
 
 OPTIONAL_COLUMNS: tuple[ColumnGroup, ...] = (
-    ColumnGroup("mj_diagnostics", "the MuJoCo engine, every model: MuJoCo's own momentum "
-                "and energy beside the formula columns", (
+    ColumnGroup("mj_diagnostics", "the MuJoCo and MJX engines, every model: MuJoCo's own "
+                "momentum and energy beside the formula columns", (
                     Column("mj_hx_kg_m2_s", "kg m^2/s", "float64",
                            "MuJoCo's angular momentum (subtree), body x component"),
                     Column("mj_hy_kg_m2_s", "kg m^2/s", "float64",
@@ -81,8 +81,8 @@ OPTIONAL_COLUMNS: tuple[ColumnGroup, ...] = (
                     Column("mj_T_J", "J", "float64",
                            "MuJoCo's kinetic energy (energy flag), rotor axial energy "
                            "excluded"))),
-    ColumnGroup("free_flight", "the MuJoCo engine, model free: where the mass centre and "
-                "the bus go", (
+    ColumnGroup("free_flight", "the MuJoCo and MJX engines, model free: where the mass "
+                "centre and the bus go", (
                     Column("com_x_m", "m", "float64", "system mass centre, world x"),
                     Column("com_y_m", "m", "float64", "system mass centre, world y"),
                     Column("com_z_m", "m", "float64", "system mass centre, world z"),

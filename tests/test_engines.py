@@ -52,6 +52,8 @@ def check_contract(engine, model, run: Run, sample_dt_s: float, t_end_s: float):
 
 @pytest.mark.parametrize(("name", "model"), ENGINE_MODELS)
 def test_every_registered_engine_writes_exactly_the_contract(name, model):
+    if not registry[name].available():
+        pytest.skip(f"the {name} engine is not installed ({registry[name].install_hint})")
     engine = get_engine(name)
     seen = []
     run = engine.run(CFG, model, t_end_s=2.0, sample_dt_s=0.5,
