@@ -112,7 +112,7 @@ def damped_pair():
 def test_damped_mjx_loses_the_energy_the_c_engine_does(damped_pair):
     # The friction at every RK4 stage, as the C callback applies it: the energy lost over
     # 30 s of case K agrees to rounding (measured: 0 to 2e-16 relative); 1e-9 is the bar
-    # the engine is held to (issue 13), far above rounding and far below the error of a
+    # the engine is held to, far above rounding and far below the error of a
     # torque held over each step (first order in dt).
     r, c = damped_pair
     e_m, e_c = r.columns["e_diss_J"][-1], c.columns["e_diss_J"][-1]
