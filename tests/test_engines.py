@@ -294,6 +294,8 @@ _KEEP_RUNS = {"analytic": (900.0, {"chunk_s": 200.0}), "mujoco": (250.0, {})}
 @pytest.mark.parametrize(("name", "model"), ENGINE_MODELS)
 def test_keep_false_gives_the_summary_of_keeping_everything(name, model):
     """The streamed summary (keep=False) against diagnostics.summarize on the kept run."""
+    if not registry[name].available():
+        pytest.skip(f"the {name} engine is not installed ({registry[name].install_hint})")
     engine = get_engine(name)
     t_end, opts = _KEEP_RUNS.get(name, (250.0, {}))
     kept, streamed = [], []
@@ -314,7 +316,7 @@ def test_keep_false_gives_the_summary_of_keeping_everything(name, model):
     for key, val in ref["blasius_band_time_s"].items():
         assert got["blasius_band_time_s"][key] == pytest.approx(val, rel=0, abs=tol), key
     # The MuJoCo-side (or other engine) entries: running maxima, bit for bit.
-    skip = {"steps_per_wall_s"}  # a wall-clock rate
+    skip = {"steps_per_wall_s", "compile_s"}  # wall-clock rate and time
     assert {k: v for k, v in lean.extra_summary.items() if k not in skip} == \
         {k: v for k, v in full.extra_summary.items() if k not in skip}
     # Not keeping: the run holds the last block only, the tail of the kept run.

@@ -78,9 +78,11 @@ from amaps_mj.engines.base import (
     package_versions,
 )
 from amaps_mj.engines.base import option as _option
-from amaps_mj.engines.mujoco_c import MODEL_JOINTS, mujoco_side_summary
+from amaps_mj.engines.mujoco_c import MODEL_JOINTS, mujoco_side_summary, physics_entries
+from amaps_mj.mujoco_side_stream import MujocoSideStream
 from analytic.config import AmapsConfig
 from analytic.run import Run
+from analytic.streaming import StreamingSummary
 
 INTEGRATORS = ("RK4", "Euler")
 """The MuJoCo integrators this engine offers (module docstring)."""
@@ -132,12 +134,12 @@ class MjxEngine:
 
     def run(self, cfg: AmapsConfig, model: str, *, t_end_s: float,
             sample_dt_s: float | None = None, on_chunk: OnChunk | None = None,
-            **options) -> Run:
+            keep: bool = True, **options) -> Run:
         check_model(self, model)
         o = make_options(self, **options)
         return simulate(cfg, model, o.integrator, o.dt_s, o.inertia, t_end_s=t_end_s,
                         sample_dt_s=sample_dt_s, on_chunk=on_chunk,
-                        omega_dt_rad=o.omega_dt_rad)
+                        omega_dt_rad=o.omega_dt_rad, keep=keep)
 
 
 ENGINE = MjxEngine()
@@ -306,10 +308,14 @@ def prepare(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
 
 def run_loop(p: MjxModel, t_end_s: float, sample_every: int,
              chunk_s: float = DEFAULT_CHUNK_S,
-             on_chunk: Callable[[dict], bool | None] | None = None) -> dict:
+             on_chunk: Callable[[dict], bool | None] | None = None,
+             keep: bool = True, streams: tuple = ()) -> dict:
     """Step ``p`` from its initial state (time 0) for t_end_s, sampling every
     ``sample_every`` steps (module docstring). Returns columns, states (the C engine's
-    state rows), steps, wall_s, compile_s, interrupted."""
+    state rows), steps, wall_s, compile_s, interrupted.
+
+    As the C engine's run loop: each of ``streams`` (the streaming summaries) is fed every
+    block just before on_chunk gets it; ``keep=False`` keeps only the last block."""
     jax, jnp, _ = _jax()
     physics = p.physics
     dt = physics.dt
@@ -330,6 +336,8 @@ def run_loop(p: MjxModel, t_end_s: float, sample_every: int,
 
     first = physics.state_vector()[None]
     blocks, cols = [first], [physics.columns(np.zeros(1), first)]
+    for st in streams:
+        st.update(cols[0])
     if on_chunk is not None:
         on_chunk(cols[0])
     d = p.dx
@@ -357,8 +365,13 @@ def run_loop(p: MjxModel, t_end_s: float, sample_every: int,
             t = ends[i0:i0 + len(rows)] * dt
             _check_finite(physics, t, rows, float(ends[i0 - 1] * dt) if i0 else 0.0)
             c = physics.columns(t, rows)
+            if not keep:  # bounded memory: the last block only
+                blocks.clear()
+                cols.clear()
             blocks.append(rows)
             cols.append(c)
+            for st in streams:
+                st.update(c)
             try:
                 if on_chunk is not None and on_chunk(c):
                     stop = True
@@ -391,7 +404,7 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
              sample_dt_s: float | None = None,
              on_chunk: Callable[[dict], bool | None] | None = None,
              chunk_s: float = DEFAULT_CHUNK_S, omega_dt_rad: float | None = None,
-             damped: bool = True) -> Run:
+             damped: bool = True, keep: bool = True) -> Run:
     """Run the MJX model ``full`` (ball) or ``free`` from the analytic initial state,
     sampled as the C engine's :func:`amaps_mj.engines.mujoco_c.simulate` samples."""
     from analytic.integrate import default_sample_dt
@@ -404,9 +417,12 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     p = prepare(cfg, model, integrator, dt_s, inertia, sample_dt, omega_dt_rad, damped)
     physics = p.physics
     every = max(1, round(sample_dt / physics.dt))
-    raw = run_loop(p, t_end_s, every, chunk_s=chunk_s, on_chunk=on_chunk)
+    streams = () if keep else (StreamingSummary(physics.cfg.energy_final_J),
+                               MujocoSideStream(physics_entries(physics)))
+    raw = run_loop(p, t_end_s, every, chunk_s=chunk_s, on_chunk=on_chunk, keep=keep,
+                   streams=streams)
     jax, _, _ = _jax()
-    extra = mujoco_side_summary(physics, raw["columns"])
+    extra = mujoco_side_summary(physics, raw["columns"]) if keep else streams[1].result()
     extra.update({"dt": physics.dt,
                   "sample_dt_effective_s": every * physics.dt,
                   "precision": PRECISION,
@@ -420,4 +436,5 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     return Run(engine=ENGINE.name, model=model, cfg=physics.cfg, columns=raw["columns"],
                steps=raw["steps"], wall_s=raw["wall_s"], interrupted=raw["interrupted"],
                options={"integrator": integrator, "dt_s": physics.dt, "inertia": inertia},
-               extra_summary=extra)
+               extra_summary=extra, kept=keep,
+               streamed_summary=None if keep else streams[0].result())

@@ -242,7 +242,7 @@ def run_loop(physics, t_end_s: float, sample_every: int, chunk_s: float = DEFAUL
 
 
 # -------------------------------------------------------------------------- simulate
-def _physics_entries(physics: AmapsPhysics) -> dict:
+def physics_entries(physics: AmapsPhysics) -> dict:
     """The MuJoCo-side summary entries that depend on the physics only."""
     return {"dt_rate_bound_rad_s": physics.rate_bound,
             "dt_times_rate_bound_rad": physics.dt * physics.rate_bound,
@@ -256,7 +256,7 @@ def _physics_entries(physics: AmapsPhysics) -> dict:
 def mujoco_side_summary(physics: AmapsPhysics, c: dict) -> dict:
     """MuJoCo-side diagnostics of sampled columns (the extra_summary entries)."""
     h = np.column_stack([c["hx_kg_m2_s"], c["hy_kg_m2_s"], c["hz_kg_m2_s"]])
-    out = _physics_entries(physics)
+    out = physics_entries(physics)
     if "mj_T_J" in c:
         mj_h = np.column_stack([c["mj_hx_kg_m2_s"], c["mj_hy_kg_m2_s"], c["mj_hz_kg_m2_s"]])
         h0 = float(np.linalg.norm(h[0]))
@@ -326,7 +326,7 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
             "shorten the run or lengthen the step")
     every = max(1, round(sample_dt / physics.dt))
     streams = () if keep else (StreamingSummary(physics.cfg.energy_final_J),
-                               MujocoSideStream(_physics_entries(physics)))
+                               MujocoSideStream(physics_entries(physics)))
     with physics.damping(native=native):
         raw = run_loop(physics, t_end_s, every, chunk_s=chunk_s, on_chunk=on_chunk,
                        keep=keep, streams=streams)
