@@ -161,6 +161,26 @@ def test_dask_local_cluster_gives_the_local_pool_counts(inline):
     assert counts(res) == counts(inline) and senses(res) == senses(inline)
 
 
+def test_mujoco_runs_on_threaded_dask_workers_dissipate_as_alone():
+    """Two threads of one Dask worker run MuJoCo sweeps at once: the damping callback is
+    process-global, so before its installation was reference-counted a run that ended
+    first switched damping off for the other. Every record (crossing time, sense) must be
+    bitwise the inline run's. Step 0.05 s (Omega dt about 0.09 rad, inside RK4's limit) and
+    2 decision cycles keep four runs to a few seconds; t_sep is about 19-24 min, so an
+    undamped run (no crossing) would differ."""
+    distributed = pytest.importorskip("distributed")
+    spec = amb.SweepSpec(cfg=case_config("K"), engine="mujoco",
+                         vary=amb.parse_vary("tilt-direction,alpha0"), seed=7,
+                         cap_s=2400.0, decide_cycles=2, dt_s=0.05)
+    alone = amb.run_sweep(spec, 4, workers=1)
+    assert all(r["t_sep_s"] is not None for r in alone["records"])
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  protocol="tcp", host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        res = amb.run_sweep(spec, 4, scheduler=cluster.scheduler_address)
+    assert senses(res) == senses(alone)
+
+
 def test_a_small_rotor_in_a_sweep_run_converges_to_the_plain_run():
     """A sweep's rotor (rotor_fraction s) changes run i's configuration by h_r = s |H|
     only, the rotor enters the rates as wz = (hz - p_alpha - h_r) / A, and the run's
