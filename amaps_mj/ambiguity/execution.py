@@ -26,18 +26,13 @@ class Execution:
 
 
 def _progress(console, label: str, enabled: bool):
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-    )
+    from rich.progress import MofNCompleteColumn
+
+    from amaps_mj.progress import progress_bar
 
     safe = label.replace("{", "(").replace("}", ")").replace("[", "(").replace("]", ")")
-    return Progress(TextColumn(f"[bold]{safe}"), BarColumn(), MofNCompleteColumn(),
-                    TimeElapsedColumn(), console=console, disable=not enabled,
-                    transient=True)
+    return progress_bar(console, MofNCompleteColumn(), enabled=enabled,
+                        description=f"[bold]{safe}")
 
 
 def sweep_with_progress(spec: SweepSpec, n: int, run: Execution, label: str) -> dict:

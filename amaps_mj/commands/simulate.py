@@ -160,22 +160,11 @@ def parse_engine_options(items: list[str]) -> dict[str, str]:
 
 def run_with_progress(cfg, opts, console, progress: bool = True) -> dict:
     """:func:`amaps_mj.simulation.run_simulation` under a rich progress bar."""
-    from rich.progress import (
-        BarColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
+    from amaps_mj.progress import progress_bar
     from amaps_mj.simulation import run_simulation
 
-    with Progress(
-        TextColumn("[bold]{task.description}"), BarColumn(),
-        TextColumn("{task.completed:.0f}/{task.total:.0f} s of motion"), TimeElapsedColumn(),
-        TextColumn("ETA"), TimeRemainingColumn(),
-        console=console, disable=not progress, transient=True,
-    ) as bar:
+    with progress_bar(console, "{task.completed:.0f}/{task.total:.0f} s of motion",
+                      enabled=progress) as bar:
         task = bar.add_task(f"{opts.engine} {opts.model} case {cfg.name}",
                             total=60.0 * opts.minutes)
         return run_simulation(

@@ -52,23 +52,14 @@ def run_tasks(tasks: list[Task], workers: int | None = None, progress: bool = Tr
 
     workers = 1 runs in this process (no pool), useful for debugging.
     """
-    from rich.progress import (
-        BarColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
+    from amaps_mj.progress import progress_bar
 
     workers = default_workers() if workers is None else max(1, int(workers))
     order = sorted(tasks, key=lambda t: -t.cost)
     total = sum(t.cost for t in order)
     out: dict = {}
-    with Progress(TextColumn("[bold]{task.description}"), BarColumn(),
-                  TextColumn("{task.fields[done]}/{task.fields[n]} runs"),
-                  TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
-                  console=console, disable=not progress,
-                  transient=False) as bar:
+    with progress_bar(console, "{task.fields[done]}/{task.fields[n]} runs",
+                      enabled=progress, transient=False) as bar:
         tid = bar.add_task(description, total=total, done=0, n=len(order))
         if workers == 1:
             for i, t in enumerate(order):
