@@ -21,8 +21,9 @@ registry's subpackage: :func:`get_engine` and its objects).
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from analytic._lazy import lazy_exports
 
 # name -> (module, attribute in that module)
 _EXPORTS: dict[str, tuple[str, str]] = {
@@ -64,16 +65,4 @@ if TYPE_CHECKING:  # for type checkers and editors; at run time __getattr__ load
     from analytic.run import COLUMNS, Run  # noqa: F401
 
 
-def __getattr__(name: str) -> Any:
-    """Load a public name on first use (PEP 562) and keep it as a module attribute."""
-    try:
-        module, attr = _EXPORTS[name]
-    except KeyError:
-        raise AttributeError(f"module 'amaps_mj' has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(module), attr)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return list(__all__)
+__getattr__, __dir__ = lazy_exports("amaps_mj", _EXPORTS, globals())

@@ -21,8 +21,9 @@ attribute of the same name is the submodule once that is imported (``analytic.in
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from analytic._lazy import lazy_exports
 
 # name -> (module, attribute in that module)
 _EXPORTS: dict[str, tuple[str, str]] = {
@@ -86,16 +87,4 @@ if TYPE_CHECKING:  # for type checkers and editors; at run time __getattr__ load
     )
 
 
-def __getattr__(name: str) -> Any:
-    """Load a public name on first use (PEP 562) and keep it as a module attribute."""
-    try:
-        module, attr = _EXPORTS[name]
-    except KeyError:
-        raise AttributeError(f"module 'analytic' has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(module), attr)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return list(__all__)
+__getattr__, __dir__ = lazy_exports("analytic", _EXPORTS, globals())
