@@ -65,7 +65,6 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from types import MappingProxyType
 
 import numpy as np
 
@@ -78,7 +77,13 @@ from amaps_mj.engines.base import (
     package_versions,
 )
 from amaps_mj.engines.base import option as _option
-from amaps_mj.engines.mujoco_c import MODEL_JOINTS, mujoco_side_summary, physics_entries
+from amaps_mj.engines.mujoco_c import (
+    MODEL_JOINTS,
+    MujocoEngine,
+    MujocoOptions,
+    mujoco_side_summary,
+    physics_entries,
+)
 from amaps_mj.mujoco_side_stream import MujocoSideStream
 from analytic.config import AmapsConfig
 from analytic.run import Run
@@ -101,25 +106,18 @@ class MjxEngineError(EngineError):
 
 
 @dataclass(frozen=True)
-class MjxOptions:
+class MjxOptions(MujocoOptions):
+    """The C engine's options (step, inertia), with the integrators MJX has."""
+
     integrator: str = _option("RK4", "--integrator", "MuJoCo integrator: RK4 or Euler "
                               "(mjx.put_model refuses implicit)")
-    dt_s: float | None = _option(None, "--dt", "time step, s (default: the step-size rule, "
-                                 "an integer divisor of the sampling interval)")
-    omega_dt_rad: float | None = _option(
-        None, "--omega-dt", "time step as Omega dt, rad (Omega the rate bound), shortened "
-        "to an integer divisor of the sampling interval; instead of --dt")
-    inertia: str = _option("paper", "--inertia",
-                           "bus inertia: paper (A, B, C set) or geometry")
 
 
 class MjxEngine:
     name = "mjx"
     description = ("the MuJoCo engine's model stepped by MJX (MuJoCo in JAX), float64, "
                    "the slug friction at every integrator stage")
-    models = MappingProxyType({
-        "full": "bus on a ball joint at the ring centre (the analytic full model)",
-        "free": "bus on a free joint (free flight about the system mass centre)"})
+    models = MujocoEngine.models  # the same MuJoCo model
     options = MjxOptions
     install_hint = "pip install 'amaps-mj[mjx]' (mujoco-mjx and jax)"
 
