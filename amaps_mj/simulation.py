@@ -1,6 +1,6 @@
 """One simulation run end to end: an engine from the registry, the samples streamed to a
-file, the early stop on the cycle-mean nutation, the summary (what ``amaps-mj simulate``
-prints) and an optional Rerun recording.
+file, the early stop on the cycle-mean of nu (docs/model.md §9.2), the summary (what
+``amaps-mj simulate`` prints) and an optional Rerun recording.
 """
 
 from __future__ import annotations
@@ -30,7 +30,10 @@ class SimulationOptions:
     sample_dt_s: float | None = None
     """Sampling interval, s (None: 1/20 of the initial spin period)."""
     until_nutation_deg: float | None = None
-    """Stop when the cycle-mean nutation falls below this angle, deg."""
+    """Stop when the cycle-mean of nu falls below this angle, deg: after the first
+    separatrix crossing, nu = min(theta, 180 deg - theta), the angle of body z to the end
+    it is on (:class:`analytic.diagnostics.NuMonitor`, docs/model.md §9.2); nu is at most
+    90 deg, so a threshold above 90 deg stops at the first cycle after the crossing."""
     out: Path | None = None
     """Time-series file (.parquet or .csv); None: :func:`default_out`."""
     rrd: Path | None = None
@@ -120,7 +123,7 @@ def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
     from amaps_mj.versions import versions
     from analytic import integrate
     from analytic.config import case_label
-    from analytic.diagnostics import CycleMeanMonitor
+    from analytic.diagnostics import NuMonitor
 
     minutes = _positive("--minutes", opts.minutes, "")
     engine = get_engine(opts.engine)
@@ -139,7 +142,7 @@ def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
     check_run_length(t_end, sample_dt)
     spin_period = 2.0 * math.pi / cfg.spin_rate_rad_s
     # Keep far more than one nutation cycle of samples (cycles last a few spin periods).
-    monitor = CycleMeanMonitor(keep_s=200.0 * spin_period)
+    monitor = NuMonitor(keep_s=200.0 * spin_period)
     # Every output path is checked before the first step; nothing is created here.
     plan = prepare_outputs({"--out": opts.out or default_out(engine.name, opts.model, cfg),
                             "--rrd": opts.rrd},
@@ -184,7 +187,7 @@ def _run_and_write(cfg, opts, engine, given, case, t_end, sample_dt, threshold, 
             if signals.signum is not None:
                 return True
             if threshold is not None:
-                mean = monitor.update(cols["t_s"], cols["theta_rad"])
+                mean = monitor.update(cols["t_s"], cols["theta_rad"], cols["hy_kg_m2_s"])
                 if mean is not None and mean < threshold:
                     stopped_early["flag"] = True
                     return True

@@ -21,9 +21,16 @@ Definitions (stated once, used everywhere):
   went back over the separatrix after up to 2.5 cycles on one side (see
   amaps_mj/ambiguity and reports/ambiguity). :class:`SenseDecider` applies the
   same rule to a run as it streams and stops it once decided.
-- Cycle-mean nutation: the mean of theta over each nutation cycle, the cycles
-  delimited by successive local minima of theta (prominence above
-  ``min_prominence_rad``), assigned to the cycle's mid time.
+- nu, the angle between body z and its final direction: theta for a final sense
+  "+z", 180 deg - theta for "-z" (:func:`nu_angle`); every time to stabilize and every
+  final nutation is stated in nu, so a run that ends reversed reaches "stabilized" too.
+  As a run streams, the final sense is not known yet: from the first separatrix
+  crossing on, :class:`NuMonitor` uses nu relative to the end of body z that hz is on,
+  min(theta, 180 deg - theta) (:func:`side_nu_angle`), which equals nu from the last
+  zero of hz on (docs/model.md §9.2).
+- Cycle-mean nutation: the mean of theta (or nu) over each nutation cycle, the cycles
+  delimited by successive local minima (prominence above ``min_prominence_rad``),
+  assigned to the cycle's mid time.
 """
 
 from __future__ import annotations
@@ -43,6 +50,21 @@ def nutation_angle(h_body: np.ndarray) -> np.ndarray:
     """theta = arccos(hz/|h|), rad, for an (N, 3) array of body-frame momenta."""
     mag = np.linalg.norm(h_body, axis=-1)
     return np.arccos(np.clip(h_body[..., 2] / mag, -1.0, 1.0))
+
+
+def nu_angle(theta_rad: np.ndarray, sense: str) -> np.ndarray:
+    """nu, rad: theta for the final sense '+z', pi - theta for '-z' (docs/model.md §9.2)."""
+    if sense not in ("+z", "-z"):
+        raise ValueError(f"sense must be '+z' or '-z', got {sense!r}")
+    theta = np.asarray(theta_rad, float)
+    return theta if sense == "+z" else np.pi - theta
+
+
+def side_nu_angle(theta_rad: np.ndarray) -> np.ndarray:
+    """min(theta, pi - theta) = arccos(|hz|/|h|), rad: nu relative to the end of body z
+    on the side of hz (docs/model.md §9.2, streaming rule)."""
+    theta = np.asarray(theta_rad, float)
+    return np.minimum(theta, np.pi - theta)
 
 
 def zero_crossings(t: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -227,3 +249,44 @@ class CycleMeanMonitor:
         if means.size:
             self.latest = float(means[-1])
         return self.latest
+
+
+class NuMonitor:
+    """The cycle-mean of nu as a run streams in (the ``--until-nutation`` stop).
+
+    ``update(t, theta, hy)`` takes each new block of samples (s, rad, kg m^2/s) and
+    returns the latest complete cycle mean of nu (rad) or None. Rule (docs/model.md
+    §9.2): nothing is returned before the first separatrix crossing t_sep (the first
+    zero of hy, as :func:`separatrix_time`, the block boundary included); from t_sep on
+    nu = min(theta, pi - theta) (:func:`side_nu_angle`), the angle to the end of body z
+    that hz is on, and only cycles that start at or after t_sep count. Once hz keeps its
+    sign this is nu for that final sense exactly; for a run that ends on +z it is the
+    cycle-mean of theta after t_sep.
+    """
+
+    def __init__(self, keep_s: float):
+        self._cycles = CycleMeanMonitor(keep_s)
+        self.t_sep: float | None = None
+        self._last: tuple[float, float] | None = None
+
+    @property
+    def latest(self) -> float | None:
+        return self._cycles.latest
+
+    def update(self, t: np.ndarray, theta: np.ndarray, hy: np.ndarray) -> float | None:
+        t = np.asarray(t, float)
+        theta = np.asarray(theta, float)
+        hy = np.asarray(hy, float)
+        if self.t_sep is None:
+            tt, yy = t, hy
+            if self._last is not None:
+                tt = np.concatenate(([self._last[0]], t))
+                yy = np.concatenate(([self._last[1]], hy))
+            if t.size:
+                self._last = (float(t[-1]), float(hy[-1]))
+            z = zero_crossings(tt, yy)
+            if z.size == 0:
+                return None
+            self.t_sep = float(z[0])
+        after = t >= self.t_sep
+        return self._cycles.update(t[after], side_nu_angle(theta[after]))

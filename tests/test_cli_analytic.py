@@ -100,9 +100,12 @@ def test_stability_json_intermediate_axis_unstable_for_every_model(capsys):
 
 
 def test_until_nutation_stops_once_the_cycle_mean_is_under_the_threshold(capsys, tmp_path):
-    """Case K crosses the separatrix near 19 min; the cycle-mean nutation then falls
-    below 60 deg well within the 60 min cap. The stop is checked against the samples."""
-    from analytic.diagnostics import cycle_mean_nutation
+    """Case K crosses the separatrix near 19 min; the cycle-mean of nu (min(theta,
+    180 deg - theta) after the crossing, docs/model.md §9.2) then falls below 60 deg well
+    within the 60 min cap. The stop is checked against the samples."""
+    import numpy as np
+
+    from analytic.diagnostics import cycle_mean_nutation, side_nu_angle
 
     out = tmp_path / "k.parquet"
     res = run_json(capsys, ["simulate", "--case", "K", "--minutes", "60", "--until-nutation",
@@ -110,9 +113,11 @@ def test_until_nutation_stops_once_the_cycle_mean_is_under_the_threshold(capsys,
     assert res["stopped_at_nutation"] is True
     assert res["minutes_run"] < 60.0
     s = read_series(out)
-    _, means = cycle_mean_nutation(s["t_s"], s["theta_rad"])
-    assert math.degrees(means[-1]) < 60.0
     assert res["separatrix_time_s"] is not None
+    after = np.asarray(s["t_s"]) >= res["separatrix_time_s"]
+    _, means = cycle_mean_nutation(np.asarray(s["t_s"])[after],
+                                   side_nu_angle(np.asarray(s["theta_rad"])[after]))
+    assert math.degrees(means[-1]) < 60.0
 
 
 @pytest.mark.parametrize(("argv", "message"), [

@@ -110,3 +110,79 @@ def test_summary_fractions_and_blasius_band():
     assert s["energy_lost_fraction"] == pytest.approx(0.75)
     assert s["energy_balance_rel"] == 0.0
     assert s["blasius_band_time_s"] == {"below_s": 0.0, "inside_s": 2.0, "above_s": 1.0}
+
+
+def _streamed_run(sense: str):
+    """A synthetic run streamed in 50 s blocks: until t_c = 1000 s the momentum circles
+    the minor axis (hy = 1 > 0, theta = 90 +- 30 deg, period P = 20 s); from t_c on it
+    circles the +z or -z end (hy = cos(2 pi (t - t_c) / P), first zero at t_c + P/4) with
+    nu = 80 deg - 76 deg (t - t_c) / 3000 s + 2 deg sin(2 pi t / P) and theta = nu (+z) or
+    180 deg - nu (-z). The cycle mean of nu reaches 10 deg at t_c + 70/76 x 3000 s."""
+    P, t_c = 20.0, 1000.0
+    t = np.arange(0.0, 4000.0 + 1e-9, 0.05)
+    nu = np.radians(80.0 - 76.0 * (t - t_c) / 3000.0 + 2.0 * np.sin(2 * np.pi * t / P))
+    before = t < t_c
+    theta = np.where(before, np.radians(90.0 + 30.0 * np.sin(2 * np.pi * t / P)),
+                     nu if sense == "+z" else np.pi - nu)
+    hy = np.where(before, 1.0, np.cos(2 * np.pi * (t - t_c) / P))
+    return t, theta, hy, P, t_c
+
+
+def _first_stop(monitor_update, t, threshold_rad, block=1000):
+    for a in range(0, t.size, block):
+        mean = monitor_update(slice(a, a + block))
+        if mean is not None and mean < threshold_rad:
+            return float(t[min(a + block, t.size) - 1])
+    return None
+
+
+def test_nu_monitor_stops_a_minus_z_run_that_theta_never_stops():
+    """A run ending on -z: theta stays above 100 deg, so the old cycle-mean-of-theta stop
+    never fires; nu (180 deg - theta after the crossing) reaches 10 deg at t_c + 2763 s.
+    The stop comes at the end of the block holding the first complete cycle under 10 deg:
+    the cycle's mid time lies within one period of the crossing of the trend, the block
+    adds at most 50 s and the cycle's second half P/2."""
+    t, theta, hy, P, t_c = _streamed_run("-z")
+    nu_mon = dg.NuMonitor(keep_s=200.0)
+    th_mon = dg.CycleMeanMonitor(keep_s=200.0)
+    nu_stop = _first_stop(lambda s: nu_mon.update(t[s], theta[s], hy[s]), t, math.radians(10))
+    th_stop = _first_stop(lambda s: th_mon.update(t[s], theta[s]), t, math.radians(10))
+    assert th_stop is None
+    assert nu_mon.t_sep == pytest.approx(t_c + P / 4, abs=1e-6)
+    t10 = t_c + 70.0 / 76.0 * 3000.0
+    assert t10 - P <= nu_stop <= t10 + P + 50.0
+
+
+def test_nu_monitor_on_a_plus_z_run_gives_the_theta_stop():
+    """On a +z run nu = theta after the crossing, so the stop is the one of the cycle
+    mean of theta (the behaviour before nu), at the same block, with the same mean: the
+    last cycles lie well inside both monitors' windows, so their minima and sums are the
+    same samples (equal to float rounding, 1e-12 rad)."""
+    t, theta, hy, _, _ = _streamed_run("+z")
+    nu_mon = dg.NuMonitor(keep_s=200.0)
+    th_mon = dg.CycleMeanMonitor(keep_s=200.0)
+    nu_stop = _first_stop(lambda s: nu_mon.update(t[s], theta[s], hy[s]), t, math.radians(10))
+    th_stop = _first_stop(lambda s: th_mon.update(t[s], theta[s]), t, math.radians(10))
+    assert nu_stop is not None and nu_stop == th_stop
+    assert nu_mon.latest == pytest.approx(th_mon.latest, abs=1e-12)
+
+
+def test_nu_monitor_says_nothing_before_the_crossing():
+    """Before the first zero of hy nu is not evaluated: theta = 90 +- 30 deg folds to
+    min(theta, 180 - theta) as low as 60 deg, and a 70 deg threshold must not fire."""
+    t, theta, hy, _, t_c = _streamed_run("-z")
+    mon = dg.NuMonitor(keep_s=200.0)
+    pre = t < t_c
+    for a in range(0, int(pre.sum()), 1000):
+        assert mon.update(t[pre][a:a + 1000], theta[pre][a:a + 1000],
+                          hy[pre][a:a + 1000]) is None
+    assert mon.t_sep is None
+
+
+def test_nu_angle_and_side_nu():
+    theta = np.radians([10.0, 90.0, 170.0])
+    np.testing.assert_allclose(np.degrees(dg.nu_angle(theta, "+z")), [10.0, 90.0, 170.0])
+    np.testing.assert_allclose(np.degrees(dg.nu_angle(theta, "-z")), [170.0, 90.0, 10.0])
+    np.testing.assert_allclose(np.degrees(dg.side_nu_angle(theta)), [10.0, 90.0, 10.0])
+    with pytest.raises(ValueError):
+        dg.nu_angle(theta, None)

@@ -106,7 +106,9 @@ def register(app: typer.Typer) -> None:
             "--sample-dt", help="Sampling interval, s (default 1/20 of the spin period).",
             show_default=False)] = None,
         until_nutation: Annotated[float | None, typer.Option(
-            "--until-nutation", help="Stop when the cycle-mean nutation falls below DEG.",
+            "--until-nutation", help="Stop when, after the first separatrix crossing, the "
+            "cycle-mean of nu (the angle of body z to the end of H it is on, docs/model.md "
+            "§9.2) falls below DEG.",
             show_default=False)] = None,
         out: Annotated[Path | None, typer.Option(
             help="Time-series file (.parquet or .csv); default out/simulate_<engine>_"
