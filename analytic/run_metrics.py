@@ -1,9 +1,9 @@
-"""The numbers of one sampled run: energy fractions, crossing, cycle-mean nutation, bands.
+"""The numbers of one sampled run: energy fractions, crossing, cycle-mean nu, bands.
 
 Shared by the reports (``amaps_mj.reports.reproduce``) for the analytic and the MuJoCo
 engines: the input is the common column contract of a run (SI), the output a flat,
 JSON-ready dict whose keys carry their units (``_s``, ``_h``, ``_min``, ``_pct``,
-``_deg``, ``_W``, ``_rad_s``). Definitions of theta, the separatrix crossing, the final
+``_deg``, ``_W``, ``_rad_s``). Definitions of theta, nu, the separatrix crossing, the final
 sense and both energy measures: docs/model.md; the diagnostics themselves are
 :mod:`analytic.diagnostics`.
 """
@@ -18,11 +18,12 @@ from analytic import diagnostics, paper
 
 H = 3600.0
 """One hour, s."""
-THETA_MEAN_DONE_DEG = 10.0
-"""Stabilization criterion: cycle-mean nutation below 10 deg. The paper: 'the major portion
-of time for spin axis transformation is required to reduce the mean value of theta to about
-10 deg'; below it the slug model no longer holds (docs/model.md), so later times are not
-claimed."""
+NU_MEAN_DONE_DEG = 10.0
+"""Stabilization criterion: cycle-mean of nu (the angle between body z and its final
+direction, docs/model.md §9.2) below 10 deg. The paper: 'the major portion of time for
+spin axis transformation is required to reduce the mean value of theta to about 10 deg'
+(its runs end on +z, where nu = theta); below it the slug model no longer holds
+(docs/model.md), so later times are not claimed."""
 EARLY_H = 3.0
 """Length of the detailed theta-envelope series (Fig. 8 analogue), h."""
 CHECK_TIMES_MIN = (30.0, 80.0, 82.0)
@@ -81,10 +82,16 @@ def run_metrics(cfg, c: dict, series: bool | str) -> dict:
     out["final_sense"] = summ["final_sense"]
     tmid, means = diagnostics.cycle_mean_nutation(t, theta)
     means_deg = np.degrees(means)
-    below = np.nonzero(means_deg < THETA_MEAN_DONE_DEG)[0]
-    out["t_mean10_h"] = float(tmid[below[0]] / H) if below.size else None
-    out["theta_mean_end_deg"] = float(means_deg[-1]) if means.size else None
-    out["theta_mean_min_deg"] = float(means_deg.min()) if means.size else None
+    # nu to the final direction; an undecided run is measured to the end of body z that
+    # hz is on at its last sample (and says so in nu_sense_decided).
+    nu_sense = summ["final_sense"] or ("+z" if h[-1, 2] > 0 else "-z")
+    out["nu_sense"], out["nu_sense_decided"] = nu_sense, summ["final_sense"] is not None
+    ntmid, nu_means = diagnostics.cycle_mean_nutation(t, diagnostics.nu_angle(theta, nu_sense))
+    nu_deg = np.degrees(nu_means)
+    below = np.nonzero(nu_deg < NU_MEAN_DONE_DEG)[0]
+    out["t_nu10_h"] = float(ntmid[below[0]] / H) if below.size else None
+    out["nu_mean_end_deg"] = float(nu_deg[-1]) if nu_means.size else None
+    out["nu_mean_min_deg"] = float(nu_deg.min()) if nu_means.size else None
     out["energy_balance_rel"] = summ["energy_balance_rel"]
     out["h_drift_rel"] = summ["h_drift_rel"]
     out["reynolds_min"], out["reynolds_max"] = summ["reynolds_min"], summ["reynolds_max"]

@@ -170,7 +170,7 @@ def test_reproduce_quick_known_facts(reproduce_out):
     # Case K crosses, ends on +z (full) and stalls with a cycle mean of 30-40 deg at 2 h.
     k = runs["analytic/full/K/89"]
     assert k["t_sep_s"] is not None and k["final_sense"] == "+z"
-    assert 30.0 < k["theta_mean_end_deg"] < 40.0
+    assert 30.0 < k["nu_mean_end_deg"] < 40.0
 
 
 def test_validate_quick_report(validate_out):
@@ -189,3 +189,54 @@ def test_validate_quick_report(validate_out):
     f = res["runs"]["findings"]
     assert f["mjdata_has_M"] and not f["mjdata_has_qM"]
     assert all(res["derived"]["same"]["damped"]["implicitfast_eq_euler"])
+
+
+def test_tilts_giving_interpolates_between_the_tilts_run():
+    """Linear interpolation by hand: 58 between 67.2 (80 deg) and 51.84 (85 deg) lies at
+    80 + 5 x 9.2 / 15.36 deg; a figure met twice gives both tilts; one out of range none."""
+    from amaps_mj.reports.reproduce import tilts_giving
+
+    ths, vals = [80.0, 85.0, 89.0, 89.9], [67.2, 51.84, 4.77, 4.17]
+    assert tilts_giving(ths, vals, 58.0) == [pytest.approx(80.0 + 5.0 * 9.2 / 15.36)]
+    assert tilts_giving(ths, vals, 90.0) == []
+    assert tilts_giving([0.0, 1.0, 2.0], [0.0, 2.0, 0.0], 1.0) == [0.5, 1.5]
+
+
+def _claims_res(table2, values):
+    """A results dict with analytic runs whose 30-min drop/lost per case and tilt are
+    values[case][tilt] (both measures and fidelities alike)."""
+    ths = sorted({t for v in values.values() for t in v})
+    runs = {}
+    for case, per in values.items():
+        for th, v in per.items():
+            for fid in ("paper", "full"):
+                runs[f"analytic/{fid}/{case}/{th:g}"] = {"drop_30min_pct": v,
+                                                        "lost_30min_pct": v}
+    return {"settings": {"theta0_deg": ths, "theta0_default_deg": ths[-1]},
+            "paper": {"table2_30min_pct": table2,
+                      "fig7": {"B_80min_lost_percent": 1.0, "C_80min_lost_percent": 1.0,
+                               "A_30min_percent": 1.0, "A_82min_percent_extrapolated": 1.0}},
+            "runs": runs}
+
+
+def test_one_tilt_for_all_of_table2_or_none():
+    """Two figures met by one tilt (each falls by 2 pp per deg from 80 deg: X = 50 at
+    85 deg, Y = 40 at 85 deg) are reproduced there, to +-0.5 pp, i.e. 84.75..85.25 deg
+    (found on the 0.01 deg grid: tolerance one grid step); moving Y's figure to 31
+    (needing 89.5 deg) leaves no common tilt and nothing reproduced."""
+    from amaps_mj.reports.reproduce import assumption_sets, claims
+
+    values = {"X": {80.0: 60.0, 90.0: 40.0}, "Y": {80.0: 50.0, 90.0: 30.0}}
+    res = _claims_res({"X": 50.0, "Y": 40.0}, values)
+    sets = assumption_sets(res)
+    assert len(sets) == 4
+    for a in sets:
+        assert a["n_table2_reached"] == 2
+        lo, hi = a["common_tilt_deg"]
+        assert lo == pytest.approx(84.75, abs=0.011) and hi == pytest.approx(85.25, abs=0.011)
+    rows = claims(res)
+    assert all(r["reproduced_by"] for r in rows)
+    assert rows[0]["drop_tilt_deg"] == [pytest.approx(85.0)]
+    res = _claims_res({"X": 50.0, "Y": 31.0}, values)
+    assert all(a["common_tilt_deg"] is None for a in assumption_sets(res))
+    assert not any(r["reproduced_by"] for r in claims(res))

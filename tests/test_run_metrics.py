@@ -67,9 +67,35 @@ def test_cycle_mean_nutation(run):
     cycle's middle: 10 deg is reached at t = 70/76 x 3 h = 2.763 h; the first mean below
     10 deg lies within one cycle (402 s) of it. Over the last cycle the trend is 4 deg
     plus at most one cycle of slope (76 deg / 3 h x 402 s = 2.8 deg)."""
-    assert run["t_mean10_h"] == pytest.approx(70.0 / 76.0 * 3.0, abs=P / H)
-    assert 4.0 <= run["theta_mean_end_deg"] <= 4.0 + 76.0 / T_END * 2 * P
-    assert run["theta_mean_min_deg"] == pytest.approx(run["theta_mean_end_deg"], abs=1e-12)
+    assert run["nu_sense"] == "+z" and run["nu_sense_decided"] is True
+    assert run["t_nu10_h"] == pytest.approx(70.0 / 76.0 * 3.0, abs=P / H)
+    assert 4.0 <= run["nu_mean_end_deg"] <= 4.0 + 76.0 / T_END * 2 * P
+    assert run["nu_mean_min_deg"] == pytest.approx(run["nu_mean_end_deg"], abs=1e-12)
+
+
+def test_a_run_ending_on_minus_z_stabilizes_by_nu(run):
+    """The same run mirrored through the body x-y plane (theta -> 180 deg - theta, hz ->
+    -hz): it ends on -z, theta stays above 100 deg, yet nu = 180 deg - theta is the +z
+    run's theta, so the time to stabilize and the final nutation are those of the +z run
+    (the same samples, the mean of pi - theta is pi - the mean: equal to 1e-9 deg, float
+    sums of 1e4 samples)."""
+    t = np.arange(0.0, T_END + 0.5, 1.0)
+    energy = T0 - (T0 - TF) * t / (4 * H)
+    theta = np.pi - np.radians(80.0 - 76.0 * t / T_END + 2.0 * np.sin(2 * np.pi * t / P))
+    phi = 2 * np.pi * t / P
+    cols = {"t_s": t, "T_J": energy, "e_diss_J": T0 - energy, "theta_rad": theta,
+            "hx_kg_m2_s": HM * np.sin(theta) * np.sin(phi),
+            "hy_kg_m2_s": HM * np.sin(theta) * np.cos(phi),
+            "hz_kg_m2_s": HM * np.cos(theta),
+            "alpha_rad": 0.1 * np.sin(t / 10.0), "alpha_dot_rad_s": 0.01 * np.cos(t / 10.0),
+            "reynolds": np.where(t < 600.0, 1000.0, 5e4)}
+    cfg = SimpleNamespace(energy_final_J=TF, spin_rate_rad_s=W0)
+    neg = run_metrics(cfg, cols, False)
+    assert neg["final_sense"] == "-z" and neg["nu_sense"] == "-z"
+    assert neg["t_nu10_h"] is not None
+    assert neg["t_nu10_h"] == pytest.approx(run["t_nu10_h"], abs=1e-12)
+    for key in ("nu_mean_end_deg", "nu_mean_min_deg"):
+        assert neg[key] == pytest.approx(run[key], abs=1e-9)
 
 
 def test_blasius_band_and_dissipation_shares(run):

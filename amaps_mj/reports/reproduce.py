@@ -35,7 +35,7 @@ from amaps_mj.reports.common import (
     versions,
     write_report_files,
 )
-from analytic.run_metrics import CHECK_TIMES_MIN, EARLY_H, THETA_MEAN_DONE_DEG, H, run_metrics
+from analytic.run_metrics import CHECK_TIMES_MIN, EARLY_H, NU_MEAN_DONE_DEG, H, run_metrics
 
 MUJOCO_OMEGA_DT_RAD = 0.1
 """MuJoCo RK4 step for the long runs, as Omega dt (Omega the engine's rate bound,
@@ -200,7 +200,7 @@ def compute(quick: bool = False, workers: int | None = None, progress: bool = Tr
                      "alpha0_deg": 0.0, "alpha_dot0_rad_s": 0.0,
                      "mujoco_omega_dt_rad": MUJOCO_OMEGA_DT_RAD,
                      "energy_balance_max": ENERGY_BALANCE_MAX,
-                     "theta_mean_done_deg": THETA_MEAN_DONE_DEG,
+                     "nu_mean_done_deg": NU_MEAN_DONE_DEG,
                      "analytic_t_end_h": settings["analytic_t_end_s"] / H,
                      "analytic_rtol": 1e-12, "sep_check_h": 6.0, "startup_window_s": 120.0,
                      "power_window_min": 10.0, "early_diss_min": 10.0,
@@ -240,9 +240,77 @@ def _hours(x, within):
     return f"not within {fmt(within, 3)} h" if x is None else fmt(x, 2, "f")
 
 
+PAPER_PRINT_PP = 0.5
+"""Half the last printed digit of the paper's energy figures (whole percent), percentage
+points: a model figure within it of the paper's counts as the paper's figure."""
+TILT_GRID_DEG = 0.01
+"""Step of the tilt grid on which the common-tilt search interpolates, deg."""
+FIDELITIES = ("paper", "full")
+MEASURES = ("drop", "lost")
+
+
+def _tilt_series(res, fid: str, case: str, key: str) -> tuple[list[float], list[float]]:
+    """(tilts, values) of one figure over the tilts run, tilts increasing."""
+    pts = sorted((th, _get(_run(res, "analytic", fid, case, th), key))
+                 for th in res["settings"]["theta0_deg"])
+    pts = [(th, v) for th, v in pts if v is not None]
+    return [p[0] for p in pts], [p[1] for p in pts]
+
+
+def tilts_giving(ths: list[float], vals: list[float], target: float) -> list[float]:
+    """Every tilt, deg, at which the model figure equals target, the figure interpolated
+    linearly between the tilts run (ths increasing); [] if none in the range."""
+    out = []
+    for i in range(len(ths) - 1):
+        (t0, v0), (t1, v1) = (ths[i], vals[i]), (ths[i + 1], vals[i + 1])
+        if v0 == v1:
+            if v0 == target:
+                out.append(t0)
+        elif min(v0, v1) <= target <= max(v0, v1):
+            out.append(t0 + (target - v0) / (v1 - v0) * (t1 - t0))
+    return sorted({round(t, 9) for t in out})
+
+
+def _matches_on_grid(ths, vals, target, grid):
+    """Where on the tilt grid the interpolated figure is within PAPER_PRINT_PP of target."""
+    if len(ths) < 2:
+        return np.zeros(grid.size, bool)
+    return np.abs(np.interp(grid, ths, vals) - target) <= PAPER_PRINT_PP
+
+
+def assumption_sets(res) -> list[dict]:
+    """For each set of assumptions (analytic fidelity, energy measure, one tilt in the
+    range run): the tilts at which it gives every Table 2 figure to the paper's printed
+    precision (+-PAPER_PRINT_PP, the figures interpolated linearly between the tilts
+    run on a TILT_GRID_DEG grid), and how many Table 2 figures it reaches at any tilt."""
+    ths = sorted(res["settings"]["theta0_deg"])
+    grid = np.arange(ths[0], ths[-1] + TILT_GRID_DEG / 2, TILT_GRID_DEG)
+    t2 = res["paper"]["table2_30min_pct"]
+    out = []
+    for fid in FIDELITIES:
+        for m in MEASURES:
+            ok = np.ones(grid.size, bool)
+            reached = 0
+            for case, val in t2.items():
+                x, v = _tilt_series(res, fid, case, f"{m}_30min_pct")
+                hit = _matches_on_grid(x, v, val, grid)
+                reached += bool(hit.any())
+                ok &= hit
+            out.append({"fidelity": fid, "measure": m, "n_table2": len(t2),
+                        "n_table2_reached": reached,
+                        "common_tilt_deg": ([float(grid[ok].min()), float(grid[ok].max())]
+                                            if ok.any() else None)})
+    return out
+
+
 def claims(res) -> list[dict]:
     """Each paper figure against both energy measures (analytic paper fidelity, the
-    paper's own model), with the range over the initial tilts run."""
+    paper's own model), with the range over the initial tilts run, the tilts that would
+    give it (interpolated) and whether one set of assumptions that gives all of Table 2
+    gives it too (``reproduced_by``)."""
+    sets = [a for a in assumption_sets(res) if a["common_tilt_deg"] is not None]
+    ths = sorted(res["settings"]["theta0_deg"])
+    grid = np.arange(ths[0], ths[-1] + TILT_GRID_DEG / 2, TILT_GRID_DEG)
     p = res["paper"]
     out = []
     items = [(c, 30.0, v, "Table 2") for c, v in p["table2_30min_pct"].items()]
@@ -263,6 +331,14 @@ def claims(res) -> list[dict]:
             row[m] = r[key]
             row[f"{m}_min"], row[f"{m}_max"] = min(vals), max(vals)
             row[f"{m}_in_range"] = min(vals) <= val <= max(vals)
+            row[f"{m}_tilt_deg"] = tilts_giving(*_tilt_series(res, "paper", case, key), val)
+        row["reproduced_by"] = []
+        for a in sets:
+            lo, hi = a["common_tilt_deg"]
+            x, v = _tilt_series(res, a["fidelity"], case, f"{a['measure']}_{tmin:g}min_pct")
+            sel = (grid >= lo) & (grid <= hi)
+            if _matches_on_grid(x, v, val, grid[sel]).any():
+                row["reproduced_by"].append(f"{a['fidelity']}/{a['measure']}")
         row["closer"] = ("(T0-T)/T0" if abs(row["drop"] - val) <= abs(row["lost"] - val)
                          else "(T0-T)/(T0-Tf)")
         # How far each assumption moves the model's figure (percentage points, drop).
@@ -286,7 +362,10 @@ def derive(res: dict) -> dict:
     """Numbers computed from the runs (differences, ratios, the claims table), stored in
     the JSON so that every printed number is a JSON value."""
     s = res["settings"]
-    d = {"claims": claims(res), "assumptions": {}, "tilt_factor": {}}
+    d = {"claims": claims(res), "assumption_sets": assumption_sets(res),
+         "assumption_sets_rule": {"tolerance_pp": PAPER_PRINT_PP,
+                                  "tilt_grid_deg": TILT_GRID_DEG},
+         "assumptions": {}, "tilt_factor": {}}
     for c in s["cases"]:
         rp, rf = _run(res, "analytic", "paper", c), _run(res, "analytic", "full", c)
         mf, mfree = _run(res, "mujoco", "full", c), _run(res, "mujoco", "free", c)
@@ -333,8 +412,12 @@ def render(res: dict, out_dir: Path | None = None) -> str:
           f"{fmt(s['mujoco_t_end_h'], 3)} h per case, paper inertia, native Blasius callback.",
           "- Energy measures: drop = (T0 - T)/T0; lost = (T0 - T)/(T0 - T_final), T_final "
           "the energy of pure spin about the major axis at the same |h|.",
-          f"- Stabilized = cycle-mean nutation under {fmt(s['theta_mean_done_deg'], 2)} deg "
-          "(the paper's 'mean value of theta to about 10 deg'; the slug model's limit).",
+          f"- Stabilized = cycle-mean of nu under {fmt(s['nu_mean_done_deg'], 2)} deg, nu the "
+          "angle between body z and its final direction (docs/model.md §9.2: theta for a "
+          "final sense +z, its supplement for -z, so a reversed run can stabilize too; an "
+          "undecided run is measured to the end of body z that hz is on at its last sample) "
+          "(the paper's 'mean value of theta to about 10 deg', its runs ending on +z; the "
+          "slug model's limit).",
           f"- Accepted runs: energy balance |T + E - T0|/T0 under "
           f"{fmt(s['energy_balance_max'], 2, 'e')} (energies are printed to two decimals of a "
           "percent); the "
@@ -362,21 +445,46 @@ def render(res: dict, out_dir: Path | None = None) -> str:
             rows.append(row)
         L += [f"**At {fmt(tmin, 3)} min**", "", md_table(hdr, rows), ""]
     cl = res["derived"]["claims"]
-    L += ["**Which measure each paper figure matches** (analytic `paper` fidelity, the "
-          "paper's own model; range over the initial tilts run; a figure counts as "
-          "reproduced by a measure only if it lies inside that range, since the paper "
-          "does not give its tilt)", ""]
+    sets = res["derived"]["assumption_sets"]
+    rule = res["derived"]["assumption_sets_rule"]
+    lo_th, hi_th = min(s["theta0_deg"]), max(s["theta0_deg"])
+    tilt_range = f"{fmt(lo_th, 3)}..{fmt(hi_th, 3)}"
+    L += ["**Which tilt each paper figure needs** (analytic `paper` fidelity, the paper's "
+          "own model; range over the initial tilts run; 'tilt for drop/lost': the tilts at "
+          "which the measure equals the paper's figure, interpolated linearly between the "
+          f"tilts run, or none in {tilt_range} deg. The paper gives no tilt, so a figure "
+          "counts as reproduced only when one set of assumptions (fidelity, measure, one "
+          "tilt) gives all of Table 2 and that figure, each to the paper's printed "
+          f"precision, within {fmt(rule['tolerance_pp'], 2)} percentage points)", ""]
+
+    def _tilts(x):
+        return ", ".join(fmt(v, 3) for v in x) if x else "none"
+
     rows = []
     for r in cl:
         rows.append([r["source"], r["case"], fmt(r["t_min"], 3), fmt(r["paper_pct"], 3),
                      _pct(r["drop"]), f"{_pct(r['drop_min'])} .. {_pct(r['drop_max'])}",
+                     _tilts(r["drop_tilt_deg"]),
                      _pct(r["lost"]), f"{_pct(r['lost_min'])} .. {_pct(r['lost_max'])}",
-                     r["closer"],
-                     "drop" if r["drop_in_range"] else ("lost" if r["lost_in_range"]
-                                                        else "neither")])
+                     _tilts(r["lost_tilt_deg"]), r["closer"],
+                     ", ".join(r["reproduced_by"]) or "no"])
     L += [md_table(["figure", "case", "min", "paper %", "drop %", "drop range",
-                    "lost %", "lost range", "closer at default tilt", "reproduced by"],
-                   rows), ""]
+                    "tilt for drop deg", "lost %", "lost range", "tilt for lost deg",
+                    "closer at default tilt", "reproduced"], rows), ""]
+    L += ["**One set of assumptions for all of Table 2** (the tilts in "
+          f"{tilt_range} deg, on a {fmt(rule['tilt_grid_deg'], 2)} deg grid, at which "
+          "the set gives every Table 2 figure)", ""]
+    L += [md_table(["fidelity", "measure", "Table 2 figures reached at some tilt",
+                    "one tilt for all of Table 2"],
+                   [[a["fidelity"], a["measure"],
+                     f"{a['n_table2_reached']} of {a['n_table2']}",
+                     ("none" if a["common_tilt_deg"] is None else
+                      " .. ".join(fmt(v, 4) for v in a["common_tilt_deg"]))]
+                    for a in sets]), ""]
+    if not any(a["common_tilt_deg"] for a in sets):
+        L += ["No set of assumptions run here reproduces Table 2: no single tilt gives all "
+              "its figures with either fidelity and either energy measure, so no paper "
+              "figure is marked reproduced.", ""]
     L += ["**Which assumption moves each figure** (percentage points of the model's "
           "(T0-T)/T0: tilt = spread over the tilts run; Pxy = analytic full - paper; free "
           "flight = MuJoCo free - pinned; measure = lost - drop)", ""]
@@ -391,8 +499,9 @@ def render(res: dict, out_dir: Path | None = None) -> str:
     L += ["## The full transition (what the paper could not afford)", "",
           f"Analytic runs {fmt(s['analytic_t_end_h'], 3)} h, MuJoCo runs "
           f"{fmt(s['mujoco_t_end_h'], 3)} h. t_sep: first separatrix crossing (first zero "
-          f"of hy). t10: first cycle with mean nutation under "
-          f"{fmt(s['theta_mean_done_deg'], 2)} deg. Paper: about "
+          f"of hy). t10: first cycle with mean nu under "
+          f"{fmt(s['nu_mean_done_deg'], 2)} deg (nu: angle to the final direction of body "
+          "z; the cycle means below are of nu too). Paper: about "
           f"{fmt(res['paper']['stabilization_60rpm_h'], 2)} h for w0 = 60 rad/min; "
           f"Baines {fmt(res['paper']['stabilization_baines_h'], 2)} h.", ""]
     rows = []
@@ -403,12 +512,12 @@ def render(res: dict, out_dir: Path | None = None) -> str:
                 continue
             within = r["t_end_h"]
             rows.append([c, LABEL[e], _hours(r["t_sep_h"], within),
-                         _hours(r["t_mean10_h"], within), r["final_sense"] or "undecided",
-                         fmt(r["theta_mean_end_deg"], 3), fmt(r["theta_mean_min_deg"], 3),
+                         _hours(r["t_nu10_h"], within), r["final_sense"] or "undecided",
+                         fmt(r["nu_mean_end_deg"], 3), fmt(r["nu_mean_min_deg"], 3),
                          _pct(r.get("lost_6h_pct")), _pct(r["lost_end_pct"]),
                          fmt(within, 3)])
     L += [md_table(["case", "engine", "t_sep h", "t10 h", "final sense",
-                    "cycle-mean theta end deg", "min cycle mean deg", "lost 6 h %",
+                    "cycle-mean nu end deg", "min cycle-mean nu deg", "lost 6 h %",
                     "lost end %", "run h"], rows), ""]
     L += ["![Cycle-mean nutation of every case](transition.png)", "",
           "![Fig. 8 analogue: the theta envelope](fig8_theta_envelope.png)", ""]
@@ -521,13 +630,28 @@ def discussion(res: dict) -> list[str]:
         plo = min(r["paper_pct"] for r in t2)
         phi = max(r["paper_pct"] for r in t2)
         fl = [_run(res, "analytic", "full", r["case"])["drop_30min_pct"] for r in t2]
+        sets = res["derived"]["assumption_sets"]
+        need = "; ".join(
+            f"{r['case']} {', '.join(fmt(v, 3) for v in r['drop_tilt_deg'])} deg"
+            for r in t2 if r["drop_tilt_deg"]) or "none"
+        never = [r["case"] for r in t2 if not r["drop_tilt_deg"]]
+        common = [a for a in sets if a["common_tilt_deg"] is not None]
         out.append(
             f"- **Table 2 at the default tilt**: the paper gives {fmt(plo, 3)} to "
             f"{fmt(phi, 3)} % in 30 min for cases F-K; the paper's own model "
             f"(analytic `paper`, theta0 = {fmt(th0, 3)} deg) drops {_pct(lo)} to {_pct(hi)} "
             f"%, the full model (Pxy kept) {_pct(min(fl))} to {_pct(max(fl))} %. Inside the "
             f"tilt range run, {nd} of {len(t2)} figures are reached by (T0-T)/T0 and {nl} of "
-            f"{len(t2)} by (T0-T)/(T0-Tf).")
+            f"{len(t2)} by (T0-T)/(T0-Tf), each at its own tilt: (T0-T)/T0 needs theta0 = "
+            f"{need} (interpolated between the tilts run)"
+            + (f", and no tilt in the range gives {', '.join(never)}" if never else "")
+            + ". "
+            + ("No single set of assumptions (fidelity, measure, tilt) gives all of Table 2, "
+               "so Table 2 is not reproduced." if not common else
+               "All of Table 2 is given by " + "; ".join(
+                   f"{a['fidelity']}/{a['measure']} at theta0 "
+                   f"{' .. '.join(fmt(v, 4) for v in a['common_tilt_deg'])} deg"
+                   for a in common) + "."))
     if cl:
         from collections import Counter
 
@@ -538,8 +662,8 @@ def discussion(res: dict) -> list[str]:
                    + ".")
     for r in cl:
         if r["source"].startswith("Fig. 7"):
-            verdict = ("reproduced by " + ("drop" if r["drop_in_range"] else "lost")
-                       if (r["drop_in_range"] or r["lost_in_range"]) else "not reproduced")
+            verdict = ("reproduced by " + ", ".join(r["reproduced_by"])
+                       if r["reproduced_by"] else "not reproduced")
             out.append(f"- {r['source']} (case {r['case']}, {fmt(r['t_min'], 3)} min): paper "
                        f"{fmt(r['paper_pct'], 3)} %, model drop {_pct(r['drop'])} % / lost "
                        f"{_pct(r['lost'])} % ({verdict}; tilt range of lost "
@@ -568,17 +692,17 @@ def discussion(res: dict) -> list[str]:
         r = _run(res, "analytic", "full", c)
         rp = _run(res, "analytic", "paper", c)
         out.append(
-            f"- Stabilization, case {c} (w0 = 60 rad/min): cycle-mean theta under "
-            f"{fmt(s['theta_mean_done_deg'], 2)} deg after "
-            f"{_hrs(r['t_mean10_h'], r['t_end_h'])} (full) and "
-            f"{_hrs(rp['t_mean10_h'], rp['t_end_h'])} (paper fidelity), against the "
+            f"- Stabilization, case {c} (w0 = 60 rad/min): cycle-mean nu under "
+            f"{fmt(s['nu_mean_done_deg'], 2)} deg after "
+            f"{_hrs(r['t_nu10_h'], r['t_end_h'])} (full) and "
+            f"{_hrs(rp['t_nu10_h'], rp['t_end_h'])} (paper fidelity), against the "
             f"paper's {fmt(res['paper']['stabilization_60rpm_h'], 2)} h and Baines' "
             f"{fmt(res['paper']['stabilization_baines_h'], 2)} h; first crossing at "
             f"{_hrs(r['t_sep_h'], r['t_end_h'])} (full; final sense "
             f"{r['final_sense'] or 'undecided'}) and {_hrs(rp['t_sep_h'], rp['t_end_h'])} "
             f"(paper; final sense {rp['final_sense'] or 'undecided'}); lowest cycle mean "
-            f"{fmt(r['theta_mean_min_deg'], 3)} deg, at the end {fmt(r['theta_mean_end_deg'], 3)} "
-            "deg.")
+            f"of nu {fmt(r['nu_mean_min_deg'], 3)} deg, at the end "
+            f"{fmt(r['nu_mean_end_deg'], 3)} deg (full).")
         if r.get("power_last_over_peak") is not None:
             out.append(
                 f"  - After the crossing the dissipation falls off (the stall): mean power "
@@ -757,9 +881,9 @@ def figures(res: dict, out_dir: Path) -> list[str]:
     savefig(fig, out_dir / "fig7_energy.png", tight=False)
     names.append("fig7_energy.png")
 
-    done = s["theta_mean_done_deg"]
+    done = s["nu_mean_done_deg"]
     done_label = (f"{fmt(done, 2)} deg: stabilization criterion "
-                  "(cycle mean below it)")
+                  "(cycle mean of nu below it; nu = theta on +z)")
     # Fig. 8 analogue: envelope of case K, first hours and the whole run, and case E.
     fig, axes = plt.subplots(1, 3, figsize=(3 * style.SIZE_PANEL[0] + 0.6,
                                             style.SIZE_PANEL[1] + 0.7))
@@ -841,13 +965,16 @@ def key_results(res: dict) -> dict:
     for c in res["settings"]["cases"]:
         r = _run(res, "analytic", "full", c)
         cases[c] = {k: r.get(k) for k in ("drop_30min_pct", "lost_30min_pct", "t_sep_h",
-                                          "final_sense", "t_mean10_h")}
+                                          "final_sense", "t_nu10_h")}
     cl = d.get("claims", [])
     bal = [r["energy_balance_rel"] for k, r in res["runs"].items()
            if k.startswith(("analytic/", "mujoco/"))]
     return {"analytic_full": cases,
             "paper_figures": {"n": len(cl),
                               "reached_by_drop": sum(bool(r["drop_in_range"]) for r in cl),
-                              "reached_by_lost": sum(bool(r["lost_in_range"]) for r in cl)},
+                              "reached_by_lost": sum(bool(r["lost_in_range"]) for r in cl),
+                              "reproduced": sum(bool(r["reproduced_by"]) for r in cl)},
+            "table2_one_set": [a for a in d.get("assumption_sets", [])
+                               if a["common_tilt_deg"] is not None],
             "energy_balance_max_rel": max(bal) if bal else None,
             "energy_balance_accepted": res["settings"]["energy_balance_max"]}
