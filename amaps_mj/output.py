@@ -328,6 +328,21 @@ def _write_error(path: Path, exc: OSError) -> OutputError:
 
 
 # ---------------------------------------------------------------------- series files
+def _arrow_column(pa, values):
+    """One column as an Arrow array, the same as ``pa.array(np.asarray(values))``.
+
+    A 1-D numeric array is wrapped without a copy through its buffer: ``pa.array`` would
+    first import pandas (about 0.3 s of a fresh process) to ask whether the array is a
+    pandas one. Anything else (booleans, strings, other byte orders) goes to ``pa.array``.
+    """
+    a = np.asarray(values)
+    if a.ndim == 1 and a.dtype.kind in "iuf" and a.dtype.isnative:
+        a = np.ascontiguousarray(a)
+        return pa.Array.from_buffers(pa.from_numpy_dtype(a.dtype), len(a),
+                                     [None, pa.py_buffer(a)])
+    return pa.array(a)
+
+
 class SeriesWriter:
     """Append blocks of equal-length named columns to a .parquet or .csv file.
 
@@ -383,11 +398,14 @@ class SeriesWriter:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        table = pa.table({k: np.asarray(v) for k, v in columns.items()})
+        table = pa.Table.from_arrays([_arrow_column(pa, v) for v in columns.values()],
+                                     names=list(columns))
         if self._writer is None:
             schema = table.schema.with_metadata(self._metadata)
             self._writer = pq.ParquetWriter(self._target.temp(), schema)
-        self._writer.write_table(table.cast(self._writer.schema))
+        if not table.schema.equals(self._writer.schema, check_metadata=False):
+            table = table.cast(self._writer.schema)  # loads pyarrow.compute: only if needed
+        self._writer.write_table(table)
 
     def _write_csv(self, columns):
         if self._fh is None:

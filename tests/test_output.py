@@ -59,6 +59,31 @@ def test_round_trip_columns_and_metadata_exactly(tmp_path, rng, suffix):
     assert leftovers(tmp_path) == []
 
 
+@pytest.mark.parametrize("values", [
+    np.array([1 / 3, np.nan, -np.inf, 5e-324]), np.arange(7, dtype=np.int32),
+    np.arange(5, dtype=np.uint8), np.arange(10.0)[::3],
+    np.array([True, False, True]), np.arange(3, dtype=np.float32)],
+    ids=["f8", "i4", "u1", "strided", "bool", "f4"])
+def test_arrow_columns_are_what_pa_array_makes(values):
+    # The pandas-free path wraps a numeric array's buffer; pa.array is the reference
+    # (NaN stays a value, not a null, as pa.array does for numpy input).
+    import pyarrow as pa
+
+    got = output._arrow_column(pa, values)
+    want = pa.array(values)
+    assert got.type == want.type and got.null_count == want.null_count == 0
+    assert got.equals(want) or np.array_equal(got.to_numpy(), want.to_numpy(), equal_nan=True)
+
+
+def test_arrow_columns_refuse_what_pa_array_refuses():
+    import pyarrow as pa
+
+    swapped = np.arange(4.0).astype(">f8")
+    for make in (pa.array, lambda v: output._arrow_column(pa, v)):
+        with pytest.raises(pa.ArrowNotImplementedError, match="Byte-swapped"):
+            make(swapped)
+
+
 def test_csv_is_plain_csv(tmp_path, rng):
     path = tmp_path / "run.csv"
     bs = blocks(rng)
