@@ -6,7 +6,6 @@ import math
 import sys
 
 import typer
-from rich.table import Table
 
 from amaps_mj.cli_common import CaseOption, ConfigOption, JsonOption, console, emit_json
 from analytic import paper, units
@@ -71,6 +70,8 @@ def register(app: typer.Typer) -> None:
         if as_json:
             emit_json({"cases": rows})
             return
+        from rich.table import Table
+
         paper_tab = Table(title="Table 1 and derived quantities, paper units")
         for col in ("case", "w0 rad/min", "R ft", "beta rad", "m_s slug", "Iz slug ft2",
                     "K lb ft s^7/4", "offset ft", "Rn at a'=w0"):

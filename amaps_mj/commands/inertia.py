@@ -7,7 +7,6 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.table import Table
 
 from amaps_mj.cli_common import CaseOption, ConfigOption, JsonOption, emit_json, out_console
 
@@ -22,6 +21,8 @@ def _v(x, fmt=".6g") -> str:
 
 def render(report: dict, console) -> None:
     """The human-readable report."""
+    from rich.table import Table
+
     mode = report["mode"]
     console.print(f"[bold]AMAPS inertia, case {report['case']}, mode {mode}[/bold] "
                   f"({report['units']})")

@@ -11,7 +11,6 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
-from rich.table import Table
 
 from amaps_mj.cli_common import (
     CaseOption,
@@ -54,6 +53,8 @@ def register(app: typer.Typer) -> None:
         if as_json:
             emit_json({"case": cfg.name, "fidelity": fidelity, "axes": rows})
             return
+        from rich.table import Table
+
         con = out_console(False)
         tab = Table(title=f"Linear stability of steady spin, case {cfg.name}, fidelity "
                           f"{fidelity} (eigenvalues 1/s)")

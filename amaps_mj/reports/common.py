@@ -18,13 +18,11 @@ import os
 import sys
 import time
 from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from amaps_mj.versions import versions as _library_versions
 from analytic.errors import AmapsError
 
 
@@ -52,6 +50,8 @@ def run_tasks(tasks: list[Task], workers: int | None = None, progress: bool = Tr
 
     workers = 1 runs in this process (no pool), useful for debugging.
     """
+    from concurrent.futures import ProcessPoolExecutor, as_completed  # not at CLI start-up
+
     from amaps_mj.progress import progress_bar
 
     workers = default_workers() if workers is None else max(1, int(workers))
@@ -208,7 +208,9 @@ def md_table(header: list[str], rows: list[list[str]]) -> str:
 def versions() -> dict:
     """Versions of Python and the libraries the results depend on (the keys a report has
     always recorded; see :func:`amaps_mj.versions.versions`)."""
-    v = _library_versions()
+    from amaps_mj.versions import versions as library_versions  # importlib.metadata
+
+    v = library_versions()
     return {k: v[k] for k in ("python", "mujoco", "numpy", "scipy", "numba", "CyRK",
                               "matplotlib", "platform", "cpus")}
 
