@@ -64,6 +64,41 @@ print(json.dumps(out))
     assert "numba" in out["sink"]  # the detection works
 
 
+CLI_HEAVY = (*HEAVY, "dask", "jax", "concurrent.futures.process")
+
+
+def _cli_loads(args: list[str]) -> tuple[int, str, list[str]]:
+    """Exit status, stdout and the heavy modules loaded by ``amaps-mj ARGS`` in a fresh
+    process (main registers every sub-command first)."""
+    code = f"""
+import contextlib, io, json, sys
+from amaps_mj.cli import main
+with contextlib.redirect_stdout(io.StringIO()) as text:
+    status = main({args!r})
+print(json.dumps([status, text.getvalue(), [m for m in {CLI_HEAVY!r} if m in sys.modules]]))
+"""
+    p = _python(code)
+    assert p.returncode == 0, p.stderr
+    return tuple(json.loads(p.stdout))
+
+
+def test_the_command_line_help_loads_no_heavy_package():
+    status, text, loaded = _cli_loads(["simulate", "--help"])
+    assert status == 0 and "--engine" in text
+    assert loaded == []
+
+
+def test_an_analytic_run_loads_only_what_it_uses(tmp_path):
+    # The cold-start path: numba, CyRK and scipy (numba's BLAS check) for the right-hand
+    # side, pyarrow for the file; never pandas (pa.array imports it to look for a
+    # DataFrame) nor a heavy package of another engine or command.
+    out = tmp_path / "x.parquet"
+    status, _, loaded = _cli_loads(["simulate", "--engine", "analytic", "--case", "K",
+                                    "--minutes", "0.1", "--no-progress", "--out", str(out)])
+    assert status == 0 and out.is_file()
+    assert sorted(loaded) == ["CyRK", "numba", "pyarrow", "scipy"]  # the detection works
+
+
 @pytest.mark.parametrize("pkg", [analytic, amaps_mj], ids=lambda m: m.__name__)
 def test_every_public_name_resolves(pkg):
     assert pkg.__all__ == sorted(set(pkg.__all__))
