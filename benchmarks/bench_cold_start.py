@@ -4,7 +4,8 @@ Times N fresh processes of ``python -m amaps_mj simulate --engine analytic --cas
 --minutes 1 --out DIR/x.parquet --no-progress`` (wall, from the parent) and prints the
 median and the best of them, then the ten heaviest imports of one more process under
 ``python -X importtime`` (cumulative time of each import that no other import made:
-the start-up path's top level, which is where a needless import shows).
+the start-up path's top level, which is where a needless import shows), and the
+imports' own time summed per package.
 
 ``--baseline SRC`` also times the same command with the package taken from SRC (a
 checkout of an older commit, e.g. ``git archive main | tar -x -C /tmp/base``), the two
@@ -63,6 +64,19 @@ def top_imports(stderr: str, n: int = 10) -> list[tuple[float, float, str]]:
     return sorted(rows, reverse=True)[:n]
 
 
+def by_package(stderr: str) -> list[tuple[float, str]]:
+    """(ms, package) of every import's own time summed per top-level package (whoever
+    imported it), heaviest first: where the start-up time goes."""
+    sums: dict[str, float] = {}
+    for line in stderr.splitlines():
+        if not line.startswith("import time:") or "[us]" in line:
+            continue
+        self_us, _, name = line.removeprefix("import time:").split("|")
+        root = name.strip().split(".")[0]
+        sums[root] = sums.get(root, 0.0) + int(self_us) / 1e3
+    return sorted(((v, k) for k, v in sums.items()), reverse=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=5, help="fresh processes per side")
@@ -95,6 +109,9 @@ def main() -> None:
         print(f"  {'cumulative ms':>13s} {'self ms':>8s}  module")
         for cum, own, mod in top_imports(log):
             print(f"  {cum:13.1f} {own:8.1f}  {mod}")
+        packages = by_package(log)
+        print(f"  all imports: {sum(v for v, _ in packages):.0f} ms; own time by package, ms: "
+              + ", ".join(f"{k} {v:.0f}" for v, k in packages[:12]))
 
 
 if __name__ == "__main__":
