@@ -70,9 +70,6 @@ import numpy as np
 
 from amaps_mj.engines.base import (
     EngineError,
-    OnChunk,
-    check_model,
-    make_options,
     modules_available,
     package_versions,
 )
@@ -113,31 +110,23 @@ class MjxOptions(MujocoOptions):
                               "(mjx.put_model refuses implicit)")
 
 
-class MjxEngine:
+class MjxEngine(MujocoEngine):
+    """The C engine's model, models and options, stepped by MJX (:func:`simulate`)."""
+
     name = "mjx"
     description = ("the MuJoCo engine's model stepped by MJX (MuJoCo in JAX), float64, "
                    "the slug friction at every integrator stage")
-    models = MujocoEngine.models  # the same MuJoCo model
     options = MjxOptions
     install_hint = "pip install 'amaps-mj[mjx]' (mujoco-mjx and jax)"
 
     def available(self) -> bool:
         return modules_available("jax", "mujoco") and bool(package_versions("mujoco-mjx"))
 
-    def optional_columns(self, model: str) -> tuple[str, ...]:
-        return ("mj_diagnostics", "free_flight") if model == "free" else ("mj_diagnostics",)
-
     def versions(self) -> dict[str, str]:
         return package_versions("mujoco-mjx", "mujoco", "jax", "jaxlib", "numpy")
 
-    def run(self, cfg: AmapsConfig, model: str, *, t_end_s: float,
-            sample_dt_s: float | None = None, on_chunk: OnChunk | None = None,
-            keep: bool = True, **options) -> Run:
-        check_model(self, model)
-        o = make_options(self, **options)
-        return simulate(cfg, model, o.integrator, o.dt_s, o.inertia, t_end_s=t_end_s,
-                        sample_dt_s=sample_dt_s, on_chunk=on_chunk,
-                        omega_dt_rad=o.omega_dt_rad, keep=keep)
+    def simulate_fn(self):
+        return simulate
 
 
 ENGINE = MjxEngine()

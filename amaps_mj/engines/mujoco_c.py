@@ -108,9 +108,14 @@ class MujocoEngine:
             keep: bool = True, **options) -> Run:
         check_model(self, model)
         o = make_options(self, **options)
-        return simulate(cfg, model, o.integrator, o.dt_s, o.inertia, t_end_s=t_end_s,
-                        sample_dt_s=sample_dt_s, on_chunk=on_chunk,
-                        omega_dt_rad=o.omega_dt_rad, keep=keep)
+        return self.simulate_fn()(cfg, model, o.integrator, o.dt_s, o.inertia,
+                                  t_end_s=t_end_s, sample_dt_s=sample_dt_s,
+                                  on_chunk=on_chunk, omega_dt_rad=o.omega_dt_rad, keep=keep)
+
+    def simulate_fn(self):
+        """The run function of this implementation of the MuJoCo model (:func:`simulate`);
+        another implementation of the same model (MJX) subclasses and replaces it."""
+        return simulate
 
 
 ENGINE = MujocoEngine()
