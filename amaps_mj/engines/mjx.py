@@ -78,6 +78,7 @@ from amaps_mj.engines.mujoco_c import (
     MODEL_JOINTS,
     MujocoEngine,
     MujocoOptions,
+    SampleBlocks,
     mujoco_side_summary,
     physics_entries,
 )
@@ -322,11 +323,8 @@ def run_loop(p: MjxModel, t_end_s: float, sample_every: int,
     compile_s = time.perf_counter() - wall0
 
     first = physics.state_vector()[None]
-    blocks, cols = [first], [physics.columns(np.zeros(1), first)]
-    for st in streams:
-        st.update(cols[0])
-    if on_chunk is not None:
-        on_chunk(cols[0])
+    blocks = SampleBlocks(keep, streams, on_chunk)
+    blocks.add_first(first, physics.columns(np.zeros(1), first))
     d = p.dx
     done = 0  # samples taken
     interrupted = stop = False
@@ -351,26 +349,13 @@ def run_loop(p: MjxModel, t_end_s: float, sample_every: int,
             rows = np.concatenate(rows_chunk)
             t = ends[i0:i0 + len(rows)] * dt
             _check_finite(physics, t, rows, float(ends[i0 - 1] * dt) if i0 else 0.0)
-            c = physics.columns(t, rows)
-            if not keep:  # bounded memory: the last block only
-                blocks.clear()
-                cols.clear()
-            blocks.append(rows)
-            cols.append(c)
-            for st in streams:
-                st.update(c)
-            try:
-                if on_chunk is not None and on_chunk(c):
-                    stop = True
-            except KeyboardInterrupt:
-                interrupted = True
-        if interrupted:
+            stop = blocks.add(rows, physics.columns(t, rows))
+        if interrupted or blocks.interrupted:
             break
     wall = time.perf_counter() - wall0
-    columns = {key: np.concatenate([c[key] for c in cols]) for key in cols[0]}
-    return {"columns": columns, "states": np.concatenate(blocks), "steps": int(ends[done - 1])
-            if done else 0, "wall_s": wall, "compile_s": compile_s,
-            "interrupted": interrupted}
+    return {"columns": blocks.columns(), "states": blocks.state_rows(),
+            "steps": int(ends[done - 1]) if done else 0, "wall_s": wall,
+            "compile_s": compile_s, "interrupted": interrupted or blocks.interrupted}
 
 
 def _check_finite(physics, t: np.ndarray, rows: np.ndarray, t_prev: float) -> None:

@@ -169,6 +169,50 @@ def check_chunk(physics, before: list[int], t: np.ndarray, rows: np.ndarray,
         f"{physics.dt * physics.rate_bound:.3g} rad; a too large step is the usual cause)")
 
 
+class SampleBlocks:
+    """The sampled blocks of a run loop (this engine's and MJX's): each block is fed to the
+    ``streams`` (the streaming summaries), then to ``on_chunk`` (True stops); all blocks
+    are kept (``keep``) or only the last one (memory bounded for any run length)."""
+
+    def __init__(self, keep: bool, streams: tuple,
+                 on_chunk: Callable[[dict], bool | None] | None):
+        self.keep, self.streams, self.on_chunk = keep, streams, on_chunk
+        self.states: list[np.ndarray] = []
+        self.cols: list[dict] = []
+        self.interrupted = False
+
+    def add_first(self, rows: np.ndarray, cols: dict) -> None:
+        """The t = 0 sample (an interrupt in on_chunk here propagates: nothing is run)."""
+        self.states.append(rows)
+        self.cols.append(cols)
+        self._emit(cols)
+
+    def add(self, rows: np.ndarray, cols: dict) -> bool:
+        """One block of state rows and its columns; True: stop (on_chunk asked, or it was
+        interrupted, which sets ``interrupted``)."""
+        if not self.keep:
+            self.states.clear()
+            self.cols.clear()
+        self.states.append(rows)
+        self.cols.append(cols)
+        try:
+            return self._emit(cols)
+        except KeyboardInterrupt:
+            self.interrupted = True
+            return True
+
+    def _emit(self, cols: dict) -> bool:
+        for st in self.streams:
+            st.update(cols)
+        return bool(self.on_chunk(cols)) if self.on_chunk is not None else False
+
+    def columns(self) -> dict[str, np.ndarray]:
+        return {key: np.concatenate([c[key] for c in self.cols]) for key in self.cols[0]}
+
+    def state_rows(self) -> np.ndarray:
+        return np.concatenate(self.states)
+
+
 def run_loop(physics, t_end_s: float, sample_every: int, chunk_s: float = DEFAULT_CHUNK_S,
              on_chunk: Callable[[dict], bool | None] | None = None,
              diagnostics_columns: bool = True, keep: bool = True,
@@ -193,16 +237,9 @@ def run_loop(physics, t_end_s: float, sample_every: int, chunk_s: float = DEFAUL
     per_chunk = max(1, round(chunk_s / (k * dt)))
     size = mujoco.mj_stateSize(m, STATE_SIG)
     first = physics.state_vector()[None]
-    blocks = [first]
-    blocks_t = [np.zeros(1)]
-    cols = [physics.columns(blocks_t[0], first, diagnostics_columns)]
-
-    def emit(c) -> bool:
-        for st in streams:
-            st.update(c)
-        return bool(on_chunk(c)) if on_chunk is not None else False
-
-    emit(cols[0])
+    blocks = SampleBlocks(keep, streams, on_chunk)
+    blocks.add_first(first, physics.columns(np.zeros(1), first, diagnostics_columns))
+    t_prev = 0.0
     steps = 0
     interrupted = False
     stop = False
@@ -225,25 +262,14 @@ def run_loop(physics, t_end_s: float, sample_every: int, chunk_s: float = DEFAUL
         if n:
             rows = buf[:n].copy()
             t = np.asarray(idx, float) * dt
-            check_chunk(physics, before, t, rows, float(blocks_t[-1][-1]))
-            c = physics.columns(t, rows, diagnostics_columns)
-            if keep:
-                blocks.append(rows)
-                blocks_t.append(t)
-                cols.append(c)
-            else:
-                blocks, blocks_t, cols = [rows], [t], [c]
-            try:
-                if emit(c):
-                    stop = True
-            except KeyboardInterrupt:
-                interrupted = True
-        if interrupted:
+            check_chunk(physics, before, t, rows, t_prev)
+            t_prev = float(t[-1])
+            stop = blocks.add(rows, physics.columns(t, rows, diagnostics_columns))
+        if interrupted or blocks.interrupted:
             break
     wall = time.perf_counter() - wall0
-    columns = {key: np.concatenate([c[key] for c in cols]) for key in cols[0]}
-    return SampledRun(columns=columns, states=np.concatenate(blocks), steps=steps,
-                      wall_s=wall, interrupted=interrupted)
+    return SampledRun(columns=blocks.columns(), states=blocks.state_rows(), steps=steps,
+                      wall_s=wall, interrupted=interrupted or blocks.interrupted)
 
 
 # -------------------------------------------------------------------------- simulate
