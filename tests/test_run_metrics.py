@@ -21,11 +21,14 @@ T_END = 3 * H
 P = 402.0
 
 
-@pytest.fixture(scope="module")
-def run():
+def synthetic_run(mirrored: bool = False):
+    """(cfg, columns) of the synthetic 3 h run; ``mirrored``: theta -> pi - theta (the same
+    run ending at -z)."""
     t = np.arange(0.0, T_END + 0.5, 1.0)
     energy = T0 - (T0 - TF) * t / (4 * H)
     theta = np.radians(80.0 - 76.0 * t / T_END + 2.0 * np.sin(2 * np.pi * t / P))
+    if mirrored:
+        theta = np.pi - theta
     phi = 2 * np.pi * t / P
     cols = {"t_s": t, "T_J": energy, "e_diss_J": T0 - energy, "theta_rad": theta,
             "hx_kg_m2_s": HM * np.sin(theta) * np.sin(phi),
@@ -33,8 +36,12 @@ def run():
             "hz_kg_m2_s": HM * np.cos(theta),
             "alpha_rad": 0.1 * np.sin(t / 10.0), "alpha_dot_rad_s": 0.01 * np.cos(t / 10.0),
             "reynolds": np.where(t < 600.0, 1000.0, 5e4)}
-    cfg = SimpleNamespace(energy_final_J=TF, spin_rate_rad_s=W0)
-    return run_metrics(cfg, cols, "cycles")
+    return SimpleNamespace(energy_final_J=TF, spin_rate_rad_s=W0), cols
+
+
+@pytest.fixture(scope="module")
+def run():
+    return run_metrics(*synthetic_run(), "cycles")
 
 
 def test_energy_fractions(run):
@@ -79,18 +86,7 @@ def test_a_run_ending_on_minus_z_stabilizes_by_nu(run):
     run's theta, so the time to stabilize and the final nutation are those of the +z run
     (the same samples, the mean of pi - theta is pi - the mean: equal to 1e-9 deg, float
     sums of 1e4 samples)."""
-    t = np.arange(0.0, T_END + 0.5, 1.0)
-    energy = T0 - (T0 - TF) * t / (4 * H)
-    theta = np.pi - np.radians(80.0 - 76.0 * t / T_END + 2.0 * np.sin(2 * np.pi * t / P))
-    phi = 2 * np.pi * t / P
-    cols = {"t_s": t, "T_J": energy, "e_diss_J": T0 - energy, "theta_rad": theta,
-            "hx_kg_m2_s": HM * np.sin(theta) * np.sin(phi),
-            "hy_kg_m2_s": HM * np.sin(theta) * np.cos(phi),
-            "hz_kg_m2_s": HM * np.cos(theta),
-            "alpha_rad": 0.1 * np.sin(t / 10.0), "alpha_dot_rad_s": 0.01 * np.cos(t / 10.0),
-            "reynolds": np.where(t < 600.0, 1000.0, 5e4)}
-    cfg = SimpleNamespace(energy_final_J=TF, spin_rate_rad_s=W0)
-    neg = run_metrics(cfg, cols, False)
+    neg = run_metrics(*synthetic_run(mirrored=True), False)
     assert neg["final_sense"] == "-z" and neg["nu_sense"] == "-z"
     assert neg["t_nu10_h"] is not None
     assert neg["t_nu10_h"] == pytest.approx(run["t_nu10_h"], abs=1e-12)
