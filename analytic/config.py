@@ -16,12 +16,139 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
-from analytic import paper, slug, units
+from analytic import paper, rings, slug, units
 from analytic.errors import AmapsError
 
 
 class ConfigError(AmapsError):
     """A configuration that cannot describe a physical AMAPS run (one-line message)."""
+
+
+def _vector3(value, what: str) -> tuple[float, float, float]:
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 3:
+        raise ConfigError(f"{what} must be 3 numbers, got {value!r}")
+    out = []
+    for x in value:
+        if isinstance(x, bool) or not isinstance(x, (int, float, np.floating, np.integer)) \
+                or not math.isfinite(x):
+            raise ConfigError(f"{what} must be 3 finite numbers, got {value!r}")
+        out.append(float(x))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class RingDamper:
+    """One ring damper at any axis and place, SI units (docs/model.md §15).
+
+    The ring's in-plane frame (u, v, n) and the slug's moments are those of
+    :mod:`analytic.rings`; the slug occupies alpha <= s <= alpha + beta from u.
+    """
+
+    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    """Ring axis in body axes (normalized here; a zero-length axis is refused)."""
+    centre_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Ring centre in body axes, m (the pivot, the rigid bus's mass centre, is the origin)."""
+    ring_radius_m: float = paper.CASES["K"][1] * units.FT_M
+    """Mean ring radius R, m."""
+    tube_diameter_m: float = paper.TUBE_DIAMETER_RATIO * paper.CASES["K"][1] * units.FT_M
+    """Tube inner diameter D, m (below 2 R)."""
+    slug_angle_rad: float = paper.CASES["K"][2]
+    """Slug span beta, in (0, 2 pi)."""
+    density_kg_m3: float = paper.RHO_LB_S2_PER_IN4 * units.LB_S2_PER_IN4_KG_M3
+    """Fluid density rho (mercury by default)."""
+    viscosity_m2_s: float = paper.NU_IN2_PER_S * units.IN2_PER_S_M2_PER_S
+    """Fluid kinematic viscosity nu (mercury by default)."""
+    alpha0_rad: float = 0.0
+    """Starting angle of the slug's trailing edge from the ring's u direction."""
+
+    def __post_init__(self):
+        axis = _vector3(self.axis, "axis")
+        norm = math.sqrt(sum(a * a for a in axis))
+        if not norm > 0.0:
+            raise ConfigError(f"axis has zero length, got {self.axis!r}")
+        object.__setattr__(self, "axis", tuple(a / norm for a in axis))
+        object.__setattr__(self, "centre_m", _vector3(self.centre_m, "centre_m"))
+        for key in ("ring_radius_m", "tube_diameter_m", "slug_angle_rad", "density_kg_m3",
+                    "viscosity_m2_s", "alpha0_rad"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value):
+                raise ConfigError(f"{key} must be a finite number, got {value!r}")
+            object.__setattr__(self, key, float(value))
+        for key in ("ring_radius_m", "tube_diameter_m", "density_kg_m3", "viscosity_m2_s"):
+            if getattr(self, key) <= 0.0:
+                raise ConfigError(f"{key} must be positive, got {getattr(self, key)!r}")
+        if not 0.0 < self.slug_angle_rad < 2.0 * math.pi:
+            raise ConfigError(
+                f"slug_angle_rad (beta) must lie in (0, 2 pi), got {self.slug_angle_rad!r}")
+        if self.tube_diameter_m >= 2.0 * self.ring_radius_m:
+            raise ConfigError(f"tube_diameter_m {self.tube_diameter_m:g} must be below the "
+                              f"ring diameter {2.0 * self.ring_radius_m:g} m")
+
+    @property
+    def tube_diameter_ratio(self) -> float:
+        """D / R."""
+        return self.tube_diameter_m / self.ring_radius_m
+
+    @property
+    def frame(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(u, v, n) of :func:`analytic.rings.ring_frame`."""
+        return rings.ring_frame(self.axis)
+
+    @property
+    def line_density_kg_m(self) -> float:
+        """lambda = rho S = rho pi D^2 / 4, kg/m."""
+        return self.density_kg_m3 * math.pi * self.tube_diameter_m**2 / 4.0
+
+    @property
+    def slug_mass_kg(self) -> float:
+        """m_s = rho S beta R, kg."""
+        return self.line_density_kg_m * self.slug_angle_rad * self.ring_radius_m
+
+    @property
+    def slug_Iz_kg_m2(self) -> float:
+        """Iz = rho S beta R^3, the slug's moment about its ring axis, kg m^2."""
+        return self.slug_mass_kg * self.ring_radius_m**2
+
+    def friction_coefficient(self, friction_law: str = "blasius") -> float:
+        """The friction law's coefficient for this slug (Blasius: K, N m s^(7/4))."""
+        return slug.friction_law(friction_law).coefficient(
+            self.density_kg_m3, self.viscosity_m2_s, self.ring_radius_m,
+            self.slug_angle_rad, self.tube_diameter_ratio)
+
+    def reynolds(self, alpha_dot_rad_s):
+        """Rn = R D |a'| / nu at a slug rate (rad/s); arrays accepted."""
+        return slug.reynolds_number(alpha_dot_rad_s, self.ring_radius_m,
+                                    self.tube_diameter_ratio, self.viscosity_m2_s)
+
+    @property
+    def mean_axial_moment_kg_m2(self) -> float:
+        """The slug's moment about body z averaged over alpha, kg m^2:
+        (Iz/2)(1 + nz^2) + m (cx^2 + cy^2) (= Iz for the paper's axial ring)."""
+        nz = self.axis[2]
+        cx, cy, _ = self.centre_m
+        return 0.5 * self.slug_Iz_kg_m2 * (1.0 + nz * nz) + self.slug_mass_kg * (cx * cx + cy * cy)
+
+    def to_mapping(self) -> dict:
+        """TOML-ready mapping of this damper's fields."""
+        return {f.name: (list(getattr(self, f.name)) if isinstance(getattr(self, f.name), tuple)
+                         else getattr(self, f.name)) for f in dataclasses.fields(self)}
+
+
+def _damper(value, index: int) -> RingDamper:
+    if isinstance(value, RingDamper):
+        return value
+    if not isinstance(value, dict):
+        raise ConfigError(f"dampers[{index}] must be a table of damper keys, got {value!r}")
+    known = [f.name for f in dataclasses.fields(RingDamper)]
+    unknown = sorted(set(value) - set(known))
+    if unknown:
+        raise ConfigError(f"dampers[{index}]: unknown key(s) {', '.join(unknown)}; "
+                          f"known keys: {', '.join(known)}")
+    try:
+        return RingDamper(**value)
+    except ConfigError as exc:
+        raise ConfigError(f"dampers[{index}]: {exc}") from None
 
 
 @dataclass(frozen=True)
@@ -69,9 +196,18 @@ class AmapsConfig:
     (only ``blasius`` for now); resolved once by :attr:`friction`."""
     name: str = field(default="custom", compare=False)
     """A label: the Table 1 case letter, or 'custom'."""
+    dampers: tuple[RingDamper, ...] = ()
+    """Ring dampers at any axis and place (docs/model.md §15). Empty (the default): the one
+    ring of the fields above, about body z through the pivot (the paper's geometry, every
+    fidelity). Not empty: these rings replace it (ring_radius_m, slug_angle_rad,
+    tube_diameter_ratio, the fluid and alpha0 above are then unused), ``full`` fidelity
+    only. Rings whose tubes overlap are refused (:func:`analytic.rings.ring_gap_m`)."""
 
     def __post_init__(self):
+        self._check_dampers()
         for f in dataclasses.fields(self):
+            if f.name == "dampers":
+                continue
             if f.name == "name":
                 if not isinstance(self.name, str):
                     raise ConfigError("name must be a string")
@@ -111,7 +247,44 @@ class AmapsConfig:
             raise ConfigError(
                 f"theta0 must lie in [0, 180] deg, got {math.degrees(self.theta0_rad):g} deg")
 
+    def _check_dampers(self) -> None:
+        value = self.dampers
+        if isinstance(value, (str, bytes, dict)) or not hasattr(value, "__iter__"):
+            raise ConfigError(f"dampers must be a list of ring dampers, got {value!r}")
+        ds = tuple(_damper(d, i) for i, d in enumerate(value))
+        object.__setattr__(self, "dampers", ds)
+        for i in range(len(ds)):
+            for j in range(i + 1, len(ds)):
+                a, b = ds[i], ds[j]
+                gap = rings.ring_gap_m(a.centre_m, a.axis, a.ring_radius_m,
+                                       0.5 * a.tube_diameter_m, b.centre_m, b.axis,
+                                       b.ring_radius_m, 0.5 * b.tube_diameter_m)
+                if gap <= 0.0:
+                    raise ConfigError(f"dampers[{i}] and dampers[{j}] overlap (their tubes "
+                                      f"come within {gap:.3g} m of each other); move them apart")
+
     # ----------------------------------------------------------------- derived
+    @property
+    def original_geometry(self) -> bool:
+        """True for the paper's one ring about body z through the pivot (no damper list)."""
+        return not self.dampers
+
+    @property
+    def rings(self) -> tuple[RingDamper, ...]:
+        """The ring dampers in effect: ``dampers``, or the one ring of the scalar fields."""
+        if self.dampers:
+            return self.dampers
+        return (RingDamper(axis=(0.0, 0.0, 1.0), centre_m=(0.0, 0.0, 0.0),
+                           ring_radius_m=self.ring_radius_m,
+                           tube_diameter_m=self.tube_diameter_m,
+                           slug_angle_rad=self.slug_angle_rad, density_kg_m3=self.density_kg_m3,
+                           viscosity_m2_s=self.viscosity_m2_s, alpha0_rad=self.alpha0_rad),)
+
+    @property
+    def fluid_mass_kg(self) -> float:
+        """Total fluid mass of every ring damper, kg."""
+        return sum(d.slug_mass_kg for d in self.rings)
+
     @property
     def beta_rad(self) -> float:
         """Alias of slug_angle_rad (the paper's beta)."""
@@ -220,7 +393,10 @@ class AmapsConfig:
     # ------------------------------------------------------------------- TOML
     def to_toml(self) -> str:
         """This configuration as a TOML document of SI keys (round-trips with load_toml)."""
-        body = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        body = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if f.name != "dampers"}
+        if self.dampers:
+            body["dampers"] = [d.to_mapping() for d in self.dampers]
         header = (
             "# AMAPS configuration, SI units (the unit is in each key's name).\n"
             "# Body axes: A major on z, B intermediate on x, C minor on y; |h| = C w0.\n"

@@ -76,6 +76,9 @@ def params_vector(cfg: AmapsConfig, fidelity: str) -> np.ndarray:
     if fidelity not in FIDELITIES:
         raise ConfigError(f"unknown model fidelity {fidelity!r}; choose one of "
                           f"{', '.join(FIDELITIES)}")
+    if not cfg.original_geometry:
+        raise ConfigError("this configuration has a damper list: its model is "
+                          "analytic.multi_ring (docs/model.md §15), not the one-ring model")
     return np.array([cfg.A_kg_m2, cfg.B_kg_m2, cfg.C_kg_m2, cfg.ring_inertia_scale_kg_m2,
                      cfg.slug_angle_rad, cfg.friction_coefficient,
                      1.0 if fidelity == "full" else 0.0, cfg.rotor_momentum_kg_m2_s])

@@ -97,7 +97,8 @@ def integrate(cfg: AmapsConfig, fidelity: str = "full", t_end_s: float = 1800.0,
     ``on_chunk(columns)`` is called with each new block of samples; returning True
     stops the run there (early stop). KeyboardInterrupt also stops it, keeping the
     samples computed so far (``Run.interrupted``). The columns are
-    :data:`analytic.run.COLUMNS`; ``Run.states`` the raw states (N, 10).
+    :data:`analytic.run.COLUMNS`; ``Run.states`` the raw states (N, 10), or (N, 8 + 2 n)
+    for a configuration with a list of n ring dampers (:mod:`analytic.multi_ring`).
 
     ``keep=False`` keeps no trajectory (memory bounded for any run length): the Run holds
     the last block's columns and states only (``Run.kept`` False), and its summary is a
@@ -115,10 +116,18 @@ def integrate(cfg: AmapsConfig, fidelity: str = "full", t_end_s: float = 1800.0,
         raise ConfigError(f"sample interval must be positive, got {dt!r} s")
     from analytic._cyrk import solve_segment
 
-    p = discrete_model.params_vector(cfg, fidelity)
-    comp = discrete_model.compiled(cfg.friction_law)
-    y = discrete_model.initial_state(cfg, fidelity) if y0 is None else np.array(y0, float)
-    rtols, atols = _tolerances(cfg, y, p, rtol)
+    if cfg.original_geometry:
+        model, columns_of, tolerances = discrete_model, sample_columns, _tolerances
+        idx_q = IDX_Q
+    else:  # a damper list (docs/model.md §15)
+        from analytic import multi_ring as model
+
+        columns_of, tolerances = model.sample_columns, model.tolerances
+        idx_q = slice(4 + 2 * len(cfg.rings), 8 + 2 * len(cfg.rings))
+    p = model.params_vector(cfg, fidelity)
+    comp = model.compiled(cfg.friction_law)
+    y = model.initial_state(cfg, fidelity) if y0 is None else np.array(y0, float)
+    rtols, atols = tolerances(cfg, y, p, rtol)
     grid = SampleGrid(t_end_s, dt)
     stream = None if keep else StreamingSummary(cfg.energy_final_J)
 
@@ -130,7 +139,7 @@ def integrate(cfg: AmapsConfig, fidelity: str = "full", t_end_s: float = 1800.0,
 
     blocks_t = [grid.times(0, 1)]
     blocks_y = [y[None, :].copy()]
-    emit(sample_columns(cfg, blocks_t[0], blocks_y[0], p))
+    emit(columns_of(cfg, blocks_t[0], blocks_y[0], p))
     steps = 0
     interrupted = False
     wall0 = time.perf_counter()
@@ -142,20 +151,20 @@ def integrate(cfg: AmapsConfig, fidelity: str = "full", t_end_s: float = 1800.0,
             y = ys[-1].copy()
             # The quaternion is integrated freely; renormalize at chunk boundaries only
             # (the drift within a chunk is at the tolerance level).
-            y[IDX_Q] /= np.linalg.norm(y[IDX_Q])
+            y[idx_q] /= np.linalg.norm(y[idx_q])
             if keep:
                 blocks_t.append(t_eval)
                 blocks_y.append(ys)
             else:
                 blocks_t, blocks_y = [t_eval], [ys]
-            if emit(sample_columns(cfg, t_eval, ys, p)):
+            if emit(columns_of(cfg, t_eval, ys, p)):
                 break
     except KeyboardInterrupt:
         interrupted = True
     t = np.concatenate(blocks_t)
     ys = np.concatenate(blocks_y)
     return Run(engine="analytic", model=fidelity, cfg=cfg,
-               columns=sample_columns(cfg, t, ys, p), steps=steps,
+               columns=columns_of(cfg, t, ys, p), steps=steps,
                wall_s=time.perf_counter() - wall0, interrupted=interrupted,
                options={"rtol": rtol}, states=ys, kept=keep,
                streamed_summary=None if stream is None else stream.result())
