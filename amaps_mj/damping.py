@@ -45,7 +45,10 @@ Registry (the callback is process-global)
 ``mjcb_passive`` is one global pointer for all models. The callback therefore looks the
 model pointer up in a fixed-capacity registry (a numpy buffer, never reallocated, whose
 address is in the context block): ``model address -> (slug dof address, energy ctrl
-index, K)``. A model that is not registered gets nothing added: a rigid model, and any
+index, K)``, one entry per damped hinge (a model with several ring dampers,
+docs/model.md §15, has one entry per slug hinge, each with its own K and energy state;
+the callback applies every entry of the model). A model that is not registered gets
+nothing added: a rigid model, and any
 model being compiled (MuJoCo 4.0.1 evaluates one step on the new mjModel inside the
 compiler, calling mjcb_passive once, four times with RK4, before Python holds the model;
 registration comes after compiling).
@@ -106,6 +109,7 @@ __all__ = [
     "ENERGY_ACTUATOR",
     "BlasiusDamping",
     "add_energy_state",
+    "blasius_dampers",
     "blasius_damping",
     "blasius_law",
     "native_callback",
@@ -117,7 +121,7 @@ ENERGY_ACTUATOR = "blasius_energy"
 """Default name of the energy-state actuator added by :func:`add_energy_state`."""
 
 _CAPACITY = 64
-"""Models that can be registered at the same time."""
+"""Damped hinges (registry entries) that can be registered at the same time."""
 
 # Registry, read by the native callback through its address (never reallocated):
 #   word 0: number n of slots in use; slot i (0 <= i < n) at words 1+4i .. 4+4i:
@@ -126,8 +130,8 @@ _CAPACITY = 64
 _ENTRY = 4
 _REG = np.zeros(1 + _ENTRY * _CAPACITY, dtype=np.int64)
 _REG_F = _REG.view(np.float64)
-# Mirror for the Python implementation: model address -> (dof, ctrl index, K).
-_PY_REG: dict[int, tuple[int, int, float]] = {}
+# Mirror for the Python implementation: model address -> [(dof, ctrl index, K), ...].
+_PY_REG: dict[int, list[tuple[int, int, float]]] = {}
 
 
 @dataclass
@@ -168,14 +172,11 @@ def python_passive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
     Adds Q to ``d.qfrc_passive[dof]`` and writes P to ``d.ctrl[energy]`` for a registered
     model; does nothing for any other model.
     """
-    entry = _PY_REG.get(m._address)
-    if entry is None:
-        return
-    dof, ctrl, K = entry
-    q, p = _STATE.law(float(d.qvel[dof]), K)
-    d.qfrc_passive[dof] += q
-    if ctrl >= 0:
-        d.ctrl[ctrl] = p
+    for dof, ctrl, K in _PY_REG.get(m._address, ()):
+        q, p = _STATE.law(float(d.qvel[dof]), K)
+        d.qfrc_passive[dof] += q
+        if ctrl >= 0:
+            d.ctrl[ctrl] = p
 
 
 _CTX_SYMBOL = "amaps_mj_damping_context_v1"
@@ -289,7 +290,7 @@ def _passive_template(key: int):
             store_f64(slot, load_f64(slot) + q)  # noqa: F821
             if ctrl >= 0:
                 store_f64(load_i64(dp + load_i64(c + 24)) + 8 * ctrl, p)  # noqa: F821
-            return
+            # no return: a model with several damped hinges has one entry per hinge
 
     return blasius_passive
 
@@ -302,22 +303,24 @@ def registered_models() -> list[int]:
         return [k for k in keys if k != 0]
 
 
-def _register(model_address: int, dof: int, ctrl: int, K: float) -> None:
-    """Add an entry (caller holds ``_LOCK``): payload first, then the key, then n."""
+def _register(model_address: int, entries: list[tuple[int, int, float]]) -> None:
+    """Add one entry per (dof, ctrl, K) (caller holds ``_LOCK``): payload first, then the
+    key, then n."""
     if model_address in _PY_REG:
         raise ValueError("Blasius damping is already installed for this model")
     n = int(_REG[0])
     free = [i for i in range(n) if _REG[1 + _ENTRY * i] == 0]
-    slot = free[0] if free else n
-    if slot >= _CAPACITY:
-        raise RuntimeError(f"more than {_CAPACITY} models with Blasius damping at once")
-    base = 1 + _ENTRY * slot
-    _REG[base + 1:base + 3] = (dof, ctrl)
-    _REG_F[base + 3] = K
-    _REG[base] = model_address  # publish the entry after it is complete
-    if slot == n:
-        _REG[0] = n + 1
-    _PY_REG[model_address] = (dof, ctrl, K)
+    slots = (free + list(range(n, _CAPACITY)))[:len(entries)]
+    if len(slots) < len(entries):
+        raise RuntimeError(f"more than {_CAPACITY} hinges with Blasius damping at once")
+    for slot, (dof, ctrl, K) in zip(slots, entries, strict=True):
+        base = 1 + _ENTRY * slot
+        _REG[base + 1:base + 3] = (dof, ctrl)
+        _REG_F[base + 3] = K
+        _REG[base] = model_address  # publish the entry after it is complete
+        if slot >= int(_REG[0]):
+            _REG[0] = slot + 1
+    _PY_REG[model_address] = list(entries)
 
 
 def _unregister(model_address: int) -> None:
@@ -328,7 +331,6 @@ def _unregister(model_address: int) -> None:
         base = 1 + _ENTRY * i
         if int(_REG[base]) == model_address:
             _REG[base] = 0
-            break
     if not _PY_REG:
         _REG[:] = 0  # nothing registered: no reader can match any slot
 
@@ -429,17 +431,36 @@ def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
     (or None), also on exceptions. Native and Python blocks, or blocks of two friction
     laws, cannot be open together (one callback serves all models).
     """
-    K = float(K)
+    with blasius_dampers(model, [(K, dof, energy_act)], native=native,
+                         friction_law=friction_law) as handles:
+        yield handles[0]
+
+
+@contextlib.contextmanager
+def blasius_dampers(model: mujoco.MjModel, dampers, *, native: bool = True,
+                    friction_law: str = DEFAULT_FRICTION_LAW
+                    ) -> Iterator[tuple[BlasiusDamping, ...]]:
+    """:func:`blasius_damping` for several hinges of one model (docs/model.md §15): one
+    registry entry per ``(K, dof, energy_act)`` of ``dampers``, each hinge with its own
+    coefficient and energy state, applied by the same one callback (no Python in the
+    step). Yields one :class:`BlasiusDamping` per entry, in order."""
     if friction_law not in slug.FRICTION_LAWS:
         raise ValueError(f"unknown friction_law {friction_law!r}; choose one of "
                          f"{', '.join(slug.FRICTION_LAWS)}")
-    if not (math.isfinite(K) and K >= 0.0):
-        raise ValueError(f"K must be finite and >= 0, got {K!r}")
-    dof_adr = _resolve_dof(model, dof)
-    uid = _resolve_energy(model, energy_act)
-    handle = BlasiusDamping(K=K, dof=dof_adr, actuator=uid,
-                            act_adr=int(model.actuator_actadr[uid]) if uid >= 0 else -1,
-                            native=bool(native))
+    handles = []
+    for K, dof, energy_act in dampers:
+        K = float(K)
+        if not (math.isfinite(K) and K >= 0.0):
+            raise ValueError(f"K must be finite and >= 0, got {K!r}")
+        dof_adr = _resolve_dof(model, dof)
+        uid = _resolve_energy(model, energy_act)
+        handles.append(BlasiusDamping(
+            K=K, dof=dof_adr, actuator=uid,
+            act_adr=int(model.actuator_actadr[uid]) if uid >= 0 else -1, native=bool(native)))
+    if len({h.dof for h in handles}) != len(handles):
+        raise ValueError("a hinge is damped twice")
+    handles = tuple(handles)
+    entries = [(h.dof, h.actuator, h.K) for h in handles]
     key = model._address
     with _LOCK:
         if _STATE.count and _STATE.native != bool(native):
@@ -449,7 +470,7 @@ def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
             raise ValueError(f"friction law {friction_law!r} cannot be active at the same "
                              f"time as {_STATE.friction_law!r} (one mjcb_passive serves all "
                              "models)")
-        _register(key, dof_adr, uid, K)
+        _register(key, entries)
         if _STATE.count == 0:
             try:
                 callback = native_callback(friction_law).ctypes if native else python_passive
@@ -463,7 +484,7 @@ def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
             _STATE.law = slug.friction_law(friction_law).callback_law
         _STATE.count += 1
     try:
-        yield handle
+        yield handles
     finally:
         with _LOCK:
             _unregister(key)

@@ -576,6 +576,30 @@ def ring_clearance_m(part: Part, ring_radius_m: float, tube_radius_m: float) -> 
     return float(np.min(d)) - math.pi * ring_radius_m / RING_SAMPLES - tube_radius_m
 
 
+def check_damper_clearance(geometry: BusGeometry, dampers) -> dict:
+    """Refuse a ring damper of a list (docs/model.md §15) whose tube cuts a part of the
+    (centred) geometry; else the gaps, m, per (damper index, part name).
+
+    The part's distance (or its lower bound) at RING_SAMPLES points of the ring circle,
+    less half a chord and the tube radius, as :func:`ring_clearance_m`.
+    """
+    from analytic import rings
+
+    geo = geometry.centred()
+    out = {}
+    for k, d in enumerate(dampers):
+        pts = rings.circle_points(d.centre_m, d.axis, d.ring_radius_m, RING_SAMPLES)
+        for p in geo.parts:
+            gap = (float(np.min(p.distance(pts))) - math.pi * d.ring_radius_m / RING_SAMPLES
+                   - 0.5 * d.tube_diameter_m)
+            out[(k, p.name)] = gap
+            if gap <= 0.0:
+                raise GeometryError(f"ring damper {k} (R = {d.ring_radius_m:.4g} m at "
+                                    f"{tuple(round(c, 4) for c in d.centre_m)} m) cuts part "
+                                    f"{p.name}; move it clear of the parts")
+    return out
+
+
 def overlapping_pairs(geometry: BusGeometry) -> list[tuple[str, str]]:
     """Pairs of parts whose axis-aligned bounding boxes intersect.
 

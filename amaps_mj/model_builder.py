@@ -179,6 +179,82 @@ def slug_inertial(cfg: AmapsConfig) -> SlugInertial:
     )
 
 
+def damper_inertial(d) -> SlugInertial:
+    """:func:`slug_inertial` of one :class:`analytic.config.RingDamper`, in its slug body's
+    frame (x = the ring's u, z = its axis n, origin at the ring centre)."""
+    beta = d.slug_angle_rad
+    lam_r3 = d.line_density_kg_m * d.ring_radius_m**3
+    half = 0.5 * beta
+    rc = d.ring_radius_m * math.sin(half) / half
+    i_u = 0.5 * lam_r3 * (beta - math.sin(beta))
+    i_v = lam_r3 * _flat_arc_f(beta)
+    return SlugInertial(
+        mass_kg=d.slug_mass_kg,
+        ipos_m=(rc * math.cos(half), rc * math.sin(half), 0.0),
+        iquat=(math.cos(0.5 * half), 0.0, 0.0, math.sin(0.5 * half)),
+        diaginertia_kg_m2=(i_u, i_v, i_u + i_v),
+    )
+
+
+def damper_names(k: int) -> dict[str, str]:
+    """Body, joint, geom and mesh names of damper k (k = 0: the one-ring names)."""
+    sfx = "" if k == 0 else f"_{k}"
+    return {"body": SLUG_BODY + sfx, "joint": SLUG_JOINT + sfx,
+            "geom": SLUG_GEOM + sfx, "mesh": SLUG_MESH + sfx,
+            "housing": RING_HOUSING_GEOM + sfx, "housing_mesh": RING_HOUSING_MESH + sfx}
+
+
+def _ring_quat(d) -> list[float]:
+    """Quaternion of the rotation whose columns are the ring's (u, v, n)."""
+    import mujoco
+
+    u, v, n = d.frame
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.column_stack([u, v, n]).ravel())
+    return [float(x) for x in q]
+
+
+def _add_dampers(spec, bus, cfg: AmapsConfig, slug: bool) -> None:
+    """One housing geom on the bus and one slug body on its own hinge per damper of the
+    list (docs/model.md §15): the slug body sits at the ring centre, turned so that its
+    x, y, z are the ring's u, v, n; the hinge about its z is alpha."""
+    import mujoco
+
+    for k, d in enumerate(cfg.dampers):
+        names = damper_names(k)
+        quat = _ring_quat(d)
+        tube = 0.5 * d.tube_diameter_m
+        v, f = tube_mesh(d.ring_radius_m, tube, 2.0 * math.pi, RING_SEGMENTS)
+        _add_mesh(spec, names["housing_mesh"], v, f)
+        housing = bus.add_geom(name=names["housing"], type=mujoco.mjtGeom.mjGEOM_MESH,
+                               meshname=names["housing_mesh"])
+        housing.pos = list(d.centre_m)
+        housing.quat = quat
+        housing.mass = 0.0
+        housing.contype = 0
+        housing.conaffinity = 0
+        housing.group = GROUP_DAMPER
+        housing.rgba = list(RGBA_HOUSING)
+        if not slug:
+            continue
+        si = damper_inertial(d)
+        body = bus.add_body(name=names["body"])
+        body.pos = list(d.centre_m)
+        body.quat = quat
+        body.add_joint(name=names["joint"], type=mujoco.mjtJoint.mjJNT_HINGE,
+                       pos=[0.0, 0.0, 0.0], axis=[0.0, 0.0, 1.0])
+        body.explicitinertial = True
+        body.mass = si.mass_kg
+        body.ipos = list(si.ipos_m)
+        body.iquat = list(si.iquat)
+        body.inertia = list(si.diaginertia_kg_m2)
+        n = max(4, math.ceil(RING_SEGMENTS * d.slug_angle_rad / (2.0 * math.pi)))
+        v, f = tube_mesh(d.ring_radius_m, SLUG_VISUAL_RADIUS_FRACTION * tube,
+                         d.slug_angle_rad, n)
+        _add_mesh(spec, names["mesh"], v, f)
+        _add_visual_mesh_geom(body, names["geom"], names["mesh"], RGBA_SLUG)
+
+
 # ----------------------------------------------------------------------------- meshes
 def _round6(a: np.ndarray) -> np.ndarray:
     """Each number rounded to 6 significant digits: what to_xml prints, so it round-trips."""
@@ -293,7 +369,12 @@ def build_spec(cfg: AmapsConfig, joint: str = "ball", inertia: str = "paper",
     if clash:
         raise geo.GeometryError(f"part name(s) {', '.join(clash)} are reserved by the model")
     solid = inertia == "geometry"
-    geo.check_geometry(geometry, cfg, need_ordering=solid, need_ring_clearance=solid)
+    geo.check_geometry(geometry, cfg, need_ordering=solid,
+                       need_ring_clearance=solid and cfg.original_geometry)
+    if solid and not cfg.original_geometry:
+        geo.check_damper_clearance(geometry, cfg.dampers)
+    if rotor and not cfg.original_geometry:
+        raise ModelBuildError("the gyrostat rotor is built with the original ring only")
     parts = geometry.centred().parts
 
     spec = mujoco.MjSpec()
@@ -366,6 +447,9 @@ def build_spec(cfg: AmapsConfig, joint: str = "ball", inertia: str = "paper",
         g.contype = 0
         g.conaffinity = 0
 
+    if not cfg.original_geometry:
+        _add_dampers(spec, bus, cfg, slug)
+        return spec
     tube = geo.ring_tube_radius_m(cfg)
     v, f = tube_mesh(cfg.ring_radius_m, tube, 2.0 * math.pi, RING_SEGMENTS)
     _add_mesh(spec, RING_HOUSING_MESH, v, f)

@@ -71,7 +71,8 @@ from analytic.config import AmapsConfig
 from analytic.discrete_model import P_A, P_B, P_BETA, P_C, P_SCALE, pivot_momentum_energy
 from analytic.errors import AmapsError
 
-__all__ = ["FREE_INITIAL", "INTEGRATORS", "STATE_SIG", "AmapsPhysics", "MujocoEngineError"]
+__all__ = ["FREE_INITIAL", "INTEGRATORS", "STATE_SIG", "AmapsPhysics", "MujocoEngineError",
+           "make_physics"]
 
 FREE_INITIAL = ("momentum", "rates")
 
@@ -193,7 +194,9 @@ class AmapsPhysics:
                    sample_dt_s=sample_dt_s, free_initial=free_initial, spec=spec)
 
     # ----------------------------------------------------------------- construction
-    def _mass_properties(self, cfg: AmapsConfig) -> MassProperties:
+    def _bus_inertia(self):
+        """(inertia about the ring centre (3, 3), mass centre, mass, largest off-diagonal
+        over A) of the compiled bus body, SI."""
         m = self.model
         b = self._bus
         rot = np.empty(9)
@@ -204,6 +207,12 @@ class AmapsPhysics:
         i_p = rot @ np.diag(m.body_inertia[b]) @ rot.T + mass * (c @ c * np.eye(3)
                                                                   - np.outer(c, c))
         off = max(abs(i_p[0, 1]), abs(i_p[0, 2]), abs(i_p[1, 2])) / i_p[2, 2]
+        return i_p, c, mass, off
+
+    def _mass_properties(self, cfg: AmapsConfig) -> MassProperties:
+        m = self.model
+        b = self._bus
+        i_p, c, mass, off = self._bus_inertia()
         p = discrete_model.params_vector(cfg, "full").copy()
         p[P_A], p[P_B], p[P_C] = i_p[2, 2], i_p[0, 0], i_p[1, 1]
         if self.has_rotor:  # the rotor's transverse moments belong to B and C (builder)
@@ -505,3 +514,13 @@ class AmapsPhysics:
         q = rows[:, 1:1 + m.nq][:, self.layout.bus_quat]
         return rotate_to_body(q, angmom), mj_t, com
 
+
+def make_physics(cfg: AmapsConfig, **kwargs) -> AmapsPhysics:
+    """:class:`AmapsPhysics` for the paper's ring, or for a damper list
+    (docs/model.md §15) :class:`amaps_mj.rings_physics.RingsPhysics` (one hinge body per
+    damper); the keyword arguments of AmapsPhysics."""
+    if cfg.original_geometry:
+        return AmapsPhysics(cfg, **kwargs)
+    from amaps_mj.rings_physics import RingsPhysics
+
+    return RingsPhysics(cfg, **kwargs)

@@ -92,7 +92,7 @@ def params_vector(cfg: AmapsConfig, fidelity: str = "full") -> np.ndarray:
 # ------------------------------------------------------------------ scalar kernels
 def ring_inertia(p, k, alpha):
     """Ring k's slug at alpha: (I_O xx, yy, zz, xy, xz, yz, g x, y, z, Iz), kg m^2
-    (:mod:`analytic.rings`; a kernel, scalar code for numba)."""
+    (:mod:`analytic.rings`; a kernel: scalar code for numba, or alpha an array)."""
     b = N_HEADER + RING_STRIDE * k
     ux, uy, uz = p[b], p[b + 1], p[b + 2]
     vx, vy, vz = p[b + 3], p[b + 4], p[b + 5]
@@ -102,11 +102,11 @@ def ring_inertia(p, k, alpha):
     lr2 = lam * r * r
     s = lr2 * r / 4.0
     ab = alpha + beta
-    f1 = lr2 * (math.sin(ab) - math.sin(alpha))
-    f2 = lr2 * (math.cos(alpha) - math.cos(ab))
+    f1 = lr2 * (np.sin(ab) - np.sin(alpha))
+    f2 = lr2 * (np.cos(alpha) - np.cos(ab))
     fx, fy, fz = f1 * ux + f2 * vx, f1 * uy + f2 * vy, f1 * uz + f2 * vz
-    d2 = math.sin(2.0 * ab) - math.sin(2.0 * alpha)
-    e2 = math.cos(2.0 * alpha) - math.cos(2.0 * ab)
+    d2 = np.sin(2.0 * ab) - np.sin(2.0 * alpha)
+    e2 = np.cos(2.0 * alpha) - np.cos(2.0 * ab)
     auu, avv, auv = s * (2.0 * beta + d2), s * (2.0 * beta - d2), s * e2
     m2xx = auu * ux * ux + avv * vx * vx + 2.0 * auv * ux * vx
     m2yy = auu * uy * uy + avv * vy * vy + 2.0 * auv * uy * vy
@@ -144,11 +144,11 @@ def ring_force(p, k, alpha, wx, wy, wz, adot):
     s = lr2 * r / 4.0
     ab = alpha + beta
     # F' = dF/dalpha = lambda R^2 [(cos(a+b) - cos a) u + (sin(a+b) - sin a) v]
-    g1 = lr2 * (math.cos(ab) - math.cos(alpha))
-    g2 = lr2 * (math.sin(ab) - math.sin(alpha))
+    g1 = lr2 * (np.cos(ab) - np.cos(alpha))
+    g2 = lr2 * (np.sin(ab) - np.sin(alpha))
     fx, fy, fz = g1 * ux + g2 * vx, g1 * uy + g2 * vy, g1 * uz + g2 * vz
-    d2 = math.sin(2.0 * ab) - math.sin(2.0 * alpha)
-    e2 = math.cos(2.0 * alpha) - math.cos(2.0 * ab)
+    d2 = np.sin(2.0 * ab) - np.sin(2.0 * alpha)
+    e2 = np.cos(2.0 * alpha) - np.cos(2.0 * ab)
     wu = ux * wx + uy * wy + uz * wz
     wv = vx * wx + vy * wy + vz * wz
     cw = cx * wx + cy * wy + cz * wz
@@ -353,6 +353,31 @@ def _entry_points(key: int):
         rates_batch_into(w_out, adot_out, energy_out, ys, p)
 
     return rhs, batch
+
+
+def pivot_momentum_energy(p: np.ndarray, w: np.ndarray, alpha: np.ndarray,
+                          alpha_dot: np.ndarray):
+    """(h (M, 3) kg m^2/s, T (M,) J) about the pivot from body rates w (M, 3), slug angles
+    and rates (M, N): h = J w + sum_k g_k alpha-dot_k, T of the module docstring (rotor
+    excluded; vectorized over the M samples)."""
+    w = np.atleast_2d(np.asarray(w, float))
+    alpha = np.atleast_2d(np.asarray(alpha, float))
+    adot = np.atleast_2d(np.asarray(alpha_dot, float))
+    wx, wy, wz = w[:, 0], w[:, 1], w[:, 2]
+    hx, hy, hz = p[P_B] * wx, p[P_C] * wy, p[P_A] * wz
+    t = 0.5 * (p[P_B] * wx * wx + p[P_C] * wy * wy + p[P_A] * wz * wz)
+    for k in range(int(p[P_N])):
+        ixx, iyy, izz, ixy, ixz, iyz, gx, gy, gz, iz = ring_inertia(p, k, alpha[:, k])
+        a = adot[:, k]
+        jx = ixx * wx + ixy * wy + ixz * wz
+        jy = ixy * wx + iyy * wy + iyz * wz
+        jz = ixz * wx + iyz * wy + izz * wz
+        hx = hx + jx + gx * a
+        hy = hy + jy + gy * a
+        hz = hz + jz + gz * a
+        t = t + 0.5 * (jx * wx + jy * wy + jz * wz) + a * (gx * wx + gy * wy + gz * wz) \
+            + 0.5 * iz * a * a
+    return np.stack([hx, hy, hz], axis=-1), t
 
 
 # ------------------------------------------------------------------ integration helpers

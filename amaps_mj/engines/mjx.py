@@ -275,6 +275,9 @@ def prepare(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
                              f"{cfg.friction_law!r}; use --engine mujoco")
     if dt_s is not None and omega_dt_rad is not None:
         raise MjxEngineError("give the step as --dt or as --omega-dt, not both")
+    if not cfg.original_geometry:
+        raise MjxEngineError("the mjx engine runs the paper's one ring only (no damper "
+                             "list, docs/model.md §15); use --engine mujoco")
     physics = AmapsPhysics(cfg, joint=MODEL_JOINTS[model], inertia=inertia,
                            integrator=integrator, dt_s=dt_s, sample_dt_s=sample_dt_s,
                            omega_dt_rad=omega_dt_rad)

@@ -333,7 +333,7 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     to on_chunk) and the Run holds the last block only (``Run.kept`` False).
     """
     from amaps_mj.mujoco_side_stream import MujocoSideStream
-    from amaps_mj.physics import AmapsPhysics, MujocoEngineError
+    from amaps_mj.physics import MujocoEngineError, make_physics
     from analytic.integrate import default_sample_dt
 
     if model not in MODEL_JOINTS:
@@ -346,7 +346,7 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     sample_dt = default_sample_dt(cfg) if sample_dt_s is None else float(sample_dt_s)
     if not sample_dt > 0.0:
         raise MujocoEngineError(f"sample interval must be positive, got {sample_dt!r} s")
-    physics = AmapsPhysics(cfg, joint=MODEL_JOINTS[model], inertia=inertia,
+    physics = make_physics(cfg, joint=MODEL_JOINTS[model], inertia=inertia,
                            integrator=integrator, dt_s=dt_s, sample_dt_s=sample_dt,
                            free_initial=free_initial, omega_dt_rad=omega_dt_rad)
     n_steps = t_end_s / physics.dt
