@@ -28,6 +28,9 @@ REPORTS = {
                   "Reproduce the paper's results with every engine and write the report."),
     "validate": ("validate", "reports/validation",
                  "Validate MuJoCo's integrators against exact and analytic references."),
+    "dampers": ("dampers", "reports/dampers",
+                "Compare ring-damper configurations (configs/dampers/*.toml) and write the "
+                "report."),
 }
 COMMITTED = tuple(folder for _, folder, _ in REPORTS.values())
 """The committed full reports: a --quick run never writes into them."""

@@ -1,0 +1,453 @@
+"""``amaps-mj dampers``: which ring-damper configuration completes the AMAPS transfer, how
+fast, and at what mercury mass (docs/model.md §15).
+
+The configurations are the TOML files of ``configs/dampers/`` (each a configuration a user
+can edit, run alone with ``amaps-mj simulate --config FILE``, or add to the study by
+adding a file); their leading comment lines are their description. For each:
+
+* analytic ``full`` model, 24 h (``--quick``: 2 h), rtol 1e-12: the first separatrix
+  crossing, the final sense, the times at which the cycle-mean of nu (docs/model.md §9.2,
+  §9.5) first falls below 10 deg and 1 deg, and where a threshold is not reached an
+  extrapolation (below), the per-damper Reynolds range and the time and dissipation
+  shares outside the Blasius band 2000 < Rn < 1e5 (docs/model.md §3), the energy each
+  damper dissipates, and the tilt of the loaded assembly's major principal axis from
+  body z at the end (the floor of nu when a slug at rest breaks the symmetry);
+* the same at rtol 1e-13 (the twin run): the crossing and everything after it are
+  sensitive to the last digits of the state (two correct integrations part there), so
+  the twin's times and sense show how much of each number is one realization;
+* MuJoCo (ball joint, RK4, the default step) over the deterministic part, to 1.25 times
+  the analytic crossing time, against analytic runs at rtol 1e-12, 1e-13 and 1e-14 of
+  the same window: its crossing time beside their spread (the crossing's own
+  sensitivity), and its largest theta difference from the rtol 1e-14 run within the
+  deterministic horizon, the time up to which the rtol 1e-13 and 1e-14 runs agree to
+  1e-6 rad in theta.
+
+Extrapolation of a threshold not reached: ln(cycle-mean nu) is fitted by a straight line
+over the last quarter of the run (ordinary least squares, on the cycle means), giving
+t_thr = t_end + ln(nu_thr / nu_fit(t_end)) / slope; its uncertainty is the spread of the
+same fit over the two halves of that window. A slope >= 0, or a principal-axis floor at or
+above the threshold, is reported as never.
+
+The final sense statistics P(+z) over initial conditions (the ambiguity sweeps) are not
+part of this report yet: each configuration gives one sense from its one initial state.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from amaps_mj.reports.common import (
+    Task,
+    Timer,
+    command_line,
+    default_workers,
+    fmt,
+    md_table,
+    provenance_lines,
+    pyplot,
+    run_tasks,
+    savefig,
+    versions,
+    write_report_files,
+)
+from analytic.errors import AmapsError
+
+H = 3600.0
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs" / "dampers"
+"""The study's configurations (the source checkout's ``configs/dampers``)."""
+FULL = {"t_end_h": 24.0, "mujoco": True}
+QUICK = {"t_end_h": 2.0, "mujoco": True}
+NU_THRESHOLDS_DEG = (10.0, 1.0)
+PAPER_PROJECTION_H = 4.5
+"""The paper's projected stabilization time at w0 = 60 rad/min, h."""
+BAINES_H = 2.5
+"""The older estimate the paper quotes (Baines), h."""
+MUJOCO_WINDOW = 1.25
+"""MuJoCo runs to this multiple of the analytic first-crossing time."""
+
+
+def study_configs(directory: Path = CONFIG_DIR) -> list[tuple[str, str]]:
+    """(name, path) of every ``*.toml`` in the study folder, sorted by name."""
+    files = sorted(Path(directory).glob("*.toml"))
+    if not files:
+        raise AmapsError(f"no damper configurations (*.toml) in {directory}")
+    return [(f.stem, str(f)) for f in files]
+
+
+def description(path: str) -> str:
+    """The configuration file's leading comment lines, joined."""
+    lines = []
+    for line in Path(path).read_text(encoding="utf-8").splitlines():
+        if not line.startswith("#"):
+            break
+        text = line[1:].strip()
+        if text.startswith("AMAPS configuration"):
+            break
+        lines.append(text)
+    return " ".join(lines)
+
+
+# ------------------------------------------------------------------------- metrics
+def _fit_log(t_h: np.ndarray, nu_deg: np.ndarray):
+    """(slope per h, intercept) of ln(nu) against t, least squares."""
+    slope, icpt = np.polyfit(t_h, np.log(nu_deg), 1)
+    return float(slope), float(icpt)
+
+
+def extrapolate(t_h: np.ndarray, nu_deg: np.ndarray, threshold_deg: float,
+                floor_deg: float) -> dict:
+    """The threshold time from the late exponential fit (module docstring), h."""
+    if floor_deg >= threshold_deg:
+        return {"t_h": None, "lo_h": None, "hi_h": None,
+                "why": f"never: the principal-axis floor is {floor_deg:.3g} deg"}
+    late = t_h >= t_h[-1] - 0.25 * (t_h[-1] - t_h[0])
+    if np.count_nonzero(late) < 8:
+        return {"t_h": None, "lo_h": None, "hi_h": None, "why": "too few cycles to fit"}
+    tl, nl = t_h[late], nu_deg[late]
+    slope, icpt = _fit_log(tl, nl)
+    if slope >= 0.0:
+        return {"t_h": None, "lo_h": None, "hi_h": None,
+                "why": "never at the late rate: nu is not decreasing"}
+
+    def cross(s, c):
+        return (math.log(threshold_deg) - c) / s if s < 0.0 else math.inf
+
+    half = tl.size // 2
+    ends = [cross(*_fit_log(tl[:half], nl[:half])), cross(*_fit_log(tl[half:], nl[half:]))]
+    t = cross(slope, icpt)
+    return {"t_h": t, "lo_h": min([t, *ends]), "hi_h": max([t, *ends]),
+            "why": "extrapolated (late exponential fit)"}
+
+
+def _ring_rates(cfg, run):
+    """alpha-dot (M, N) of every damper from a run's states."""
+    if cfg.original_geometry:
+        return run.columns["alpha_dot_rad_s"][:, None]
+    from analytic import multi_ring as mr
+
+    p = mr.params_vector(cfg)
+    return mr.sample_rates(cfg, run.states, p)[1]
+
+
+def _locked_inertia_end(cfg, run) -> np.ndarray:
+    """The assembly's inertia with every slug locked at its last angle, body axes."""
+    if cfg.original_geometry:
+        from analytic import discrete_model as dm
+
+        p = dm.params_vector(cfg, "full")
+        return dm.inertia_matrix(float(run.states[-1, dm.IDX_ALPHA]), p)
+    from analytic import multi_ring as mr
+
+    n = len(cfg.rings)
+    return mr.locked_inertia(run.states[-1, 3:3 + n], mr.params_vector(cfg))[0]
+
+
+def principal_offset_deg(j: np.ndarray) -> float:
+    """Angle between body z and the major principal axis of j (either end), deg."""
+    w, v = np.linalg.eigh(j)
+    return math.degrees(math.acos(min(1.0, abs(float(v[2, np.argmax(w)])))))
+
+
+def damper_stats(cfg, run) -> list[dict]:
+    """Per damper: fluid mass, Reynolds range, band shares, its share of the dissipation."""
+    from analytic import paper, slug
+
+    lo, hi = paper.BLASIUS_RN_RANGE
+    t = run.columns["t_s"]
+    dt = np.diff(t)
+    adot = _ring_rates(cfg, run)
+    law = slug.friction_law(cfg.friction_law)
+    powers = []
+    out = []
+    for k, d in enumerate(cfg.rings):
+        rn = d.reynolds(adot[:, k])
+        mid = 0.5 * (rn[1:] + rn[:-1])
+        pw = law.law(adot[:, k], d.friction_coefficient(cfg.friction_law))[1]
+        e = 0.5 * (pw[1:] + pw[:-1]) * dt
+        powers.append(float(e.sum()))
+        tot = float(e.sum())
+        span = float(t[-1] - t[0])
+        out.append({
+            "axis": list(d.axis), "centre_m": list(d.centre_m), "radius_m": d.ring_radius_m,
+            "tube_diameter_m": d.tube_diameter_m, "slug_angle_rad": d.slug_angle_rad,
+            "fluid_mass_kg": d.slug_mass_kg,
+            "rn_max": float(rn.max()),
+            "rn_p50": float(np.median(rn)), "rn_p99": float(np.percentile(rn, 99)),
+            "rn_below_time_pct": 100.0 * float(dt[mid <= lo].sum()) / span,
+            "rn_above_time_pct": 100.0 * float(dt[mid >= hi].sum()) / span,
+            "diss_below_pct": 100.0 * float(e[mid <= lo].sum()) / tot if tot > 0 else None,
+            "diss_above_pct": 100.0 * float(e[mid >= hi].sum()) / tot if tot > 0 else None,
+            "dissipated_J": tot})
+    total = sum(powers)
+    for s in out:
+        s["dissipated_share_pct"] = 100.0 * s["dissipated_J"] / total if total > 0 else None
+    return out
+
+
+def analytic_task(name: str, path: str, t_end_h: float, rtol: float = 1e-12) -> dict:
+    """One configuration's analytic run and its numbers (module docstring)."""
+    from analytic import diagnostics
+    from analytic.config import load_toml
+    from analytic.integrate import integrate
+    from analytic.run_metrics import run_metrics
+
+    cfg = load_toml(path)
+    with Timer() as tm:
+        run = integrate(cfg, "full", t_end_s=t_end_h * H, rtol=rtol)
+    c = run.columns
+    m = run_metrics(cfg, c, False)
+    nu = diagnostics.nu_angle(c["theta_rad"], m["nu_sense"])
+    tmid, means = diagnostics.cycle_mean_nutation(c["t_s"], nu)
+    nu_deg = np.degrees(means)
+    t_h = tmid / H
+    floor = principal_offset_deg(_locked_inertia_end(cfg, run))
+    out = {"name": name, "config": path, "description": description(path), "rtol": rtol,
+           "n_dampers": len(cfg.rings), "fluid_mass_kg": cfg.fluid_mass_kg,
+           "original_geometry": cfg.original_geometry, "wall_s": tm.s, "steps": run.steps,
+           "t_sep_h": m["t_sep_h"], "final_sense": m["final_sense"],
+           "nu_sense": m["nu_sense"], "nu_mean_end_deg": m["nu_mean_end_deg"],
+           "nu_mean_min_deg": m["nu_mean_min_deg"], "principal_floor_deg": floor,
+           "energy_balance_rel": m["energy_balance_rel"], "h_drift_rel": m["h_drift_rel"],
+           "dampers": damper_stats(cfg, run)}
+    for thr in NU_THRESHOLDS_DEG:
+        key = f"nu{thr:g}"
+        below = np.nonzero(nu_deg < thr)[0]
+        reached = float(t_h[below[0]]) if below.size else None
+        out[f"t_{key}_h"] = reached
+        out[f"t_{key}_extrapolated"] = (None if reached is not None
+                                        else extrapolate(t_h, nu_deg, thr, floor))
+    idx = np.unique(np.geomspace(1, max(1, t_h.size), 400).astype(int) - 1)
+    out["series"] = {"t_h": [float(f"{x:.5g}") for x in t_h[idx]],
+                     "nu_mean_deg": [float(f"{x:.5g}") for x in nu_deg[idx]]}
+    return out
+
+
+def mujoco_task(name: str, path: str, t_sep_h: float | None) -> dict:
+    """MuJoCo over the deterministic part: to 1.25 t_sep (analytic) or 30 min."""
+    from amaps_mj.engines import mujoco_c
+    from analytic.config import load_toml
+    from analytic.integrate import integrate
+
+    cfg = load_toml(path)
+    t_end = MUJOCO_WINDOW * t_sep_h * H if t_sep_h is not None else 1800.0
+    with Timer() as tm:
+        run = mujoco_c.simulate(cfg, "full", "RK4", None, t_end_s=t_end)
+    refs = {rt: integrate(cfg, "full", t_end_s=t_end, rtol=rt) for rt in (1e-12, 1e-13, 1e-14)}
+    a, b, b13 = run.columns, refs[1e-14].columns, refs[1e-13].columns
+    n = min(a["t_s"].size, b["t_s"].size, b13["t_s"].size)
+    parted = np.nonzero(np.abs(b13["theta_rad"][:n] - b["theta_rad"][:n]) > 1e-6)[0]
+    horizon = parted[0] if parted.size else n
+    s = run.summary()
+    t_mj = s["separatrix_time_s"]
+    t_refs = [r.summary()["separatrix_time_s"] for r in refs.values()]
+    return {"name": name, "wall_s": tm.s, "dt_s": run.dt_s, "steps": run.steps,
+            "t_end_s": t_end, "t_sep_h": None if t_mj is None else t_mj / H,
+            "analytic_t_sep_h": {f"{rt:g}": None if t is None else t / H
+                                 for rt, t in zip(refs, t_refs, strict=True)},
+            "horizon_s": float(a["t_s"][max(horizon - 1, 0)]),
+            "theta_diff_max_rad": float(np.max(np.abs(a["theta_rad"][:horizon]
+                                                      - b["theta_rad"][:horizon]))),
+            "energy_balance_rel": s["energy_balance_rel"],
+            "mj_h_vs_formula_max_rel": run.extra_summary.get("mj_h_vs_formula_max_rel")}
+
+
+# ------------------------------------------------------------------------- compute
+def compute(quick: bool = False, workers: int | None = None, progress: bool = True,
+            console=None, directory: Path = CONFIG_DIR) -> dict:
+    s = QUICK if quick else FULL
+    configs = study_configs(directory)
+    for _, path in configs:  # every file checked before the first run
+        from analytic.config import load_toml
+
+        load_toml(path)
+    with Timer() as tm:
+        tasks = [Task(f"analytic/{n}", analytic_task, dict(name=n, path=p,
+                                                           t_end_h=s["t_end_h"]),
+                      1.0 * s["t_end_h"]) for n, p in configs]
+        tasks += [Task(f"twin/{n}", analytic_task, dict(name=n, path=p, t_end_h=s["t_end_h"],
+                                                        rtol=1e-13), 1.5 * s["t_end_h"])
+                  for n, p in configs]
+        runs = run_tasks(tasks, workers, progress, "dampers analytic", console)
+        if s["mujoco"]:
+            tasks = [Task(f"mujoco/{n}", mujoco_task,
+                          dict(name=n, path=p, t_sep_h=runs[f"analytic/{n}"]["t_sep_h"]), 5.0)
+                     for n, p in configs]
+            runs.update(run_tasks(tasks, workers, progress, "dampers mujoco", console))
+    res = {"report": "dampers", "mode": "quick" if quick else "full",
+           "command": command_line(),
+           "date": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+           "wall_s": tm.s, "workers": default_workers() if workers is None else workers,
+           "versions": versions(), "settings": {**s, "rtol": 1e-12,
+                                                 "nu_thresholds_deg": list(NU_THRESHOLDS_DEG),
+                                                 "configs": [p for _, p in configs]},
+           "runs": runs}
+    res["derived"] = derive(res)
+    return res
+
+
+def _time_to(r: dict, thr: float):
+    """(hours, how) to cycle-mean nu < thr: reached, extrapolated, or None (never)."""
+    key = f"nu{thr:g}"
+    if r[f"t_{key}_h"] is not None:
+        return r[f"t_{key}_h"], "reached"
+    ex = r[f"t_{key}_extrapolated"]
+    return ex["t_h"], ex["why"]
+
+
+def derive(res: dict) -> dict:
+    """The ranking: configurations by time to cycle-mean nu < 10 deg (reached first)."""
+    rows = []
+    for key, r in res["runs"].items():
+        if not key.startswith("analytic/"):
+            continue
+        t10, how10 = _time_to(r, 10.0)
+        t1, how1 = _time_to(r, 1.0)
+        mj = res["runs"].get(f"mujoco/{r['name']}")
+        tw = res["runs"].get(f"twin/{r['name']}")
+        twin = {} if tw is None else {"twin_t10_h": _time_to(tw, 10.0)[0],
+                                      "twin_t1_h": _time_to(tw, 1.0)[0],
+                                      "twin_final_sense": tw["final_sense"],
+                                      "twin_t_sep_h": tw["t_sep_h"]}
+        rows.append({"name": r["name"], "t10_h": t10, "t10_how": how10, "t1_h": t1,
+                     "t1_how": how1, "fluid_mass_kg": r["fluid_mass_kg"],
+                     "final_sense": r["final_sense"], "t_sep_h": r["t_sep_h"],
+                     "mujoco_t_sep_h": None if mj is None else mj["t_sep_h"], **twin})
+    rows.sort(key=lambda x: (x["t10_h"] is None, x["t10_h"] or 0.0))
+    best = rows[0] if rows and rows[0]["t10_h"] is not None else None
+    return {"ranking": rows, "best": best, "paper_projection_h": PAPER_PROJECTION_H,
+            "baines_h": BAINES_H}
+
+
+# ------------------------------------------------------------------------- figures
+def figures(res: dict, out_dir: Path) -> list[str]:
+    plt = pyplot()
+    from amaps_mj.reports import style
+
+    fig, ax = plt.subplots(figsize=style.SIZE_ONE)
+    names = []
+    for i, (key, r) in enumerate(sorted(res["runs"].items())):
+        if not key.startswith("analytic/"):
+            continue
+        ser = r["series"]
+        ax.plot(ser["t_h"], ser["nu_mean_deg"], label=r["name"], **style.case_style(
+            "ABCDEFGHIJK"[i % 11], i), lw=1.2)
+    for thr in NU_THRESHOLDS_DEG:
+        style.reference_line(ax, f"{thr:g} deg", y=thr)
+    style.reference_line(ax, "paper's 4.5 h", x=PAPER_PROJECTION_H)
+    ax.set_yscale("log")
+    ax.set_xlabel("time (h)")
+    ax.set_ylabel("cycle-mean nu (deg)")
+    ax.set_title("Angle of body z to its final direction, cycle means")
+    ax.legend(fontsize=7)
+    savefig(fig, out_dir / "nu_mean.png")
+    names.append("nu_mean.png")
+    return names
+
+
+# ------------------------------------------------------------------------- render
+def render(res: dict) -> str:
+    d = res["derived"]
+    runs = res["runs"]
+    lines = ["# Ring dampers: which configuration stabilizes AMAPS in hours", "",
+             "Case K (w0 = 60 rad/min, |H| = C w0, theta0 = 89 deg), analytic `full` model "
+             f"(docs/model.md §15), {fmt(res['settings']['t_end_h'], 3)} h, rtol "
+             f"{fmt(res['settings']['rtol'], 2)}; MuJoCo (ball joint, RK4) over the "
+             "deterministic part. One initial state per configuration: the final sense is "
+             "that state's, not a probability (the sweeps' P(+z) is still to be run). "
+             "Configurations: `configs/dampers/*.toml` (edit or add one, run it alone with "
+             "`amaps-mj simulate --config FILE`).", ""]
+    best = d["best"]
+    if best is not None:
+        lines += [f"**Best configuration found: `{best['name']}`**: cycle-mean nu below "
+                  f"10 deg at {fmt(best['t10_h'], 3)} h ({best['t10_how']}), below 1 deg at "
+                  f"{fmt(best['t1_h'], 3)} h ({best['t1_how']}), "
+                  f"{fmt(best['fluid_mass_kg'], 4)} kg of mercury, final sense "
+                  f"{best['final_sense']}; the paper projected "
+                  f"{fmt(d['paper_projection_h'], 2)} h (Baines {fmt(d['baines_h'], 2)} h).",
+                  ""]
+    rows = []
+    for r in d["ranking"]:
+        rows.append([f"`{r['name']}`", fmt(r["fluid_mass_kg"], 4), fmt(r["t_sep_h"], 3),
+                     fmt(r["mujoco_t_sep_h"], 3), fmt(r["t10_h"], 3), r["t10_how"],
+                     fmt(r["t1_h"], 3), r["t1_how"], str(r["final_sense"]),
+                     f"{fmt(r.get('twin_t10_h'), 3)} / {fmt(r.get('twin_t1_h'), 3)} / "
+                     f"{r.get('twin_final_sense')}"])
+    lines += [md_table(["configuration", "mercury kg", "first crossing h (analytic)",
+                        "first crossing h (MuJoCo)", "nu < 10 deg h", "how",
+                        "nu < 1 deg h", "how", "final sense",
+                        "twin (rtol 1e-13): nu < 10 / < 1 deg h / sense"], rows), ""]
+    lines += ["Extrapolations (a threshold not reached in the run): ln(cycle-mean nu) "
+              "fitted linearly over the last quarter of the run; the range is the same "
+              "fit over its two halves.", ""]
+    rows = []
+    for key, r in sorted(runs.items()):
+        if not key.startswith("analytic/"):
+            continue
+        for thr in NU_THRESHOLDS_DEG:
+            ex = r[f"t_nu{thr:g}_extrapolated"]
+            if ex is not None:
+                rows.append([f"`{r['name']}`", f"{fmt(thr, 2)} deg", fmt(ex["t_h"], 3),
+                             f"{fmt(ex['lo_h'], 3)} to {fmt(ex['hi_h'], 3)}", ex["why"]])
+    if rows:
+        lines += [md_table(["configuration", "threshold", "t h", "range h", "note"], rows),
+                  ""]
+    lines += ["## Each configuration", ""]
+    for key, r in sorted(runs.items()):
+        if not key.startswith("analytic/"):
+            continue
+        mj = runs.get(f"mujoco/{r['name']}")
+        lines += [f"### `{r['name']}`", "", r["description"], "",
+                  f"End of run: cycle-mean nu {fmt(r['nu_mean_end_deg'], 3)} deg (minimum "
+                  f"{fmt(r['nu_mean_min_deg'], 3)} deg) to the {r['nu_sense']} end; the "
+                  "major principal axis of the assembly with its slugs at rest is "
+                  f"{fmt(r['principal_floor_deg'], 3)} deg from body z (the floor of nu). "
+                  f"Energy balance {fmt(r['energy_balance_rel'], 2)}, |h| drift "
+                  f"{fmt(r['h_drift_rel'], 2)} (relative); {fmt(r['wall_s'], 3)} s wall.", ""]
+        if mj is not None:
+            ts = mj["analytic_t_sep_h"]
+            lines += [f"MuJoCo to {fmt(mj['t_end_s'], 4)} s (dt {fmt(mj['dt_s'], 3)} s, "
+                      f"{fmt(mj['steps'], 3)} steps, {fmt(mj['wall_s'], 3)} s wall): first "
+                      f"crossing {fmt(mj['t_sep_h'], 4)} h; analytic at rtol 1e-12, 1e-13, "
+                      f"1e-14: {', '.join(fmt(ts[k], 4) for k in ('1e-12', '1e-13', '1e-14'))}"
+                      " h. Deterministic horizon (rtol 1e-13 and 1e-14 within 1e-6 rad): "
+                      f"{fmt(mj['horizon_s'], 4)} s, within which MuJoCo's theta differs from "
+                      f"the rtol 1e-14 run by at most {fmt(mj['theta_diff_max_rad'], 2)} rad; "
+                      "its momentum formula matches MuJoCo's own to "
+                      f"{fmt(mj['mj_h_vs_formula_max_rel'], 2)}.", ""]
+        rows = []
+        for k, s in enumerate(r["dampers"]):
+            rows.append([str(k), ", ".join(fmt(x, 3) for x in s["axis"]),
+                         ", ".join(fmt(x, 3) for x in s["centre_m"]), fmt(s["radius_m"], 3),
+                         fmt(s["fluid_mass_kg"], 4), fmt(s["dissipated_share_pct"], 3),
+                         fmt(s["rn_p50"], 2), fmt(s["rn_p99"], 2), fmt(s["rn_max"], 2),
+                         fmt(s["rn_below_time_pct"], 3), fmt(s["rn_above_time_pct"], 3),
+                         fmt(s["diss_below_pct"], 3), fmt(s["diss_above_pct"], 3)])
+        lines += [md_table(["damper", "axis", "centre m", "R m", "mercury kg",
+                            "share of dissipation %", "Rn median", "Rn 99th pct", "Rn max",
+                            "time Rn < 2000 %", "time Rn > 1e5 %", "diss. Rn < 2000 %",
+                            "diss. Rn > 1e5 %"], rows), ""]
+    lines += ["## Validity", "",
+              "The slug model holds for nu above about 10 deg; below about 5 deg the fluid "
+              "fills the ring (docs/model.md §11.2), so times below 10 deg and the 1 deg "
+              "times are the model's, not a claim about the real fluid. The Blasius law "
+              "holds for 2000 < Rn < 1e5: the shares above say how much of each damper's "
+              "time and dissipation fall outside it.", "", "![nu](nu_mean.png)", ""]
+    lines += provenance_lines(res, "amaps-mj dampers")
+    return "\n".join(lines) + "\n"
+
+
+def write_report(res: dict, out_dir: Path) -> dict:
+    """results.json, README.md and the PNG into out_dir; returns the file paths."""
+    return write_report_files(res, out_dir, figures, render)
+
+
+def key_results(res: dict) -> dict:
+    d = res["derived"]
+    return {"best": d["best"], "ranking": [{k: r[k] for k in ("name", "t10_h", "t1_h",
+                                                              "fluid_mass_kg", "final_sense")}
+                                           for r in d["ranking"]]}
