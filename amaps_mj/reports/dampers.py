@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -208,6 +207,7 @@ def analytic_task(name: str, path: str, t_end_h: float, rtol: float = 1e-12) -> 
     floor = principal_offset_deg(_locked_inertia_end(cfg, run))
     out = {"name": name, "config": path, "description": description(path), "rtol": rtol,
            "n_dampers": len(cfg.rings), "fluid_mass_kg": cfg.fluid_mass_kg,
+           "w0_rad_min": cfg.spin_rate_rad_s * 60.0, "theta0_deg": math.degrees(cfg.theta0_rad),
            "original_geometry": cfg.original_geometry, "wall_s": tm.s, "steps": run.steps,
            "t_sep_h": m["t_sep_h"], "final_sense": m["final_sense"],
            "nu_sense": m["nu_sense"], "nu_mean_end_deg": m["nu_mean_end_deg"],
@@ -258,8 +258,10 @@ def mujoco_task(name: str, path: str, t_sep_h: float | None) -> dict:
 
 # ------------------------------------------------------------------------- compute
 def compute(quick: bool = False, workers: int | None = None, progress: bool = True,
-            console=None, directory: Path = CONFIG_DIR) -> dict:
-    s = QUICK if quick else FULL
+            console=None, directory: Path = CONFIG_DIR, settings: dict | None = None) -> dict:
+    """Every configuration of ``directory``; ``settings`` overrides FULL / QUICK keys
+    (``t_end_h``, ``mujoco``: tests run a short study without MuJoCo)."""
+    s = {**(QUICK if quick else FULL), **(settings or {})}
     configs = study_configs(directory)
     for _, path in configs:  # every file checked before the first run
         from analytic.config import load_toml
@@ -354,8 +356,9 @@ def render(res: dict) -> str:
     d = res["derived"]
     runs = res["runs"]
     lines = ["# Ring dampers: which configuration stabilizes AMAPS in hours", "",
-             "Case K (w0 = 60 rad/min, |H| = C w0, theta0 = 89 deg), analytic `full` model "
-             f"(docs/model.md §15), {fmt(res['settings']['t_end_h'], 3)} h, rtol "
+             "Each configuration's own spin rate and tilt (printed with it; |H| = C w0), "
+             f"analytic `full` model (docs/model.md §15), {fmt(res['settings']['t_end_h'], 3)} "
+             "h, rtol "
              f"{fmt(res['settings']['rtol'], 2)}; MuJoCo (ball joint, RK4) over the "
              "deterministic part. One initial state per configuration: the final sense is "
              "that state's, not a probability (the sweeps' P(+z) is still to be run). "
@@ -388,8 +391,8 @@ def render(res: dict) -> str:
     for key, r in sorted(runs.items()):
         if not key.startswith("analytic/"):
             continue
-        for thr in NU_THRESHOLDS_DEG:
-            ex = r[f"t_nu{thr:g}_extrapolated"]
+        for thr in res["settings"]["nu_thresholds_deg"]:
+            ex = r[f"t_nu{float(thr):g}_extrapolated"]
             if ex is not None:
                 rows.append([f"`{r['name']}`", f"{fmt(thr, 2)} deg", fmt(ex["t_h"], 3),
                              f"{fmt(ex['lo_h'], 3)} to {fmt(ex['hi_h'], 3)}", ex["why"]])
@@ -402,6 +405,8 @@ def render(res: dict) -> str:
             continue
         mj = runs.get(f"mujoco/{r['name']}")
         lines += [f"### `{r['name']}`", "", r["description"], "",
+                  f"w0 = {fmt(r['w0_rad_min'], 4)} rad/min, theta0 = "
+                  f"{fmt(r['theta0_deg'], 4)} deg, {fmt(r['n_dampers'], 2)} damper(s).", "",
                   f"End of run: cycle-mean nu {fmt(r['nu_mean_end_deg'], 3)} deg (minimum "
                   f"{fmt(r['nu_mean_min_deg'], 3)} deg) to the {r['nu_sense']} end; the "
                   "major principal axis of the assembly with its slugs at rest is "
