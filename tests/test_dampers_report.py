@@ -1,4 +1,5 @@
-"""The dampers study report on a short run of two configurations (no MuJoCo): it renders
+"""The dampers study report on a short run of two configurations (no MuJoCo, sweeps of
+two runs): it renders
 from its JSON, every number traced by key (tests/report_trace.py), and its extrapolation
 and principal-axis helpers are right on constructed inputs."""
 
@@ -17,7 +18,7 @@ from amaps_mj.reports import dampers as dr
 
 ROOT = Path(__file__).resolve().parents[1]
 
-LABELS = {"0", "1", "2", "5", "10", "1e-12", "1e-13", "1e-14", "1e-6", "1e5", "2000"}
+LABELS = {"0", "1", "2", "5", "10", "95", "1e-12", "1e-13", "1e-14", "1e-6", "1e5", "2000"}
 """Numbers the render prints as fixed text: damper indices (0, 1), the nu thresholds and
 the slug model's validity limits (10, 1, 5 deg) in headers and prose, the tolerances named
 in a sentence, the Blasius band's ends in headers (2000, 1e5)."""
@@ -29,7 +30,7 @@ def test_short_study_renders_with_every_number_traced(tmp_path):
     for name in ("axial", "equal_mass_split"):
         shutil.copy(ROOT / "configs" / "dampers" / f"{name}.toml", folder)
     res = dr.compute(quick=True, workers=1, progress=False, directory=folder,
-                     settings={"t_end_h": 0.35, "mujoco": False})
+                     settings={"t_end_h": 0.35, "mujoco": False, "sweep_n": 2})
     files = dr.write_report(res, tmp_path / "out")
     loaded = json.loads(files["json"].read_text(encoding="utf-8"))
     assert dr.render(loaded) == files["markdown"].read_text(encoding="utf-8")
@@ -37,8 +38,9 @@ def test_short_study_renders_with_every_number_traced(tmp_path):
     assert problems == []
     assert {t.text for t in untraced} <= LABELS, [t for t in untraced if t.text not in LABELS]
     runs = loaded["runs"]
-    assert set(runs) == {"analytic/axial", "analytic/equal_mass_split", "twin/axial",
-                         "twin/equal_mass_split"}
+    assert set(runs) == {f"{kind}/{name}" for kind in ("analytic", "twin", "sweep")
+                         for name in ("axial", "equal_mass_split")}
+    assert runs["sweep/axial"]["n"] == 2
     # The split ring reaches 10 deg within the run (0.32 h in the full study), the axial
     # ring does not (24 h at 24 deg): the ranking puts the split first.
     assert loaded["derived"]["ranking"][0]["name"] == "equal_mass_split"

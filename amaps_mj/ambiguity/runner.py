@@ -62,26 +62,31 @@ def check_engine_options(spec: SweepSpec) -> None:
                                       and math.isfinite(spec.dt_s) and spec.dt_s > 0.0):
         raise AmapsError(f"--dt must be positive, got {spec.dt_s!r} s")
     if spec.dt_s is not None:  # the step limit of the first run's spin (built, not run)
+        from amaps_mj.physics import make_physics
+
         cfg = spec.run_config(0)
-        mujoco_engine.AmapsPhysics(cfg, joint=mujoco_engine.MODELS[spec.model],
-                                   inertia=spec.inertia, integrator=spec.integrator,
-                                   dt_s=spec.dt_s, sample_dt_s=sample_dt_s(cfg))
+        make_physics(cfg, joint=mujoco_engine.MODELS[spec.model], inertia=spec.inertia,
+                     integrator=spec.integrator, dt_s=spec.dt_s, sample_dt_s=sample_dt_s(cfg))
 
 
 def default_step_s(cfg: AmapsConfig) -> float:
     """MuJoCo's default step for the sweep's sampling of ``cfg``, s (made explicit so that
     a comparison can halve it)."""
-    from amaps_mj import mujoco_engine
 
-    return mujoco_engine.AmapsPhysics(cfg, sample_dt_s=sample_dt_s(cfg)).dt
+    from amaps_mj.physics import make_physics
+
+    return make_physics(cfg, sample_dt_s=sample_dt_s(cfg)).dt
 
 
 def prepare_workers(spec: SweepSpec) -> None:
     """Work done once in the parent before forking workers (they inherit it)."""
     if spec.engine == "analytic":
-        from analytic import discrete_model
+        from analytic import discrete_model, multi_ring
 
-        discrete_model.compiled()  # compile once; forked workers inherit it
+        if spec.cfg.original_geometry:
+            discrete_model.compiled()  # compile once; forked workers inherit it
+        else:
+            multi_ring.compiled()
 
 
 def run_one(spec: SweepSpec, i: int) -> dict:

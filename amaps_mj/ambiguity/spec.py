@@ -148,6 +148,11 @@ class SweepSpec:
             raise AmapsError(f"--decide-cycles must be at least 1, got {self.decide_cycles}")
         if not self.vary and not self.grid:
             raise AmapsError("nothing varies: give --vary")
+        varied = {v.name for v in self.vary} | {n for n, _ in (self.grid or ())}
+        if not self.cfg.original_geometry and varied & {"alpha0"}:
+            raise AmapsError("--vary alpha0 sets the one ring's alpha0: a configuration with "
+                             "a damper list keeps each damper's own starting angle "
+                             "(docs/model.md §15); vary tilt-direction, theta0 or alpha-dot0")
         if self.grid:
             if len(self.grid) != 2 or any(len(v) < 2 for _, v in self.grid):
                 raise AmapsError("a grid has two axes of at least 2 points each")

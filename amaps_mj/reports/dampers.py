@@ -28,8 +28,10 @@ t_thr = t_end + ln(nu_thr / nu_fit(t_end)) / slope; its uncertainty is the sprea
 same fit over the two halves of that window. A slope >= 0, or a principal-axis floor at or
 above the threshold, is reported as never.
 
-The final sense statistics P(+z) over initial conditions (the ambiguity sweeps) are not
-part of this report yet: each configuration gives one sense from its one initial state.
+* the final sense over initial conditions: an ambiguity sweep (analytic, rtol 1e-10, as
+  the ambiguity report's; :mod:`amaps_mj.ambiguity`) of ``sweep_n`` runs with the tilt
+  direction drawn in [0, 360) deg and theta0 in [80, 89.5] deg, each run to its
+  decided sense: P(+z) with its 95 % Wilson interval (full mode only).
 """
 
 from __future__ import annotations
@@ -59,8 +61,9 @@ from analytic.errors import AmapsError
 H = 3600.0
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs" / "dampers"
 """The study's configurations (the source checkout's ``configs/dampers``)."""
-FULL = {"t_end_h": 24.0, "mujoco": True}
-QUICK = {"t_end_h": 2.0, "mujoco": True}
+FULL = {"t_end_h": 24.0, "mujoco": True, "sweep_n": 100}
+QUICK = {"t_end_h": 2.0, "mujoco": True, "sweep_n": 0}
+SWEEP_VARY = "tilt-direction,theta0"
 NU_THRESHOLDS_DEG = (10.0, 1.0)
 PAPER_PROJECTION_H = 4.5
 """The paper's projected stabilization time at w0 = 60 rad/min, h."""
@@ -256,6 +259,19 @@ def mujoco_task(name: str, path: str, t_sep_h: float | None) -> dict:
             "mj_h_vs_formula_max_rel": run.extra_summary.get("mj_h_vs_formula_max_rel")}
 
 
+def sweep_task(name: str, path: str, n: int) -> dict:
+    """P(+z) over n initial conditions (module docstring), one process."""
+    from amaps_mj.ambiguity.scheduling import run_sweep
+    from amaps_mj.ambiguity.spec import SweepSpec, parse_vary
+    from analytic.config import load_toml
+
+    spec = SweepSpec(load_toml(path), engine="analytic", vary=parse_vary(SWEEP_VARY))
+    with Timer() as tm:
+        s = run_sweep(spec, n, workers=1)
+    keys = ("n", "plus_z", "minus_z", "undecided", "p_plus", "ci95", "t_sep_median_s")
+    return {"name": name, "wall_s": tm.s, "vary": SWEEP_VARY, **{k: s[k] for k in keys}}
+
+
 # ------------------------------------------------------------------------- compute
 def compute(quick: bool = False, workers: int | None = None, progress: bool = True,
             console=None, directory: Path = CONFIG_DIR, settings: dict | None = None) -> dict:
@@ -274,6 +290,9 @@ def compute(quick: bool = False, workers: int | None = None, progress: bool = Tr
         tasks += [Task(f"twin/{n}", analytic_task, dict(name=n, path=p, t_end_h=s["t_end_h"],
                                                         rtol=1e-13), 1.5 * s["t_end_h"])
                   for n, p in configs]
+        if s["sweep_n"]:
+            tasks += [Task(f"sweep/{n}", sweep_task, dict(name=n, path=p, n=s["sweep_n"]),
+                           1.2 * s["sweep_n"]) for n, p in configs]
         runs = run_tasks(tasks, workers, progress, "dampers analytic", console)
         if s["mujoco"]:
             tasks = [Task(f"mujoco/{n}", mujoco_task,
@@ -315,6 +334,9 @@ def derive(res: dict) -> dict:
                                       "twin_t1_h": _time_to(tw, 1.0)[0],
                                       "twin_final_sense": tw["final_sense"],
                                       "twin_t_sep_h": tw["t_sep_h"]}
+        sw = res["runs"].get(f"sweep/{r['name']}")
+        if sw is not None:
+            twin.update(p_plus=sw["p_plus"], p_plus_ci95=sw["ci95"], sweep_n=sw["n"])
         rows.append({"name": r["name"], "t10_h": t10, "t10_how": how10, "t1_h": t1,
                      "t1_how": how1, "fluid_mass_kg": r["fluid_mass_kg"],
                      "final_sense": r["final_sense"], "t_sep_h": r["t_sep_h"],
@@ -360,8 +382,9 @@ def render(res: dict) -> str:
              f"analytic `full` model (docs/model.md §15), {fmt(res['settings']['t_end_h'], 3)} "
              "h, rtol "
              f"{fmt(res['settings']['rtol'], 2)}; MuJoCo (ball joint, RK4) over the "
-             "deterministic part. One initial state per configuration: the final sense is "
-             "that state's, not a probability (the sweeps' P(+z) is still to be run). "
+             "deterministic part. The times and the final sense are those of one initial "
+             "state per configuration (and of its twin run); P(+z) is from an ambiguity "
+             "sweep over the tilt direction and theta0 (full mode). "
              "Configurations: `configs/dampers/*.toml` (edit or add one, run it alone with "
              "`amaps-mj simulate --config FILE`).", ""]
     best = d["best"]
@@ -379,11 +402,15 @@ def render(res: dict) -> str:
                      fmt(r["mujoco_t_sep_h"], 3), fmt(r["t10_h"], 3), r["t10_how"],
                      fmt(r["t1_h"], 3), r["t1_how"], str(r["final_sense"]),
                      f"{fmt(r.get('twin_t10_h'), 3)} / {fmt(r.get('twin_t1_h'), 3)} / "
-                     f"{r.get('twin_final_sense')}"])
+                     f"{r.get('twin_final_sense')}",
+                     "-" if r.get("p_plus") is None else
+                     f"{fmt(r['p_plus'], 2)} ({fmt(r['p_plus_ci95'][0], 2)} to "
+                     f"{fmt(r['p_plus_ci95'][1], 2)}), n = {fmt(r['sweep_n'], 4)}"])
     lines += [md_table(["configuration", "mercury kg", "first crossing h (analytic)",
                         "first crossing h (MuJoCo)", "nu < 10 deg h", "how",
                         "nu < 1 deg h", "how", "final sense",
-                        "twin (rtol 1e-13): nu < 10 / < 1 deg h / sense"], rows), ""]
+                        "twin (rtol 1e-13): nu < 10 / < 1 deg h / sense",
+                        "P(+z) (95 % Wilson)"], rows), ""]
     lines += ["Extrapolations (a threshold not reached in the run): ln(cycle-mean nu) "
               "fitted linearly over the last quarter of the run; the range is the same "
               "fit over its two halves.", ""]
