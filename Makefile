@@ -49,6 +49,7 @@ bench: $(STAMP)
 reports: $(STAMP)
 	$(BIN)/amaps-mj reproduce --out reports/paper
 	$(BIN)/amaps-mj validate --out reports/validation
+	$(BIN)/amaps-mj dampers --out reports/dampers
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

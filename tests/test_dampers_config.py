@@ -115,3 +115,16 @@ def test_simulate_config_file_with_two_rings(tmp_path, monkeypatch, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith("amaps-mj: error:") and "'paper' fidelity" in err
     assert len(err.splitlines()) == 1
+
+
+def test_sweeps_refuse_varying_the_one_rings_alpha0_for_a_damper_list():
+    from amaps_mj.ambiguity.spec import SweepSpec, parse_vary
+    from analytic.errors import AmapsError
+
+    cfg = case_config("K")
+    listed = cfg.replace(dampers=(cfg.rings[0], _second_ring()))
+    with pytest.raises(AmapsError, match="--vary alpha0") as exc:
+        SweepSpec(listed, vary=parse_vary("alpha0")).validate()
+    assert "\n" not in str(exc.value)
+    SweepSpec(listed, vary=parse_vary("tilt-direction,theta0")).validate()
+    SweepSpec(cfg, vary=parse_vary("alpha0")).validate()
