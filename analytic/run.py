@@ -172,6 +172,9 @@ class Run:
         p_alpha = Iz (wz + alpha-dot) when the engine does not keep that state."""
         if self.states is not None:
             return self.states
+        if not self.cfg.original_geometry:
+            raise AmapsError("a run of a damper list without its states has no state in the "
+                             "one-ring layout; the analytic engine keeps them (Run.states)")
         c = self.columns
         iz = self.cfg.slug_Iz_kg_m2
         return np.column_stack([self.h_body(), c["alpha_rad"],
