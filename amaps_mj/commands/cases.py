@@ -9,7 +9,7 @@ import typer
 
 from amaps_mj.cli_common import CaseOption, ConfigOption, JsonOption, console, emit_json
 from analytic import paper, units
-from analytic.config import AmapsConfig, all_cases, case_config, load_toml
+from analytic.config import AmapsConfig, ConfigError, all_cases, case_config, load_toml
 
 
 def describe(cfg: AmapsConfig) -> dict:
@@ -66,6 +66,10 @@ def register(app: typer.Typer) -> None:
                 raise typer.BadParameter("--toml needs --case X or --config FILE")
             sys.stdout.write(cfgs[0].to_toml())
             return
+        if any(not c.original_geometry for c in cfgs):
+            raise ConfigError("cases describes the paper's one ring; this configuration has a "
+                              "damper list (docs/model.md §15): use --toml to print it, or "
+                              "simulate it")
         rows = [describe(c) for c in cfgs]
         if as_json:
             emit_json({"cases": rows})

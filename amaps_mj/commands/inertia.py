@@ -126,6 +126,11 @@ def register(app: typer.Typer) -> None:
             sys.stdout.write((geo_obj or geo.default_geometry()).to_toml())
             return
         cfg = resolve_config(case, config, default_case="K")
+        if not cfg.original_geometry:
+            from analytic.config import ConfigError
+
+            raise ConfigError("inertia validates the paper's one ring; this configuration has a "
+                              "damper list (docs/model.md §15)")
         if geo_obj is not None:
             geo.check_geometry(geo_obj, cfg)  # a given geometry is checked fully, any mode
         report = inertia_report(cfg, mode=mode, geometry=geo_obj)
