@@ -67,3 +67,15 @@ def test_principal_offset_of_a_tilted_inertia():
                     [-math.sin(a), 0.0, math.cos(a)]])
     j = rot @ np.diag([2.0, 1.0, 3.0]) @ rot.T
     assert math.isclose(dr.principal_offset_deg(j), 3.0, rel_tol=1e-9)
+
+
+def test_committed_report_is_its_json_rendered_with_every_number_traced():
+    """reports/dampers/README.md is what render gives for its results.json, and its numbers
+    are traced by key (a change of render without regenerating the report fails here)."""
+    folder = ROOT / "reports" / "dampers"
+    res = json.loads((folder / "results.json").read_text(encoding="utf-8"))
+    assert dr.render(res) == (folder / "README.md").read_text(encoding="utf-8")
+    _, untraced, problems = rt.check_trace(dr.render, res, [dr, common])
+    assert problems == []
+    assert {t.text for t in untraced} <= LABELS, [t for t in untraced if t.text not in LABELS]
+    assert res["mode"] == "full" and res["settings"]["t_end_h"] == 24.0

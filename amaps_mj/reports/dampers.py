@@ -341,10 +341,37 @@ def derive(res: dict) -> dict:
                      "t1_how": how1, "fluid_mass_kg": r["fluid_mass_kg"],
                      "final_sense": r["final_sense"], "t_sep_h": r["t_sep_h"],
                      "mujoco_t_sep_h": None if mj is None else mj["t_sep_h"], **twin})
-    rows.sort(key=lambda x: (x["t10_h"] is None, x["t10_h"] or 0.0))
-    best = rows[0] if rows and rows[0]["t10_h"] is not None else None
+    rows.sort(key=lambda x: (x["t10_h"] is None or x["t10_how"] != "reached",
+                             x["t10_h"] if x["t10_h"] is not None else math.inf))
+    best = rows[0] if rows and rows[0]["t10_how"] == "reached" else None
+    an = {k.split("/", 1)[1]: r for k, r in res["runs"].items() if k.startswith("analytic/")}
+    mj = {k.split("/", 1)[1]: r for k, r in res["runs"].items() if k.startswith("mujoco/")}
+    swept = [r for r in rows if r.get("p_plus") is not None]
+    spread = {}
+    for name, m in mj.items():
+        ts = [t for t in m["analytic_t_sep_h"].values() if t is not None]
+        if len(ts) == 3:
+            spread[name] = {"lo_h": min(ts), "hi_h": max(ts),
+                            "mujoco_inside": (m["t_sep_h"] is not None
+                                              and min(ts) <= m["t_sep_h"] <= max(ts))}
     return {"ranking": rows, "best": best, "paper_projection_h": PAPER_PROJECTION_H,
-            "baines_h": BAINES_H}
+            "baines_h": BAINES_H,
+            "reached_10_before_baines": [r["name"] for r in rows if r["t10_how"] == "reached"
+                                         and r["t10_h"] <= BAINES_H],
+            "not_reached_10": [r["name"] for r in rows if r["t10_how"] != "reached"],
+            "floors_above_1deg": {n: r["principal_floor_deg"] for n, r in an.items()
+                                  if r["principal_floor_deg"] >= 1.0},
+            "p_plus_min": min((r["p_plus"] for r in swept), default=None),
+            "p_plus_max": max((r["p_plus"] for r in swept), default=None),
+            "every_interval_holds_half": (all(r["p_plus_ci95"][0] <= 0.5 <= r["p_plus_ci95"][1]
+                                              for r in swept) if swept else None),
+            "crossing_spread": spread,
+            "mostly_laminar": [f"{n}[{k}]" for n, r in an.items()
+                               for k, dm in enumerate(r["dampers"])
+                               if dm["rn_below_time_pct"] > 50.0],
+            "mostly_fast_dissipation": [f"{n}[{k}]" for n, r in an.items()
+                                        for k, dm in enumerate(r["dampers"])
+                                        if (dm["diss_above_pct"] or 0.0) > 50.0]}
 
 
 # ------------------------------------------------------------------------- figures
@@ -426,6 +453,40 @@ def render(res: dict) -> str:
     if rows:
         lines += [md_table(["configuration", "threshold", "t h", "range h", "note"], rows),
                   ""]
+    lines += ["## Findings", ""]
+    if d["reached_10_before_baines"]:
+        lines += ["- Reach cycle-mean nu < 10 deg within Baines' "
+                  f"{fmt(d['baines_h'], 2)} h: "
+                  + ", ".join(f"`{n}`" for n in d["reached_10_before_baines"]) + "."]
+    if d["not_reached_10"]:
+        lines += ["- Do not reach 10 deg within the run (the time is an extrapolation, or "
+                  "never): " + ", ".join(f"`{n}`" for n in d["not_reached_10"]) + "."]
+    for name, floor in d["floors_above_1deg"].items():
+        lines += [f"- `{name}`: with its slug at rest the assembly's major axis is "
+                  f"{fmt(floor, 3)} deg from body z, so nu cannot fall below about that: the "
+                  "spin ends about the loaded assembly's major axis, not about body z."]
+    if d["p_plus_min"] is not None:
+        lines += [f"- P(+z) lies between {fmt(d['p_plus_min'], 2)} and "
+                  f"{fmt(d['p_plus_max'], 2)} over the configurations; every 95 % interval "
+                  f"holds 1/2: {fmt(d['every_interval_holds_half'])}. A damper placement "
+                  "changes how fast the transfer ends, not which end it ends on: the "
+                  "reversed spin stays a coin toss (the gyrostat rotor of the ambiguity "
+                  "report is what settles it)."]
+    for name, sp in d["crossing_spread"].items():
+        if sp["hi_h"] - sp["lo_h"] > 0.01 * sp["hi_h"]:
+            lines += [f"- `{name}`: the first crossing is itself sensitive: analytic runs at "
+                      f"three tolerances put it between {fmt(sp['lo_h'], 4)} and "
+                      f"{fmt(sp['hi_h'], 4)} h; MuJoCo inside that range: "
+                      f"{fmt(sp['mujoco_inside'])}."]
+    lines += ["- Dampers (configuration[index]) that spend most of the run below Rn = 2000 "
+              "(laminar, outside the Blasius law): "
+              + (", ".join(f"`{n}`" for n in d["mostly_laminar"]) or "none")
+              + "; dampers that do most of their dissipation above Rn = 1e5 (in a small "
+              "share of the run's time, the tables below): "
+              + (", ".join(f"`{n}`" for n in d["mostly_fast_dissipation"]) or "none")
+              + ". Where a damper is mostly laminar, its stabilization time rests on the "
+              "Blasius law where it does not hold (the tables below give each damper's "
+              "shares).", ""]
     lines += ["## Each configuration", ""]
     for key, r in sorted(runs.items()):
         if not key.startswith("analytic/"):
