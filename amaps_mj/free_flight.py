@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analytic.discrete_model import P_BETA, pivot_momentum_energy
+from analytic.discrete_model import P_BETA, inertia_matrix, pivot_momentum_energy
 
 
 @dataclass(frozen=True)
@@ -64,6 +64,29 @@ class MassProperties:
         return (self.slug_mass_kg * self.centroid_offset_m
                 + self.bus_mass_kg * float(np.linalg.norm(self.bus_com_m))) / self.total_mass_kg
 
+
+def free_initial_state(mp: MassProperties, q, w, alpha: float, alpha_dot: float,
+                       h0=None):
+    """(bus rates w (3,) rad/s, bus origin position (3,) m, its velocity (3,) m/s, world)
+    that put the system mass centre G at the world origin and at rest.
+
+    The bus origin is at -R rho, moving at -R u (R = R(q), body to world; rho, u of the
+    module docstring). ``h0`` (body axes, kg m^2/s) given: the bus rates are solved from
+    L_G(0) = h0, i.e. (J_P - M (|rho|^2 1 - rho rho^T)) w = h0 - (h_P(0, alpha, alpha-dot)
+    - M rho x rho_dot); else ``w`` is kept (the MuJoCo ``free`` model's two initial states,
+    :mod:`amaps_mj.physics`).
+    """
+    rho = mp.rho(alpha)[0]
+    rdot = mp.rho_dot(alpha, alpha_dot)[0]
+    if h0 is not None:
+        h_p0, _ = pivot_momentum_energy(mp.params, np.zeros(3), alpha, alpha_dot)
+        b = h_p0[0] - mp.total_mass_kg * np.cross(rho, rdot)
+        j_p = inertia_matrix(alpha, mp.params)
+        j_g = j_p - mp.total_mass_kg * (rho @ rho * np.eye(3) - np.outer(rho, rho))
+        w = np.linalg.solve(j_g, h0 - b)
+    u = np.cross(w, rho) + rdot
+    q = np.asarray(q)[None]
+    return w, -rotate_to_world(q, rho[None])[0], -rotate_to_world(q, u[None])[0]
 
 
 def free_momentum_energy(mp: MassProperties, w, alpha, alpha_dot, v_p_body):

@@ -61,9 +61,9 @@ from amaps_mj import damping, step_size
 from amaps_mj import model_builder as mb
 from amaps_mj.free_flight import (
     MassProperties,
+    free_initial_state,
     free_momentum_energy,
     rotate_to_body,
-    rotate_to_world,
 )
 from amaps_mj.step_size import INTEGRATORS
 from analytic import diagnostics, discrete_model
@@ -268,19 +268,9 @@ class AmapsPhysics:
         q = y[discrete_model.IDX_Q] / np.linalg.norm(y[discrete_model.IDX_Q])
         alpha = float(y[discrete_model.IDX_ALPHA]) if self.has_slug else 0.0
         if self.joint == "free":
-            mp = self.mass
-            rho = mp.rho(alpha)[0]
-            rdot = mp.rho_dot(alpha, adot)[0]
-            if self.free_initial == "momentum":
-                h0 = y[discrete_model.IDX_H]
-                h_p0, _ = pivot_momentum_energy(p, np.zeros(3), alpha, adot)
-                b = h_p0[0] - mp.total_mass_kg * np.cross(rho, rdot)
-                j_p = discrete_model.inertia_matrix(alpha, p)
-                j_g = j_p - mp.total_mass_kg * (rho @ rho * np.eye(3) - np.outer(rho, rho))
-                w = np.linalg.solve(j_g, h0 - b)
-            u = np.cross(w, rho) + rdot
-            self.bus_pos = -rotate_to_world(q[None], rho[None])[0]
-            self.bus_vel = -rotate_to_world(q[None], u[None])[0]
+            h0 = (y[discrete_model.IDX_H] if self.free_initial == "momentum" else None)
+            w, self.bus_pos, self.bus_vel = free_initial_state(self.mass, q, w, alpha, adot,
+                                                               h0)
         self.bus_quat = q
         self.bus_omega = w
         if self.has_rotor:  # rotor axial momentum J_r (wz + Omega) = h_r
