@@ -29,6 +29,19 @@ test-mjx: $(STAMP)
 	$(BIN)/python -m pytest -p no:xdist -q tests/test_mjx_engine.py \
 	  tests/test_engines.py -k "mjx or contract"
 
+# The Basilisk engine's tests (amaps_mj/engines/basilisk.py): the basilisk extra (bsk, a
+# 73 MB wheel, about 1 min to install), then the tests that need it (about 30 s).
+.PHONY: test-basilisk report-basilisk
+test-basilisk: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[test,basilisk]"
+	$(BIN)/python -m pytest -p no:xdist -q tests/test_basilisk_engine.py \
+	  tests/test_engines.py -k "basilisk or contract"
+
+# Basilisk beside MuJoCo (reports/validation/basilisk.md; about 2 min on one core).
+report-basilisk: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[basilisk]"
+	$(BIN)/python -m amaps_mj.reports.basilisk
+
 # The browser test of the web replay: Debian's Chromium (Playwright's own browser download
 # is not needed), a Vulkan driver for headless screenshots, websockets to drive Chromium.
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)

@@ -523,7 +523,6 @@ def simulate(cfg: AmapsConfig, model: str = "free", *, dt_s: float | None = None
              "friction_hold": ("zero-order hold over each task step (first order in dt)"
                                if friction == "blasius" else None),
              "steps_per_wall_s": steps / wall if wall > 0 else None,
-             "wall_s_per_simulated_s": wall / (steps * dt) if steps else None,
              "bsk_h_vs_formula_max_rel": max(o["h"] for o in own) / cfg.h_mag,
              "bsk_T_vs_formula_max_rel": max(o["T"] for o in own) / t0,
              "initial_state": "the MuJoCo free model's (amaps_mj.free_flight."
