@@ -51,6 +51,8 @@ h and T the free-flight formulas of :func:`amaps_mj.free_flight.free_momentum_en
 
 from __future__ import annotations
 
+import ctypes
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -199,6 +201,18 @@ def _column(v) -> list[list[float]]:
 
 
 # ----------------------------------------------------------------- the torque module
+@functools.cache
+def compiled_law(name: str):
+    """The friction law's kernel (:data:`analytic.slug.FRICTION_LAWS`) compiled by numba
+    (about 1 us a call from Python instead of 7 for the numpy scalar form; the same
+    operations: the kernels are written for numba)."""
+    import numba
+
+    from analytic import slug
+
+    return numba.njit(slug.friction_law(name).law)
+
+
 def _held_torque_class():
     """:class:`_HeldTorque`, defined once Basilisk is imported (its base class is
     Basilisk's)."""
@@ -219,13 +233,20 @@ def _held_torque_class():
             self.law, self.k = law, float(k)
             self.theta_state, self.theta_dot_state = theta_state, theta_dot_state
             self.torqueOutMsg = messaging.ArrayMotorTorqueMsg()
-            self.payload = messaging.ArrayMotorTorqueMsgPayload()
+            # Written once (so that readers see it as written); then the torque goes
+            # straight into the payload's memory, which the effector copies at each of its
+            # updates: 0.1 us instead of ~30 us for a payload list and a write per step.
+            self.torqueOutMsg.write(messaging.ArrayMotorTorqueMsgPayload())
+            n = self.torqueOutMsg.getPayloadSize() // ctypes.sizeof(ctypes.c_double)
+            self._torque = np.ctypeslib.as_array((ctypes.c_double * n).from_address(
+                int(self.torqueOutMsg.getPayloadAddress())))
             self.q_held = 0.0
             self.theta_held = None
             self.work = 0.0
 
         def Reset(self, CurrentSimNanos):
             self.q_held, self.theta_held, self.work = 0.0, None, 0.0
+            self._torque[0] = 0.0
 
         def UpdateState(self, CurrentSimNanos):
             theta = self.theta_state.getState()[0][0]
@@ -233,8 +254,7 @@ def _held_torque_class():
                 self.work -= self.q_held * (theta - self.theta_held)
             q, _ = self.law(self.theta_dot_state.getState()[0][0], self.k)
             self.q_held, self.theta_held = float(q), theta
-            self.payload.motorTorque = [self.q_held]
-            self.torqueOutMsg.write(self.payload, CurrentSimNanos, self.moduleID)
+            self._torque[0] = self.q_held
 
         def dissipated(self, theta_now: float) -> float:
             """E at the current state: the work summed so far plus that of the torque held
@@ -311,8 +331,8 @@ class BasiliskModel:
         self._theta_dot = dm.getStateObject(sb.nameOfThetaDotState)
         if friction == "blasius":
             held = _held_torque_class()
-            self.torque = held(cfg.friction.law, cfg.friction_coefficient, self._theta,
-                               self._theta_dot)
+            self.torque = held(compiled_law(cfg.friction_law), cfg.friction_coefficient,
+                               self._theta, self._theta_dot)
             sb.motorTorqueInMsg.subscribeTo(self.torque.torqueOutMsg)
             sim.AddModelToTask("dynamics", self.torque, 300)
             self.torque.Reset(0)

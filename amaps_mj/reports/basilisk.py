@@ -12,7 +12,7 @@ Writes ``basilisk.md``, ``basilisk.json`` and ``basilisk.png`` into a folder (de
 3. The held Blasius torque: the energy lost in the run at several task steps, the
    observed order, Richardson extrapolation, and MuJoCo's value (the law at every RK4
    stage, converged at its step).
-4. Cost per simulated second of each run beside MuJoCo's at the same step.
+4. Cost per simulated second (CPU and wall) beside MuJoCo's at the same step.
 
 Regenerate: ``python -m amaps_mj.reports.basilisk`` (``make report-basilisk``); about
 2 minutes on one core. Needs the ``basilisk`` extra (``pip install 'amaps-mj[basilisk]'``).
@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -47,13 +48,19 @@ STEMS = ("basilisk.md", "basilisk.json", "basilisk.png")
 FULL = {"case": "K", "t_end_s": 600.0, "dt_s": 0.005, "sample_dt_s": 1.0,
         "hub_masses_kg": [1e6, 1e8, 1e10, 1e12],
         "held_dts_s": [0.01, 0.005, 0.0025, 0.00125, 0.000625],
-        "mujoco_dts_s": [0.005, 0.0025]}
+        "mujoco_dts_s": [0.005, 0.0025], "cost_t_s": 60.0, "cost_repeats": 3}
 QUICK = {"case": "K", "t_end_s": 60.0, "dt_s": 0.005, "sample_dt_s": 1.0,
          "hub_masses_kg": [1e6, 1e8, 1e10],
          "held_dts_s": [0.01, 0.005, 0.0025],
-         "mujoco_dts_s": [0.005, 0.0025]}
+         "mujoco_dts_s": [0.005, 0.0025], "cost_t_s": 20.0, "cost_repeats": 2}
 
 STATE = ("wx_rad_s", "wy_rad_s", "wz_rad_s")
+
+COST_LABELS = {
+    "basilisk_none": "Basilisk, frictionless",
+    "basilisk_blasius": "Basilisk, Blasius held over the task step (Python module)",
+    "mujoco_none": "MuJoCo C, frictionless",
+    "mujoco_blasius": "MuJoCo C, Blasius at every RK4 stage (native callback)"}
 
 
 # ------------------------------------------------------------------------ the runs
@@ -83,7 +90,7 @@ def frictionless(cfg, s: dict) -> dict:
 
     b = basilisk.simulate(cfg, "free", dt_s=s["dt_s"], friction="none",
                           t_end_s=s["t_end_s"], sample_dt_s=s["sample_dt_s"])
-    m, m_wall = _mujoco_undamped(cfg, "free", s["dt_s"], s["t_end_s"], s["sample_dt_s"])
+    m, _ = _mujoco_undamped(cfg, "free", s["dt_s"], s["t_end_s"], s["sample_dt_s"])
     cb = b.columns
     qb, qm = _q(cb), _q(m)
     qb = qb * np.sign(np.einsum("ij,ij->i", qb, qm))[:, None]  # q and -q: one attitude
@@ -103,8 +110,6 @@ def frictionless(cfg, s: dict) -> dict:
         "mujoco_T_drift_rel": float(np.max(np.abs(m["T_J"] - m["T_J"][0])) / t0),
         "bsk_h_vs_formula_max_rel": b.extra_summary["bsk_h_vs_formula_max_rel"],
         "bsk_T_vs_formula_max_rel": b.extra_summary["bsk_T_vs_formula_max_rel"],
-        "wall_s_per_sim_s": {"basilisk": b.wall_s / s["t_end_s"],
-                             "mujoco": m_wall / s["t_end_s"]},
     }
 
 
@@ -142,14 +147,12 @@ def held_blasius(cfg, s: dict) -> dict:
         c = b.columns
         rows.append({"dt_s": dt, "e_lost_J": float(c["e_diss_J"][-1]),
                      "energy_balance_J": float(np.max(np.abs(c["T_J"][0] - c["T_J"]
-                                                             - c["e_diss_J"]))),
-                     "wall_s_per_sim_s": b.wall_s / s["t_end_s"]})
+                                                             - c["e_diss_J"])))})
     mj = []
     for dt in s["mujoco_dts_s"]:
         m = mujoco_c.simulate(cfg, "free", "RK4", dt, t_end_s=s["t_end_s"],
                               sample_dt_s=s["sample_dt_s"])
-        mj.append({"dt_s": dt, "e_lost_J": float(m.columns["e_diss_J"][-1]),
-                   "wall_s_per_sim_s": m.wall_s / s["t_end_s"]})
+        mj.append({"dt_s": dt, "e_lost_J": float(m.columns["e_diss_J"][-1])})
     e = np.array([r["e_lost_J"] for r in rows])
     d = np.diff(e)  # halving steps: E(h/2) - E(h)
     orders = [float(math.log2(d[i] / d[i + 1])) for i in range(len(d) - 1)]
@@ -164,6 +167,53 @@ def held_blasius(cfg, s: dict) -> dict:
             "extrapolation_minus_mujoco_J": float((r2[-1] if r2.size else r1[-1]) - ref),
             "error_times_inverse_dt": [float((r["e_lost_J"] - ref) / r["dt_s"])
                                        for r in rows]}
+
+
+def cost(cfg, s: dict) -> dict:
+    """Check 4: CPU and wall seconds per simulated second of the four runs (Basilisk and
+    MuJoCo C, frictionless and with friction) at the same step and sampling, interleaved
+    and repeated, the least of the repeats (the machine may be shared: CPU time is the
+    steadier measure)."""
+    from amaps_mj.engines import basilisk, mujoco_c
+    from amaps_mj.physics import AmapsPhysics
+
+    t_end, dt, sample = s["cost_t_s"], s["dt_s"], s["sample_dt_s"]
+
+    def bsk(friction):
+        basilisk.simulate(cfg, "free", dt_s=dt, friction=friction, t_end_s=t_end,
+                          sample_dt_s=sample)
+
+    def mj(damped):
+        ph = AmapsPhysics(cfg, joint="free", dt_s=dt)
+        every = round(sample / dt)
+        if damped:  # the native callback: the law at every RK4 stage
+            with ph.damping():
+                mujoco_c.run_loop(ph, t_end, every, diagnostics_columns=False)
+        else:
+            mujoco_c.run_loop(ph, t_end, every, diagnostics_columns=False)
+
+    runs = {"basilisk_none": lambda: bsk("none"), "basilisk_blasius": lambda: bsk("blasius"),
+            "mujoco_none": lambda: mj(False), "mujoco_blasius": lambda: mj(True)}
+    for fn in runs.values():  # warm up: imports, numba compiles, caches
+        fn()
+    best = {k: {"cpu_s": math.inf, "wall_s": math.inf} for k in runs}
+    for _ in range(s["cost_repeats"]):
+        for k, fn in runs.items():
+            c0, w0 = time.process_time(), time.perf_counter()
+            fn()
+            c1, w1 = time.process_time(), time.perf_counter()
+            best[k]["cpu_s"] = min(best[k]["cpu_s"], c1 - c0)
+            best[k]["wall_s"] = min(best[k]["wall_s"], w1 - w0)
+    steps = t_end / dt
+    out = {k: {"cpu_s_per_sim_s": v["cpu_s"] / t_end, "wall_s_per_sim_s": v["wall_s"] / t_end,
+               "cpu_us_per_step": 1e6 * v["cpu_s"] / steps} for k, v in best.items()}
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        load = None
+    return {"runs": out, "load_average_1min": load,
+            "blasius_over_mujoco_cpu": (out["basilisk_blasius"]["cpu_s_per_sim_s"]
+                                        / out["mujoco_blasius"]["cpu_s_per_sim_s"])}
 
 
 def compute(quick: bool = False) -> dict:
@@ -185,6 +235,7 @@ def compute(quick: bool = False) -> dict:
     res["frictionless"] = frictionless(cfg, s)
     res["heavy_hub"] = heavy_hub(cfg, s)
     res["held_blasius"] = held_blasius(cfg, s)
+    res["cost"] = cost(cfg, s)
     res["wall_s"] = time.perf_counter() - wall0
     return clean_json(res)
 
@@ -193,6 +244,7 @@ def compute(quick: bool = False) -> dict:
 def render(res: dict) -> str:
     """The Markdown report, from the JSON only."""
     s, f, hh, hb = res["settings"], res["frictionless"], res["heavy_hub"], res["held_blasius"]
+    co = res["cost"]
     dt_ms = fmt(1e3 * s["dt_s"], 3)
     L = ["# Basilisk beside MuJoCo", "",
          f"Case {s['case']}, {fmt(s['t_end_s'], 4)} s of motion, samples every "
@@ -241,11 +293,10 @@ def render(res: dict) -> str:
          "damped motion is first order in the step. MuJoCo evaluates the law at every "
          "RK4 stage (fourth order).", "",
          md_table(["task step (ms)", "energy lost (J)", "minus MuJoCo (J)",
-                   "(minus MuJoCo) / dt (J/s)", "energy balance error (J)",
-                   "wall s per simulated s"],
+                   "(minus MuJoCo) / dt (J/s)", "energy balance error (J)"],
                   [[fmt(1e3 * r["dt_s"], 4), fmt(r["e_lost_J"], 10),
                     fmt(r["e_lost_J"] - hb["mujoco_reference_J"], 3), fmt(q, 3),
-                    fmt(r["energy_balance_J"], 2), fmt(r["wall_s_per_sim_s"], 3)]
+                    fmt(r["energy_balance_J"], 2)]
                    for r, q in zip(hb["rows"], hb["error_times_inverse_dt"], strict=True)]),
          "",
          "Observed orders from successive halvings: "
@@ -254,25 +305,27 @@ def render(res: dict) -> str:
          + ", ".join(fmt(x, 10) for x in hb["richardson_order1_J"]) + " J; assuming "
          "orders 1 and 2 (triples): "
          + ", ".join(fmt(x, 10) for x in hb["richardson_order12_J"]) + " J.", "",
-         md_table(["MuJoCo step (ms)", "energy lost (J)", "wall s per simulated s"],
-                  [[fmt(1e3 * r["dt_s"], 4), fmt(r["e_lost_J"], 10),
-                    fmt(r["wall_s_per_sim_s"], 3)] for r in hb["mujoco"]]), "",
+         md_table(["MuJoCo step (ms)", "energy lost (J)"],
+                  [[fmt(1e3 * r["dt_s"], 4), fmt(r["e_lost_J"], 10)] for r in hb["mujoco"]]),
+         "",
          f"MuJoCo's value changes by {fmt(hb['mujoco_step_change_J'], 2)} J between its "
          f"two steps; the best Basilisk extrapolation, {fmt(hb['best_extrapolation_J'], 10)}"
          f" J, differs from it by {fmt(hb['extrapolation_minus_mujoco_J'], 2)} J.", "",
          "## 4. Cost", "",
-         md_table(["run", "wall s per simulated s"], [
-             [f"Basilisk, frictionless, {dt_ms} ms",
-              fmt(f["wall_s_per_sim_s"]["basilisk"], 3)],
-             [f"MuJoCo C, frictionless, {dt_ms} ms", fmt(f["wall_s_per_sim_s"]["mujoco"], 3)],
-             *[[f"Basilisk, held Blasius, {fmt(1e3 * r['dt_s'], 4)} ms",
-                fmt(r["wall_s_per_sim_s"], 3)] for r in hb["rows"]],
-             *[[f"MuJoCo C, Blasius at every stage (native callback), "
-                f"{fmt(1e3 * r['dt_s'], 4)} ms", fmt(r["wall_s_per_sim_s"], 3)]
-               for r in hb["mujoco"]]]), "",
-         "The held torque costs a Python call per task step (the module); MuJoCo's "
-         "callback is compiled. Wall times on a shared 2-core machine: compare within "
-         "one report.", "",
+         f"{fmt(s['cost_t_s'], 3)} s of case {s['case']} at {dt_ms} ms, samples every "
+         f"{fmt(s['sample_dt_s'], 3)} s, the least of {s['cost_repeats']} interleaved "
+         "repeats (1-minute load average at the end: "
+         f"{fmt(co['load_average_1min'], 3)}; on a shared machine CPU time is the steadier "
+         "measure):", "",
+         md_table(["run", "CPU s per simulated s", "CPU us per step",
+                   "wall s per simulated s"],
+                  [[label, fmt(co["runs"][k]["cpu_s_per_sim_s"], 3),
+                    fmt(co["runs"][k]["cpu_us_per_step"], 3),
+                    fmt(co["runs"][k]["wall_s_per_sim_s"], 3)]
+                   for k, label in COST_LABELS.items()]), "",
+         "Basilisk with the held torque costs "
+         f"{fmt(co['blasius_over_mujoco_cpu'], 3)} times MuJoCo C with its per-stage "
+         "callback: a Python module call per task step against a compiled callback.", "",
          "![Basilisk checks](basilisk.png)", "",
          f"Regenerate: `{res['command']}` (`make report-basilisk`; "
          f"{fmt(res['wall_s'], 3)} s wall, {res['date']}). Versions: Python "
