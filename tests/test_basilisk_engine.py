@@ -187,3 +187,18 @@ def test_simulate_runs_the_engine_from_the_command_line(capsys, tmp_path):
     res = json.loads(capsys.readouterr().out)
     assert res["engine"] == "basilisk" and out.exists()
     assert res["energy_balance_rel"] < 1e-12 and res["model"] == "heavy-hub"
+
+
+@pytest.mark.parametrize(("integrator", "dt"), [("RK4", DT), ("Euler", 0.0005)])
+def test_the_rigid_bus_equals_mujocos_rigid_bus(integrator, dt):
+    # The bus alone (no slug) in both: the same explicit method on the same torque-free
+    # rigid body, rounding apart (measured 1e-16 rad/s over 20 s, RK4 and Euler alike);
+    # 1e-13 leaves room for ulp-level rounding per step. Euler's energy error (6e-4 J
+    # here) is the method's, and equal in both.
+    r = basilisk.simulate(CFG, "rigid", integrator=integrator, dt_s=dt, t_end_s=20.0,
+                          sample_dt_s=SAMPLE)
+    ph = AmapsPhysics(CFG, joint="ball", slug=False, integrator=integrator, dt_s=dt)
+    m = mujoco_c.run_loop(ph, 20.0, round(SAMPLE / dt), diagnostics_columns=False).columns
+    np.testing.assert_allclose(rates(r.columns), rates(m), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(r.columns["T_J"], m["T_J"], rtol=1e-13)
+    assert not r.columns["alpha_rad"].any() and not r.columns["e_diss_J"].any()

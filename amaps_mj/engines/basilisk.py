@@ -22,10 +22,17 @@ grows, G moves to the ring centre (|rho| = m_s r_c / M) and the motion converges
 pinned ``full`` model (the MuJoCo ball joint, the analytic ``full`` model) with an error
 proportional to 1 / M_hub (reports/validation/basilisk.md measures it).
 
+``rigid``: the bus alone (no effector): its mass centre is the hub origin, so the
+translation decouples and the attitude is the torque-free rigid body's (the MuJoCo rigid
+bus, initial rates h(0) / (B, C, A)).
+
 Integration and friction
 ------------------------
-Basilisk's default integrator, classical RK4, with the task step ``dt_s`` (Basilisk
-keeps time in integer nanoseconds, so the step is a whole number of ns). Friction
+Basilisk's default integrator, classical RK4 (or its explicit Euler, ``integrator``),
+with the task step ``dt_s`` (Basilisk keeps time in integer nanoseconds, so the step is a
+whole number of ns; the default and the limit are the MuJoCo engine's step rule,
+:mod:`amaps_mj.step_size`). Basilisk's adaptive RKF45/RKF78 are not offered: they restart
+at every task step, so they act as fixed-step methods of the task's length. Friction
 ``none``: frictionless. ``blasius``: the hinge torque Q = -K sign(a')|a'|^(7/4) of
 :func:`analytic.slug.blasius_law` (docs/model.md §3), computed once per task step from the
 hinge rate at the start of the step by a Python Basilisk module (:class:`_HeldTorque`)
@@ -90,7 +97,14 @@ MODELS = MappingProxyType({
     "free": "the bus as a free-flying Basilisk hub, the slug a spinning body on the ring "
             "axis (the MuJoCo free model)",
     "heavy-hub": "the same with a hub of very large mass: the pinned full model's limit, "
-                 "converging as 1/mass"})
+                 "converging as 1/mass",
+    "rigid": "the bus alone, no slug: a torque-free rigid body"})
+MODEL_SLUG = {"free": True, "heavy-hub": True, "rigid": False}
+"""Model name -> whether it has the slug."""
+
+INTEGRATORS = ("RK4", "Euler")
+"""Basilisk's fixed-step integrators offered (``svIntegratorRK4``, ``svIntegratorEuler``),
+by the MuJoCo engine's names (their step rules are :mod:`amaps_mj.step_size`'s)."""
 
 
 class BasiliskEngineError(EngineError):
@@ -99,10 +113,12 @@ class BasiliskEngineError(EngineError):
 
 @dataclass(frozen=True)
 class BasiliskOptions:
-    dt_s: float | None = _option(None, "--dt", "task step of Basilisk's RK4, s, a whole "
-                                 "number of ns (default: the MuJoCo engine's step rule, "
-                                 "Omega dt = 0.01 rad, an integer divisor of the sampling "
-                                 "interval where one exists)")
+    integrator: str = _option("RK4", "--integrator", "Basilisk integrator: RK4 (its "
+                              "default) or Euler")
+    dt_s: float | None = _option(None, "--dt", "task step, s, a whole number of ns "
+                                 "(default: the MuJoCo engine's step rule, RK4 Omega dt = "
+                                 "0.01 rad, an integer divisor of the sampling interval "
+                                 "where one exists)")
     friction: str = _option("blasius", None, "slug friction: blasius (the law held over "
                             "each task step: first order in dt) or none (frictionless)")
     hub_mass_kg: float | None = _option(None, None, "hub mass of the heavy-hub model, kg "
@@ -131,7 +147,7 @@ class BasiliskEngine:
             keep: bool = True, **options) -> Run:
         check_model(self, model)
         o = make_options(self, **options)
-        return simulate(cfg, model, dt_s=o.dt_s, friction=o.friction,
+        return simulate(cfg, model, integrator=o.integrator, dt_s=o.dt_s, friction=o.friction,
                         hub_mass_kg=o.hub_mass_kg, t_end_s=t_end_s, sample_dt_s=sample_dt_s,
                         on_chunk=on_chunk, keep=keep)
 
@@ -140,29 +156,41 @@ ENGINE = BasiliskEngine()
 
 
 # ------------------------------------------------------------------------ the model
-def mass_properties(cfg: AmapsConfig, hub_mass_kg: float):
+def mass_properties(cfg: AmapsConfig, hub_mass_kg: float, slug: bool = True):
     """The :class:`amaps_mj.free_flight.MassProperties` of the bus (paper inertia, mass
-    ``hub_mass_kg``, mass centre at the ring centre) and the slug."""
+    ``hub_mass_kg``, mass centre at the ring centre) and the slug (``slug=False``: none,
+    as :class:`amaps_mj.physics.AmapsPhysics` has it for the rigid bus)."""
     from amaps_mj.free_flight import MassProperties
     from analytic import discrete_model
 
-    ms = cfg.slug_mass_kg
-    return MassProperties(params=discrete_model.params_vector(cfg, "full").copy(),
-                          bus_mass_kg=float(hub_mass_kg), bus_com_m=np.zeros(3),
+    p = discrete_model.params_vector(cfg, "full").copy()
+    ms, rc = cfg.slug_mass_kg, cfg.slug_centroid_offset_m
+    if not slug:
+        ms, rc = 0.0, 0.0
+        p[discrete_model.P_SCALE] = 0.0
+        p[discrete_model.P_K] = 0.0
+    return MassProperties(params=p, bus_mass_kg=float(hub_mass_kg), bus_com_m=np.zeros(3),
                           slug_mass_kg=ms, total_mass_kg=float(hub_mass_kg) + ms,
-                          centroid_offset_m=cfg.slug_centroid_offset_m, bus_offdiag_rel=0.0)
+                          centroid_offset_m=rc, bus_offdiag_rel=0.0)
 
 
 def initial_state(cfg: AmapsConfig, mp) -> dict:
     """The MuJoCo ``free`` model's initial state (:mod:`amaps_mj.physics`): bus quaternion
     (w, x, y, z), rates (rad/s), slug angle and rate, bus origin position and velocity
-    (world, m and m/s), from :func:`analytic.discrete_model.initial_state` (full)."""
+    (world, m and m/s), from :func:`analytic.discrete_model.initial_state` (full); without
+    a slug, the MuJoCo rigid bus's (rates h(0) / (B, C, A))."""
     from amaps_mj.free_flight import free_initial_state
     from analytic import discrete_model
 
     y = discrete_model.initial_state(cfg, "full")
-    w, adot = discrete_model.body_rates(y, mp.params)
     q = y[discrete_model.IDX_Q] / np.linalg.norm(y[discrete_model.IDX_Q])
+    p = mp.params
+    if mp.slug_mass_kg == 0.0:  # the rigid bus: h = diag(B, C, A) w, at rest at the origin
+        w = y[discrete_model.IDX_H] / np.array([p[discrete_model.P_B], p[discrete_model.P_C],
+                                                p[discrete_model.P_A]])
+        return {"q": q, "w": w, "alpha": 0.0, "alpha_dot": 0.0, "pos": np.zeros(3),
+                "vel": np.zeros(3)}
+    w, adot = discrete_model.body_rates(y, p)
     alpha = float(y[discrete_model.IDX_ALPHA])
     w, pos, vel = free_initial_state(mp, q, w, alpha, adot, y[discrete_model.IDX_H])
     return {"q": q, "w": w, "alpha": alpha, "alpha_dot": float(adot), "pos": pos, "vel": vel}
@@ -273,14 +301,16 @@ class BasiliskModel:
     task step in ns, ``friction`` one of :data:`FRICTIONS`.
     """
 
-    def __init__(self, cfg: AmapsConfig, hub_mass_kg: float, dt_ns: int, friction: str):
-        from Basilisk.simulation import spacecraft, spinningBodyOneDOFStateEffector
+    def __init__(self, cfg: AmapsConfig, hub_mass_kg: float, dt_ns: int, friction: str,
+                 slug: bool = True, integrator: str = "RK4"):
+        from Basilisk.simulation import spacecraft, spinningBodyOneDOFStateEffector, svIntegrators
         from Basilisk.utilities import SimulationBaseClass
 
         from analytic.discrete_model import P_A, P_B, P_C
 
         self.cfg, self.dt_ns, self.friction = cfg, int(dt_ns), friction
-        self.mass = mass_properties(cfg, hub_mass_kg)
+        self.has_slug = bool(slug)
+        self.mass = mass_properties(cfg, hub_mass_kg, slug)
         p = self.mass.params
         x0 = initial_state(cfg, self.mass)
         self.initial = x0
@@ -299,6 +329,20 @@ class BasiliskModel:
         sc.hub.v_CN_NInit = _column(np.zeros(3))
         sc.hub.sigma_BNInit = _column(quat_to_mrp(x0["q"]))
         sc.hub.omega_BN_BInit = _column(x0["w"])
+        if integrator == "Euler":
+            self._integrator = svIntegrators.svIntegratorEuler(sc)
+            sc.setIntegrator(self._integrator)
+        self.sim, self.sc = sim, sc
+        sim.AddModelToTask("dynamics", sc, 100)
+        self.torque = None
+        self.steps = 0
+        self._q_last = None
+        if not self.has_slug:
+            sim.InitializeSimulation()
+            self._hub_states()
+            sim.ConfigureStopTime(0)
+            sim.ExecuteSimulation()
+            return
 
         sb = spinningBodyOneDOFStateEffector.SpinningBodyOneDOFStateEffector()
         sb.ModelTag = "slug"
@@ -315,18 +359,12 @@ class BasiliskModel:
         sb.c = 0.0
         sc.addStateEffector(sb)
 
-        # Priorities: the torque module, then the effector (reads it), then the hub
-        # (integrates the step with it).
-        self.torque = None
+        # Priorities: the torque module (300), then the effector (200: reads it), then
+        # the hub (100: integrates the step with it).
         sim.AddModelToTask("dynamics", sb, 200)
-        sim.AddModelToTask("dynamics", sc, 100)
-        self.sim, self.sc, self.sb = sim, sc, sb
+        self.sb = sb
         sim.InitializeSimulation()
-        dm = sc.dynManager
-        self._sigma = dm.getStateObject("hubSigma")
-        self._omega = dm.getStateObject("hubOmega")
-        self._pos = dm.getStateObject("hubPosition")
-        self._vel = dm.getStateObject("hubVelocity")
+        dm = self._hub_states()
         self._theta = dm.getStateObject(sb.nameOfThetaState)
         self._theta_dot = dm.getStateObject(sb.nameOfThetaDotState)
         if friction == "blasius":
@@ -336,11 +374,17 @@ class BasiliskModel:
             sb.motorTorqueInMsg.subscribeTo(self.torque.torqueOutMsg)
             sim.AddModelToTask("dynamics", self.torque, 300)
             self.torque.Reset(0)
-        self.steps = 0
-        self._q_last = None
         # The task's first call (t = 0) integrates nothing and writes the first torque.
         sim.ConfigureStopTime(0)
         sim.ExecuteSimulation()
+
+    def _hub_states(self):
+        dm = self.sc.dynManager
+        self._sigma = dm.getStateObject("hubSigma")
+        self._omega = dm.getStateObject("hubOmega")
+        self._pos = dm.getStateObject("hubPosition")
+        self._vel = dm.getStateObject("hubVelocity")
+        return dm
 
     def advance(self, steps: int) -> None:
         """Run ``steps`` more task steps."""
@@ -351,14 +395,17 @@ class BasiliskModel:
     def state_row(self) -> np.ndarray:
         """(sigma_BN 3, omega_BN_B 3, r_BN_N 3, v_BN_N 3, theta, theta-dot, E, Basilisk's
         momentum about its mass centre in world axes 3, its rotational energy) now."""
-        theta = self._theta.getState()[0][0]
+        if self.has_slug:
+            theta, theta_dot = self._theta.getState()[0][0], self._theta_dot.getState()[0][0]
+        else:
+            theta, theta_dot = 0.0, 0.0
         e = self.torque.dissipated(theta) if self.torque is not None else 0.0
         sc = self.sc
         return np.array([*(r[0] for r in self._sigma.getState()),
                          *(r[0] for r in self._omega.getState()),
                          *(r[0] for r in self._pos.getState()),
                          *(r[0] for r in self._vel.getState()),
-                         theta, self._theta_dot.getState()[0][0], e,
+                         theta, theta_dot, e,
                          *(r[0] for r in sc.totRotAngMomPntC_N), sc.totRotEnergy])
 
     def columns(self, t: np.ndarray, rows: np.ndarray) -> tuple[dict, dict]:
@@ -417,11 +464,13 @@ def _rate_bound(cfg: AmapsConfig, mp, x0: dict) -> tuple[float, float]:
     return step_size.rate_bound_rad_s(float(t0[0]), lam), float(t0[0])
 
 
-def step_grid(dt_s: float | None, sample_dt_s: float, rate_bound: float) -> tuple[int, int]:
+def step_grid(dt_s: float | None, sample_dt_s: float, rate_bound: float,
+              integrator: str = "RK4") -> tuple[int, int]:
     """(task step in ns, steps per sample).
 
-    ``dt_s`` given: it must be a whole number of ns; the samples fall every
-    round(sample_dt / dt) steps. Default: the MuJoCo rule's step (Omega dt = 0.01 rad),
+    ``dt_s`` given: it must be a whole number of ns and within the integrator's limit of
+    :mod:`amaps_mj.step_size`; the samples fall every round(sample_dt / dt) steps.
+    Default: the MuJoCo rule's step (RK4 Omega dt = 0.01 rad, Euler 1e-3 rad),
     lengthened in steps per sample until the step divides the sampling interval in whole
     ns (the samples then fall exactly on the sampling grid), else the nearest ns.
     """
@@ -430,13 +479,13 @@ def step_grid(dt_s: float | None, sample_dt_s: float, rate_bound: float) -> tupl
         raise BasiliskEngineError(f"sample interval must be at least 1 ns, got "
                                   f"{sample_dt_s!r} s")
     if dt_s is not None:
-        step_size.check_dt(dt_s, "RK4", rate_bound)
+        step_size.check_dt(dt_s, integrator, rate_bound)
         dt_ns = round(dt_s * 1e9)
         if dt_ns < 1 or abs(dt_s * 1e9 - dt_ns) > 1e-3:
             raise BasiliskEngineError(f"--dt {dt_s!r} s is not a whole number of ns "
                                       "(Basilisk keeps time in integer nanoseconds)")
         return dt_ns, max(1, round(sample_ns / dt_ns))
-    rule_s = step_size.default_dt_s("RK4", rate_bound)
+    rule_s = step_size.default_dt_s(integrator, rate_bound)
     k0 = max(1, math.ceil(sample_ns / (rule_s * 1e9) * (1.0 - 1e-12)))
     for k in range(k0, 2 * k0 + 1):
         if sample_ns % k == 0:
@@ -444,12 +493,14 @@ def step_grid(dt_s: float | None, sample_dt_s: float, rate_bound: float) -> tupl
     return max(1, round(sample_ns / k0)), k0
 
 
-def simulate(cfg: AmapsConfig, model: str = "free", *, dt_s: float | None = None,
+def simulate(cfg: AmapsConfig, model: str = "free", *, integrator: str = "RK4",
+             dt_s: float | None = None,
              friction: str = "blasius", hub_mass_kg: float | None = None,
              t_end_s: float = 1800.0, sample_dt_s: float | None = None,
              on_chunk: OnChunk | None = None, keep: bool = True,
              chunk_s: float = DEFAULT_CHUNK_S) -> Run:
-    """Run the Basilisk model ``free`` or ``heavy-hub`` (module docstring) for t_end_s.
+    """Run the Basilisk model ``free``, ``heavy-hub`` or ``rigid`` (module docstring) for
+    t_end_s (``friction`` does not apply to ``rigid``, which has no slug).
 
     Samples every round(sample_dt / dt) task steps (default sample_dt: 1/20 of the spin
     period, as the other engines); ``on_chunk(columns)`` gets the t = 0 sample, then each
@@ -466,17 +517,21 @@ def simulate(cfg: AmapsConfig, model: str = "free", *, dt_s: float | None = None
     if model not in MODELS:
         raise BasiliskEngineError(f"unknown Basilisk model {model!r}; choose one of "
                                   f"{', '.join(MODELS)}")
+    if integrator not in INTEGRATORS:
+        raise BasiliskEngineError(f"unknown Basilisk integrator {integrator!r}; choose one "
+                                  f"of {', '.join(INTEGRATORS)}")
     if friction not in FRICTIONS:
         raise BasiliskEngineError(f"friction must be one of {', '.join(FRICTIONS)}, got "
                                   f"{friction!r}")
-    if friction == "blasius" and cfg.friction_law != "blasius":
+    slug = MODEL_SLUG[model]
+    if friction == "blasius" and slug and cfg.friction_law != "blasius":
         raise BasiliskEngineError(
             f"the configuration's friction law is {cfg.friction_law!r}; the basilisk "
             "engine holds the Blasius law (friction=blasius) or none")
-    if model == "free":
+    if model != "heavy-hub":
         if hub_mass_kg is not None:
-            raise BasiliskEngineError("hub_mass_kg applies to the heavy-hub model only (the "
-                                      "free model's bus mass is the geometry's)")
+            raise BasiliskEngineError(f"hub_mass_kg applies to the heavy-hub model only (the "
+                                      f"{model} model's bus mass is the geometry's)")
         hub = geometry.default_geometry().total_mass_kg
     else:
         hub = DEFAULT_HEAVY_HUB_MASS_KG if hub_mass_kg is None else float(hub_mass_kg)
@@ -487,9 +542,9 @@ def simulate(cfg: AmapsConfig, model: str = "free", *, dt_s: float | None = None
     sample_dt = default_sample_dt(cfg) if sample_dt_s is None else float(sample_dt_s)
     if not (sample_dt > 0.0 and math.isfinite(sample_dt)):
         raise BasiliskEngineError(f"sample interval must be positive, got {sample_dt!r} s")
-    mp = mass_properties(cfg, hub)
+    mp = mass_properties(cfg, hub, slug)
     omega, t0 = _rate_bound(cfg, mp, initial_state(cfg, mp))
-    dt_ns, every = step_grid(dt_s, sample_dt, omega)
+    dt_ns, every = step_grid(dt_s, sample_dt, omega, integrator)
     dt = dt_ns * 1e-9
     n_total = max(1, math.ceil(t_end_s / dt * (1.0 - 1e-12)))
     if n_total > MAX_STEPS:
@@ -497,7 +552,8 @@ def simulate(cfg: AmapsConfig, model: str = "free", *, dt_s: float | None = None
             f"the run would take {n_total:.3g} Basilisk steps ({t_end_s:.3g} s at dt = "
             f"{dt:.3g} s); at most {MAX_STEPS:.0e}: shorten the run or lengthen the step")
 
-    bm = BasiliskModel(cfg, hub, dt_ns, friction)
+    friction = friction if slug else "none"
+    bm = BasiliskModel(cfg, hub, dt_ns, friction, slug=slug, integrator=integrator)
     streams = () if keep else (StreamingSummary(cfg.energy_final_J),)
     blocks = SampleBlocks(keep, streams, on_chunk)
     own: list[dict] = []
@@ -528,7 +584,7 @@ def simulate(cfg: AmapsConfig, model: str = "free", *, dt_s: float | None = None
                 t_a = t_prev if i == 0 else float(t[i - 1])
                 raise BasiliskEngineError(
                     f"the Basilisk run failed between t = {t_a:.6g} s and {t[i]:.6g} s: "
-                    f"the state became non-finite (RK4 at dt = {dt:.4g} s, Omega dt = "
+                    f"the state became non-finite ({integrator} at dt = {dt:.4g} s, Omega dt = "
                     f"{dt * omega:.3g} rad)")
             t_prev = float(t[-1])
             cols, own_b = bm.columns(t, r)
@@ -537,7 +593,8 @@ def simulate(cfg: AmapsConfig, model: str = "free", *, dt_s: float | None = None
         if interrupted or blocks.interrupted:
             break
     wall = time.perf_counter() - wall0
-    extra = {"dt_s": dt, "dt_ns": dt_ns, "sample_dt_effective_s": every * dt,
+    extra = {"integrator": integrator, "dt_s": dt, "dt_ns": dt_ns,
+             "sample_dt_effective_s": every * dt,
              "dt_rate_bound_rad_s": omega, "dt_times_rate_bound_rad": dt * omega,
              "hub_mass_kg": hub, "friction": friction,
              "friction_hold": ("zero-order hold over each task step (first order in dt)"
@@ -550,7 +607,8 @@ def simulate(cfg: AmapsConfig, model: str = "free", *, dt_s: float | None = None
     return Run(engine=ENGINE.name, model=model, cfg=cfg,
                columns=blocks.columns(), steps=steps, wall_s=wall,
                interrupted=interrupted or blocks.interrupted,
-               options={"dt_s": dt, "friction": friction, "hub_mass_kg": hub},
+               options={"integrator": integrator, "dt_s": dt, "friction": friction,
+                        "hub_mass_kg": hub},
                extra_summary=extra, kept=keep,
                streamed_summary=None if keep else streams[0].result())
 
