@@ -4,7 +4,7 @@ Basilisk (the AVS Lab's spacecraft simulation framework) integrates a rigid hub 
 state effectors attached. Here the hub is the bus (``spacecraft.Spacecraft``) and the
 slug a ``spinningBodyOneDOFStateEffector``: a rigid body on a hinge about the ring axis
 (bus z) through the ring centre (the hub origin), whose hinge angle is alpha. The slug
-is the thin ring of docs/model.md §2: mass m_s, centre of mass at r_c on the arc bisector,
+is the thin ring of docs/model.md §2.3: mass m_s, centre of mass at r_c on the arc bisector,
 inertia about its own mass centre from :func:`amaps_mj.model_builder.slug_inertial` (the
 same numbers as the MuJoCo model's slug body).
 
@@ -14,7 +14,7 @@ Models
 initial state are those of the MuJoCo engine's ``free`` model (the bus mass the
 geometry's total, :mod:`amaps_mj.free_flight`): the system mass centre G at the world
 origin and at rest, the bus rates solved so that the momentum about G is the analytic
-H = C w0 along world Z (:func:`amaps_mj.free_flight.free_initial_state`).
+H = C w0 along world Z (docs/model.md §8; :func:`amaps_mj.free_flight.free_initial_state`).
 
 ``heavy-hub``: the same with a hub of very large mass (``hub_mass_kg``, default
 :data:`DEFAULT_HEAVY_HUB_MASS_KG`). A Basilisk hub cannot be pinned; as its mass M_hub
@@ -82,8 +82,8 @@ from analytic.run import Run
 
 DEFAULT_HEAVY_HUB_MASS_KG = 1e12
 """Hub mass of the ``heavy-hub`` model, kg: its distance from the pinned model falls as
-1 / mass (measured: reports/validation/basilisk.md); about 1e-9 rad/s in body rates after
-600 s of case K at 1e12 kg."""
+1 / mass (reports/validation/basilisk.md): 6.6e-10 rad/s in body rates after 600 s of
+case K at 1e12 kg, frictionless, against the MuJoCo ball model at the same step."""
 
 DEFAULT_CHUNK_S = 120.0
 """Seconds of motion per chunk (one on_chunk call)."""

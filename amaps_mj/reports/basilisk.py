@@ -14,8 +14,9 @@ Writes ``basilisk.md``, ``basilisk.json`` and ``basilisk.png`` into a folder (de
    stage, converged at its step).
 4. Cost per simulated second (CPU and wall) beside MuJoCo's at the same step.
 
-Regenerate: ``python -m amaps_mj.reports.basilisk`` (``make report-basilisk``); about
-2 minutes on one core. Needs the ``basilisk`` extra (``pip install 'amaps-mj[basilisk]'``).
+Regenerate: ``python -m amaps_mj.reports.basilisk`` (``make report-basilisk``): one
+process, about 2.5 min of CPU (6 min of wall time on a machine with a load average of 16).
+Needs the ``basilisk`` extra (``pip install 'amaps-mj[basilisk]'``).
 """
 
 from __future__ import annotations
