@@ -202,3 +202,16 @@ def test_the_rigid_bus_equals_mujocos_rigid_bus(integrator, dt):
     np.testing.assert_allclose(rates(r.columns), rates(m), rtol=0, atol=1e-13)
     np.testing.assert_allclose(r.columns["T_J"], m["T_J"], rtol=1e-13)
     assert not r.columns["alpha_rad"].any() and not r.columns["e_diss_J"].any()
+
+
+def test_an_interrupt_in_on_chunk_keeps_the_samples_so_far():
+    seen = []
+
+    def on_chunk(cols):
+        seen.append(cols["t_s"][-1])
+        if len(seen) == 3:
+            raise KeyboardInterrupt
+
+    r = basilisk.simulate(CFG, "free", dt_s=DT, t_end_s=10.0, sample_dt_s=0.5, chunk_s=2.0,
+                          on_chunk=on_chunk, friction="none")
+    assert r.interrupted and r.columns["t_s"][-1] == pytest.approx(4.0) and len(seen) == 3

@@ -147,20 +147,22 @@ def held_blasius(cfg, s: dict) -> dict:
         b = basilisk.simulate(cfg, "free", dt_s=dt, friction="blasius",
                               t_end_s=s["t_end_s"], sample_dt_s=s["sample_dt_s"])
         c = b.columns
-        rows.append({"dt_s": dt, "e_lost_J": float(c["e_diss_J"][-1]),
+        rows.append({"dt_s": dt, "dt_ms": 1e3 * dt, "e_lost_J": float(c["e_diss_J"][-1]),
                      "energy_balance_J": float(np.max(np.abs(c["T_J"][0] - c["T_J"]
                                                              - c["e_diss_J"])))})
     mj = []
     for dt in s["mujoco_dts_s"]:
         m = mujoco_c.simulate(cfg, "free", "RK4", dt, t_end_s=s["t_end_s"],
                               sample_dt_s=s["sample_dt_s"])
-        mj.append({"dt_s": dt, "e_lost_J": float(m.columns["e_diss_J"][-1])})
+        mj.append({"dt_s": dt, "dt_ms": 1e3 * dt, "e_lost_J": float(m.columns["e_diss_J"][-1])})
     e = np.array([r["e_lost_J"] for r in rows])
     d = np.diff(e)  # halving steps: E(h/2) - E(h)
     orders = [float(math.log2(d[i] / d[i + 1])) for i in range(len(d) - 1)]
     r1 = 2.0 * e[1:] - e[:-1]  # removes the dt term
     r2 = (4.0 * r1[1:] - r1[:-1]) / 3.0  # then the dt^2 term
     ref = mj[-1]["e_lost_J"]
+    for r in rows:
+        r["minus_mujoco_J"] = r["e_lost_J"] - ref
     return {"rows": rows, "observed_orders": orders,
             "richardson_order1_J": r1.tolist(), "richardson_order12_J": r2.tolist(),
             "best_extrapolation_J": float(r2[-1] if r2.size else r1[-1]),
@@ -228,11 +230,12 @@ def compute(quick: bool = False) -> dict:
 
         raise EngineUnavailable(f"the basilisk report needs bsk: {basilisk.ENGINE.install_hint}")
     s = dict(QUICK if quick else FULL)
+    s["dt_ms"] = 1e3 * s["dt_s"]
     cfg = case_config(s["case"])
     wall0 = time.perf_counter()
     res = {"mode": "quick" if quick else "full", "settings": s,
            "command": "python -m amaps_mj.reports.basilisk" + (" --quick" if quick else ""),
-           "date": time.strftime("%Y-%m-%d", time.gmtime()),
+           "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
            "versions": {**versions(), **package_versions("bsk")}}
     res["frictionless"] = frictionless(cfg, s)
     res["heavy_hub"] = heavy_hub(cfg, s)
@@ -247,7 +250,7 @@ def render(res: dict) -> str:
     """The Markdown report, from the JSON only."""
     s, f, hh, hb = res["settings"], res["frictionless"], res["heavy_hub"], res["held_blasius"]
     co = res["cost"]
-    dt_ms = fmt(1e3 * s["dt_s"], 3)
+    dt_ms = fmt(s["dt_ms"], 3)
     L = ["# Basilisk beside MuJoCo", "",
          f"Case {s['case']}, {fmt(s['t_end_s'], 4)} s of motion, samples every "
          f"{fmt(s['sample_dt_s'], 3)} s. Basilisk {res['versions'].get('bsk', '-')} "
@@ -296,8 +299,8 @@ def render(res: dict) -> str:
          "RK4 stage (fourth order).", "",
          md_table(["task step (ms)", "energy lost (J)", "minus MuJoCo (J)",
                    "(minus MuJoCo) / dt (J/s)", "energy balance error (J)"],
-                  [[fmt(1e3 * r["dt_s"], 4), fmt(r["e_lost_J"], 10),
-                    fmt(r["e_lost_J"] - hb["mujoco_reference_J"], 3), fmt(q, 3),
+                  [[fmt(r["dt_ms"], 4), fmt(r["e_lost_J"], 10),
+                    fmt(r["minus_mujoco_J"], 3), fmt(q, 3),
                     fmt(r["energy_balance_J"], 2)]
                    for r, q in zip(hb["rows"], hb["error_times_inverse_dt"], strict=True)]),
          "",
@@ -308,7 +311,7 @@ def render(res: dict) -> str:
          "orders 1 and 2 (triples): "
          + ", ".join(fmt(x, 10) for x in hb["richardson_order12_J"]) + " J.", "",
          md_table(["MuJoCo step (ms)", "energy lost (J)"],
-                  [[fmt(1e3 * r["dt_s"], 4), fmt(r["e_lost_J"], 10)] for r in hb["mujoco"]]),
+                  [[fmt(r["dt_ms"], 4), fmt(r["e_lost_J"], 10)] for r in hb["mujoco"]]),
          "",
          f"MuJoCo's value changes by {fmt(hb['mujoco_step_change_J'], 2)} J between its "
          f"two steps; the best Basilisk extrapolation, {fmt(hb['best_extrapolation_J'], 10)}"
