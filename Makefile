@@ -37,7 +37,7 @@ test-basilisk: $(STAMP)
 	$(BIN)/python -m pytest -p no:xdist -q tests/test_basilisk_engine.py \
 	  tests/test_engines.py -k "basilisk or contract"
 
-# Basilisk beside MuJoCo (reports/validation/basilisk.md; one process, 6 min on 2 shared cores).
+# Basilisk beside MuJoCo (reports/validation/basilisk.md; one process, 6-9 min on 2 shared cores).
 report-basilisk: $(STAMP)
 	$(BIN)/pip install --quiet -e ".[basilisk]"
 	$(BIN)/python -m amaps_mj.reports.basilisk

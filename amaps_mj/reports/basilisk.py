@@ -15,8 +15,8 @@ Writes ``basilisk.md``, ``basilisk.json`` and ``basilisk.png`` into a folder (de
 4. Cost per simulated second (CPU and wall) beside MuJoCo's at the same step.
 
 Regenerate: ``python -m amaps_mj.reports.basilisk`` (``make report-basilisk``): one
-process; 371 s of wall time on 2 shared cores at a load average of 16 (the report records
-its own).
+process; 6 to 9 min of wall time on 2 shared cores at a load average of 16 to 20 (the
+report records its own).
 Needs the ``basilisk`` extra (``pip install 'amaps-mj[basilisk]'``).
 """
 
