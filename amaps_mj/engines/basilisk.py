@@ -132,6 +132,12 @@ class BasiliskEngine:
     models = MODELS
     options = BasiliskOptions
     install_hint = "pip install 'amaps-mj[basilisk]' (the bsk package, 2.12.1 or later)"
+    validation = None
+    """What ``amaps-mj validate`` may run here (None: not yet declared). The candidates:
+    integrators RK4 (order 4) and Euler (1) through the ``integrator`` option, the step
+    ``dt_s``, the rigid bus ``rigid``; the damped check only on ``heavy-hub`` (the pinned
+    limit, 6.6e-10 rad/s off at the default mass) and at first order whatever the
+    integrator, the friction torque being held over each task step."""
 
     def available(self) -> bool:
         return modules_available("Basilisk")
