@@ -45,7 +45,9 @@ Registry (the callback is process-global)
 ``mjcb_passive`` is one global pointer for all models. The callback therefore looks the
 model pointer up in a fixed-capacity registry (a numpy buffer, never reallocated, whose
 address is in the context block): ``model address -> (slug dof address, energy ctrl
-index, K)``. A model that is not registered gets nothing added: a rigid model, and any
+index, K, a_c)``, K and a_c the friction law's coefficient and crossover rate (rad/s; 0
+for Blasius), so models of one law with different slugs step together. A model that is
+not registered gets nothing added: a rigid model, and any
 model being compiled (MuJoCo 4.0.1 evaluates one step on the new mjModel inside the
 compiler, calling mjcb_passive once, four times with RK4, before Python holds the model;
 registration comes after compiling).
@@ -120,14 +122,15 @@ _CAPACITY = 64
 """Models that can be registered at the same time."""
 
 # Registry, read by the native callback through its address (never reallocated):
-#   word 0: number n of slots in use; slot i (0 <= i < n) at words 1+4i .. 4+4i:
+#   word 0: number n of slots in use; slot i (0 <= i < n) at words 1+5i .. 5+5i:
 #   model address (0: free slot), slug dof address, energy ctrl index (-1: none),
-#   K as float64 bits. Slots never move while models are registered (module docstring).
-_ENTRY = 4
+#   K and a_c as float64 bits. Slots never move while models are registered (module
+#   docstring).
+_ENTRY = 5
 _REG = np.zeros(1 + _ENTRY * _CAPACITY, dtype=np.int64)
 _REG_F = _REG.view(np.float64)
-# Mirror for the Python implementation: model address -> (dof, ctrl index, K).
-_PY_REG: dict[int, tuple[int, int, float]] = {}
+# Mirror for the Python implementation: model address -> (dof, ctrl index, K, a_c).
+_PY_REG: dict[int, tuple[int, int, float, float]] = {}
 
 
 @dataclass
@@ -143,7 +146,7 @@ class _Installation:
     friction_law: str | None = None
     """Name of the installed callback's friction law while count > 0."""
     law: object = None
-    """That law's kernel (a', K) -> (Q, P), for the Python callback."""
+    """That law's kernel (a', K, a_c) -> (Q, P), for the Python callback."""
     callback: object = None
     """The installed callback object (kept alive while MuJoCo holds its pointer)."""
 
@@ -163,7 +166,7 @@ def blasius_law(alpha_dot: float, K: float) -> tuple[float, float]:
 
 
 def python_passive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
-    """The Blasius law as a Python ``mjcb_passive`` callable (reference implementation).
+    """The friction law as a Python ``mjcb_passive`` callable (reference implementation).
 
     Adds Q to ``d.qfrc_passive[dof]`` and writes P to ``d.ctrl[energy]`` for a registered
     model; does nothing for any other model.
@@ -171,8 +174,8 @@ def python_passive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
     entry = _PY_REG.get(m._address)
     if entry is None:
         return
-    dof, ctrl, K = entry
-    q, p = _STATE.law(float(d.qvel[dof]), K)
+    dof, ctrl, K, ac = entry
+    q, p = _STATE.law(float(d.qvel[dof]), K, ac)
     d.qfrc_passive[dof] += q
     if ctrl >= 0:
         d.ctrl[ctrl] = p
@@ -282,9 +285,10 @@ def _passive_template(key: int):
             dof = load_i64(entry + 8)  # noqa: F821
             ctrl = load_i64(entry + 16)  # noqa: F821
             K = load_f64(entry + 24)  # noqa: F821
+            ac = load_f64(entry + 32)  # noqa: F821
             dp = addr(d)  # noqa: F821
             v = load_f64(load_i64(dp + load_i64(c + 8)) + 8 * dof)  # noqa: F821
-            q, p = law(v, K)  # noqa: F821
+            q, p = law(v, K, ac)  # noqa: F821
             slot = load_i64(dp + load_i64(c + 16)) + 8 * dof  # noqa: F821
             store_f64(slot, load_f64(slot) + q)  # noqa: F821
             if ctrl >= 0:
@@ -302,7 +306,7 @@ def registered_models() -> list[int]:
         return [k for k in keys if k != 0]
 
 
-def _register(model_address: int, dof: int, ctrl: int, K: float) -> None:
+def _register(model_address: int, dof: int, ctrl: int, K: float, ac: float) -> None:
     """Add an entry (caller holds ``_LOCK``): payload first, then the key, then n."""
     if model_address in _PY_REG:
         raise ValueError("Blasius damping is already installed for this model")
@@ -314,10 +318,11 @@ def _register(model_address: int, dof: int, ctrl: int, K: float) -> None:
     base = 1 + _ENTRY * slot
     _REG[base + 1:base + 3] = (dof, ctrl)
     _REG_F[base + 3] = K
+    _REG_F[base + 4] = ac
     _REG[base] = model_address  # publish the entry after it is complete
     if slot == n:
         _REG[0] = n + 1
-    _PY_REG[model_address] = (dof, ctrl, K)
+    _PY_REG[model_address] = (dof, ctrl, K, ac)
 
 
 def _unregister(model_address: int) -> None:
@@ -382,7 +387,7 @@ class BlasiusDamping:
     """What :func:`blasius_damping` installed for one model."""
 
     K: float
-    """Blasius coefficient, N m s^(7/4)."""
+    """The friction law's coefficient (Blasius: N m s^(7/4))."""
     dof: int
     """Address of the slug hinge dof in qvel / qfrc_passive."""
     actuator: int
@@ -391,6 +396,10 @@ class BlasiusDamping:
     """Index in ``data.act`` of the dissipated energy E (J), or -1."""
     native: bool
     """True: numba cfunc; False: the Python callable."""
+    crossover_rate: float = 0.0
+    """The law's crossover slug rate a_c, rad/s (0 for Blasius)."""
+    friction_law: str = DEFAULT_FRICTION_LAW
+    """The law's name (:data:`analytic.slug.FRICTION_LAWS`)."""
 
     def energy(self, data: mujoco.MjData) -> float:
         """Energy dissipated since act was last set (J): E = integral of K|a'|^(11/4) dt."""
@@ -399,14 +408,17 @@ class BlasiusDamping:
         return float(data.act[self.act_adr])
 
     def torque(self, alpha_dot: float) -> float:
-        """Q = -K sign(a')|a'|^(7/4), N m, for a slug rate in rad/s."""
-        return blasius_law(alpha_dot, self.K)[0]
+        """Q of the installed law (Blasius: -K sign(a')|a'|^(7/4)), N m, for a slug rate
+        in rad/s, as the callback computes it."""
+        law = slug.friction_law(self.friction_law).callback_law
+        return float(law(float(alpha_dot), self.K, self.crossover_rate)[0])
 
 
 @contextlib.contextmanager
 def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
                     energy_act: int | str | None = None, native: bool = True,
-                    friction_law: str = DEFAULT_FRICTION_LAW) -> Iterator[BlasiusDamping]:
+                    friction_law: str = DEFAULT_FRICTION_LAW,
+                    crossover_rate: float = 0.0) -> Iterator[BlasiusDamping]:
     """Install the Blasius slug friction for ``model`` for the duration of a ``with`` block.
 
     Adds Q = -K sign(a')|a'|^(7/4) (N m) to ``qfrc_passive[dof]``, a' = ``qvel[dof]``
@@ -422,6 +434,8 @@ def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
         native: True for the numba cfunc, False for the Python reference callable.
         friction_law: the law of :data:`analytic.slug.FRICTION_LAWS` (``AmapsConfig.
             friction_law``); K is then that law's coefficient.
+        crossover_rate: the law's crossover slug rate a_c, rad/s, finite and >= 0
+            (``AmapsConfig.friction_crossover_rate_rad_s``; Blasius ignores it).
 
     Other registered models keep their damping; unregistered models get none. Blocks may
     overlap and end in any order, on any threads: the first open block installs the
@@ -435,11 +449,15 @@ def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
                          f"{', '.join(slug.FRICTION_LAWS)}")
     if not (math.isfinite(K) and K >= 0.0):
         raise ValueError(f"K must be finite and >= 0, got {K!r}")
+    crossover_rate = float(crossover_rate)
+    if not (math.isfinite(crossover_rate) and crossover_rate >= 0.0):
+        raise ValueError(f"crossover_rate must be finite and >= 0, got {crossover_rate!r}")
     dof_adr = _resolve_dof(model, dof)
     uid = _resolve_energy(model, energy_act)
     handle = BlasiusDamping(K=K, dof=dof_adr, actuator=uid,
                             act_adr=int(model.actuator_actadr[uid]) if uid >= 0 else -1,
-                            native=bool(native))
+                            native=bool(native), crossover_rate=crossover_rate,
+                            friction_law=friction_law)
     key = model._address
     with _LOCK:
         if _STATE.count and _STATE.native != bool(native):
@@ -449,7 +467,7 @@ def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
             raise ValueError(f"friction law {friction_law!r} cannot be active at the same "
                              f"time as {_STATE.friction_law!r} (one mjcb_passive serves all "
                              "models)")
-        _register(key, dof_adr, uid, K)
+        _register(key, dof_adr, uid, K, crossover_rate)
         if _STATE.count == 0:
             try:
                 callback = native_callback(friction_law).ctypes if native else python_passive

@@ -248,7 +248,9 @@ class AmapsPhysics:
         with damping.blasius_damping(self.model, self.cfg.friction_coefficient,
                                      dof=mb.SLUG_JOINT, energy_act=damping.ENERGY_ACTUATOR,
                                      native=native,
-                                     friction_law=self.cfg.friction_law) as handle:
+                                     friction_law=self.cfg.friction_law,
+                                     crossover_rate=self.cfg.friction_crossover_rate_rad_s
+                                     ) as handle:
             yield handle
 
     # ---------------------------------------------------------------- initial state

@@ -17,6 +17,7 @@ Equations (docs/model.md §4, with the fidelities of §4.6):
                        = Pxy (wx^2 - wy^2) - f (Iy - Ix) wx wy + Q
             (dIx/dalpha = 2 Pxy, dIy/dalpha = -2 Pxy, dPxy/dalpha = Iy - Ix)
     Blasius Q = -K sign(alpha-dot) |alpha-dot|^(7/4),  de_diss/dt = K |alpha-dot|^(11/4)
+            (or the configuration's other law, (Q, -Q alpha-dot), docs/model.md §15)
     attitude dq/dt = q (x) (0, w) / 2
 
 with f = 0 for the ``paper`` fidelity (Pxy neglected in h and T, as published)
@@ -60,25 +61,28 @@ IDX_E = 5
 IDX_Q = slice(6, 10)
 
 # Parameter vector layout passed to the compiled right-hand side.
-P_A, P_B, P_C, P_SCALE, P_BETA, P_K, P_FULL, P_HR = range(8)
-N_PARAMS = 8
+P_A, P_B, P_C, P_SCALE, P_BETA, P_K, P_FULL, P_HR, P_AC = range(9)
+N_PARAMS = 9
 
 DEFAULT_FRICTION_LAW = "blasius"
 """The law of :func:`derivative_into` called directly, and of a bare :func:`compiled`."""
 _friction = slug.friction_law(DEFAULT_FRICTION_LAW).law
-"""The friction kernel :func:`derivative_into` calls: (a', K) -> (Q, P)."""
+"""The friction kernel :func:`derivative_into` calls: (a', K, a_c) -> (Q, P)."""
 
 
 def params_vector(cfg: AmapsConfig, fidelity: str) -> np.ndarray:
-    """Pack (A, B, C, rho S R^3/4, beta, K, full flag, h_r) for the right-hand side, SI.
+    """Pack (A, B, C, rho S R^3/4, beta, K, full flag, h_r, a_c) for the right-hand
+    side, SI.
 
-    K is the friction law's coefficient (Blasius: N m s^(7/4))."""
+    K is the friction law's coefficient (Blasius: N m s^(7/4)), a_c its crossover slug
+    rate (rad/s; 0 for Blasius)."""
     if fidelity not in FIDELITIES:
         raise ConfigError(f"unknown model fidelity {fidelity!r}; choose one of "
                           f"{', '.join(FIDELITIES)}")
     return np.array([cfg.A_kg_m2, cfg.B_kg_m2, cfg.C_kg_m2, cfg.ring_inertia_scale_kg_m2,
                      cfg.slug_angle_rad, cfg.friction_coefficient,
-                     1.0 if fidelity == "full" else 0.0, cfg.rotor_momentum_kg_m2_s])
+                     1.0 if fidelity == "full" else 0.0, cfg.rotor_momentum_kg_m2_s,
+                     cfg.friction_crossover_rate_rad_s])
 
 
 def _rates(y, p):
@@ -104,7 +108,7 @@ def derivative_into(dy, t, y, p):
     dy[1] = hz * wx - hx * wz
     dy[2] = hx * wy - hy * wx
     dy[3] = adot
-    q_friction, power = _friction(adot, p[P_K])
+    q_friction, power = _friction(adot, p[P_K], p[P_AC])
     dy[4] = pxy * (wx * wx - wy * wy) - p[P_FULL] * (iy - ix) * wx * wy + q_friction
     dy[5] = power
     qw, qx, qy, qz = y[6], y[7], y[8], y[9]

@@ -298,23 +298,27 @@ class CycleResult:
 
 
 def paper_cycle(pol: Polhode, blasius_K: float, n: int | None = None,
-                friction_law: str = "blasius") -> CycleResult:
+                friction_law: str = "blasius", crossover_rate_rad_s: float = 0.0
+                ) -> CycleResult:
     """Closure 1: rate = <P(psi-dot)> over one period (periodic trapezoid), W; for the
-    Blasius law P(a') = K |a'|^(11/4) (``blasius_K`` is the law's coefficient)."""
+    Blasius law P(a') = K |a'|^(11/4) (``blasius_K`` is the law's coefficient,
+    ``crossover_rate_rad_s`` its crossover rate, :class:`analytic.slug.FrictionLaw`)."""
     pd = psi_dot(pol.J, pol.rates(pol.sample_times(n)))
-    rate = float(np.mean(_slug.friction_law(friction_law).law(pd, blasius_K)[1]))
+    rate = float(np.mean(_slug.friction_law(friction_law).law(pd, blasius_K,
+                                                              crossover_rate_rad_s)[1]))
     return CycleResult(rate, rate, rate, rate * pol.period_s, pol.period_s,
                        float(np.sqrt(np.mean(pd * pd))), True)
 
 
-def _slug_acc(alpha, adot, wx, wy, wzdot, scale, beta, k, full):  # pragma: no cover
-    """(alpha-ddot of equation (3) rad/s^2, dissipated power W)."""
+def _slug_acc(alpha, adot, wx, wy, wzdot, scale, beta, k, full, ac):  # pragma: no cover
+    """(alpha-ddot of equation (3) rad/s^2, dissipated power W); ``ac`` the law's
+    crossover rate, rad/s."""
     ix, iy, iz, pxy = ring_moments(alpha, beta, scale)
-    q, power = _friction(adot, k)
+    q, power = _friction(adot, k, ac)
     return (pxy * (wx * wx - wy * wy) - full * (iy - ix) * wx * wy + q) / iz - wzdot, power
 
 
-def _run_cycles(states, w, wzdot, dt, n_cycles, scale, beta, k, full):  # pragma: no cover
+def _run_cycles(states, w, wzdot, dt, n_cycles, scale, beta, k, full, ac):  # pragma: no cover
     """RK4 of equation (3) for each slug state (rows of ``states``: alpha, alpha-dot)
     over ``n_cycles`` periods of the forcing sampled at half steps (w: (2n+1, 3)).
     Updates ``states``; returns (energy dissipated per cycle (n_ic, n_cycles) J,
@@ -335,16 +339,16 @@ def _run_cycles(states, w, wzdot, dt, n_cycles, scale, beta, k, full):  # pragma
             for i in range(n):
                 j = 2 * i
                 v1 = ad
-                f1, p1 = _slug_acc(al, v1, w[j, 0], w[j, 1], wzdot[j], scale, beta, k, full)
+                f1, p1 = _slug_acc(al, v1, w[j, 0], w[j, 1], wzdot[j], scale, beta, k, full, ac)
                 v2 = ad + 0.5 * dt * f1
                 f2, p2 = _slug_acc(al + 0.5 * dt * v1, v2, w[j + 1, 0], w[j + 1, 1],
-                                   wzdot[j + 1], scale, beta, k, full)
+                                   wzdot[j + 1], scale, beta, k, full, ac)
                 v3 = ad + 0.5 * dt * f2
                 f3, p3 = _slug_acc(al + 0.5 * dt * v2, v3, w[j + 1, 0], w[j + 1, 1],
-                                   wzdot[j + 1], scale, beta, k, full)
+                                   wzdot[j + 1], scale, beta, k, full, ac)
                 v4 = ad + dt * f3
                 f4, p4 = _slug_acc(al + dt * v3, v4, w[j + 2, 0], w[j + 2, 1], wzdot[j + 2],
-                                   scale, beta, k, full)
+                                   scale, beta, k, full, ac)
                 e += h6 * (p1 + 2.0 * p2 + 2.0 * p3 + p4)
                 s2 += h6 * (v1 * v1 + 2.0 * v2 * v2 + 2.0 * v3 * v3 + v4 * v4)
                 al += h6 * (v1 + 2.0 * v2 + 2.0 * v3 + v4)
@@ -370,10 +374,10 @@ def _cycle_runner(friction_law: str):
     impl = jit(with_globals(_run_cycles, {"_slug_acc": acc}))
     key = source_key(friction_law, sys.modules[__name__], _slug)
 
-    def run(states, w, wzdot, dt, n_cycles, scale, beta, k, full):  # pragma: no cover
+    def run(states, w, wzdot, dt, n_cycles, scale, beta, k, full, ac):  # pragma: no cover
         if key < 0:  # never: ties the cache entry to the key
             raise RuntimeError("bad cache key")
-        return _run_cycles(states, w, wzdot, dt, n_cycles, scale, beta, k, full)
+        return _run_cycles(states, w, wzdot, dt, n_cycles, scale, beta, k, full, ac)
 
     return nb.njit(cache=True)(with_globals(run, {"_run_cycles": impl}))
 
@@ -390,6 +394,8 @@ class SlugParams:
     full: float
     """1.0 to keep the product-of-inertia term (full fidelity), 0.0 to drop it."""
     friction_law: str = "blasius"
+    crossover_rate_rad_s: float = 0.0
+    """The friction law's crossover slug rate a_c, rad/s (0 for Blasius)."""
 
     @classmethod
     def from_config(cls, cfg: AmapsConfig, slug_fidelity: str = "full") -> SlugParams:
@@ -397,7 +403,8 @@ class SlugParams:
             raise ConfigError(f"unknown slug fidelity {slug_fidelity!r}; choose one of "
                               f"{', '.join(SLUG_FIDELITIES)}")
         return cls(cfg.ring_inertia_scale_kg_m2, cfg.slug_angle_rad, cfg.friction_coefficient,
-                   1.0 if slug_fidelity == "full" else 0.0, cfg.friction_law)
+                   1.0 if slug_fidelity == "full" else 0.0, cfg.friction_law,
+                   cfg.friction_crossover_rate_rad_s)
 
 
 def _forcing(pol: Polhode, dt_max_s: float | None):
@@ -424,7 +431,7 @@ def drive_slug(pol: Polhode, slug: SlugParams, states: np.ndarray, n_cycles: int
     dt, w, wzdot = _forcing(pol, dt_max_s)
     return _cycle_runner(slug.friction_law)(states, w, wzdot, dt, int(n_cycles),
                                             slug.scale_kg_m2, slug.beta_rad, slug.blasius_K,
-                                            slug.full)
+                                            slug.full, slug.crossover_rate_rad_s)
 
 
 def driven_cycle(pol: Polhode, slug: SlugParams, states: np.ndarray, *,
@@ -606,7 +613,8 @@ def rate_table(cfg: AmapsConfig, closure: str = "paper", *, T_start_J: float | N
         T = float(_T_of_sigma(s, sd, t_final, t_sep, t_max))
         pol = polhode(J, h, T)
         if closure == "paper":
-            res = paper_cycle(pol, cfg.friction_coefficient, friction_law=cfg.friction_law)
+            res = paper_cycle(pol, cfg.friction_coefficient, friction_law=cfg.friction_law,
+                              crossover_rate_rad_s=cfg.friction_crossover_rate_rad_s)
         else:
             res = driven_cycle(pol, slug, states, max_cycles=max_cycles, max_time_s=max_time_s)
         th = theta_stats(pol)

@@ -7,8 +7,9 @@ alpha <= s <= alpha + beta, in the body x-y plane, about body z.
 Scalar kernels: the one home of each slug equation
 --------------------------------------------------
 :func:`ring_moments` (the thin-ring moments) and the friction laws
-(:func:`blasius_law`, :func:`blasius_law_slope`, gathered in :data:`FRICTION_LAWS`;
-:func:`blasius_law_roots` is the same law in the MuJoCo callback's arithmetic)
+(:func:`blasius_law`, :func:`blasius_law_slope`, :func:`laminar_turbulent_law`,
+:func:`laminar_turbulent_law_slope`, gathered in :data:`FRICTION_LAWS`;
+:func:`blasius_law_roots` is the Blasius law in the MuJoCo callback's arithmetic)
 are written once, with numpy functions on scalars, so the same source runs
 
 * as plain Python or numpy (scalars, or arrays where noted),
@@ -86,6 +87,16 @@ def thin_ring_moments(alpha, beta, scale):
     return ix, iy, iz + 0.0 * np.asarray(alpha, dtype=float), pxy
 
 
+BLASIUS_FACTOR = 0.316
+"""The paper's Blasius constant: f = 0.316 Rn^(-1/4) (the textbook value is 0.3164)."""
+
+HAGEN_POISEUILLE_F_RN = 64.0
+"""Hagen-Poiseuille (laminar pipe flow): f Rn = 64."""
+
+LAMINAR_TURBULENT_RN = (HAGEN_POISEUILLE_F_RN / BLASIUS_FACTOR) ** (4.0 / 3.0)
+"""Rn_c where 64/Rn = 0.316 Rn^(-1/4): (64/0.316)^(4/3) = 1189.39 (docs/model.md §15)."""
+
+
 def blasius_coefficient(density_kg_m3, viscosity_m2_s, ring_radius_m, slug_angle_rad,
                         tube_diameter_ratio):
     """K of the Blasius torque Q = -K sign(a') |a'|^(7/4), N m s^(7/4).
@@ -96,7 +107,7 @@ def blasius_coefficient(density_kg_m3, viscosity_m2_s, ring_radius_m, slug_angle
     """
     d = tube_diameter_ratio * ring_radius_m
     p = wetted_perimeter_m(ring_radius_m, tube_diameter_ratio)
-    return (0.316 * density_kg_m3 * p * slug_angle_rad * ring_radius_m**3.75
+    return (BLASIUS_FACTOR * density_kg_m3 * p * slug_angle_rad * ring_radius_m**3.75
             / (8.0 * (d / viscosity_m2_s) ** 0.25))
 
 
@@ -106,10 +117,12 @@ def reynolds_number(alpha_dot_rad_s, ring_radius_m, tube_diameter_ratio, viscosi
     return ring_radius_m * d * np.abs(alpha_dot_rad_s) / viscosity_m2_s
 
 
-def blasius_law(alpha_dot_rad_s, k):
+def blasius_law(alpha_dot_rad_s, k, crossover_rate_rad_s=0.0):
     """(Q, P) of the Blasius wall friction, a kernel: Q = -K sign(a')|a'|^(7/4) (N m),
     the generalized torque on the slug, and P = K|a'|^(11/4) = -Q a' >= 0 (W), the power
     it dissipates; a' in rad/s, K in N m s^(7/4) (:func:`blasius_coefficient`).
+    ``crossover_rate_rad_s`` is the friction-law interface's second parameter
+    (:class:`FrictionLaw`); Blasius is turbulent at every rate and ignores it.
 
     Arrays accepted; NaN rates give NaN. The powers are ``pow`` calls (the analytic
     reference's arithmetic since it was written); Python, numpy and numba all call
@@ -119,7 +132,7 @@ def blasius_law(alpha_dot_rad_s, k):
     return -k * np.copysign(mag**1.75, alpha_dot_rad_s), k * mag**2.75
 
 
-def blasius_law_roots(alpha_dot_rad_s, k):
+def blasius_law_roots(alpha_dot_rad_s, k, crossover_rate_rad_s=0.0):
     """The Blasius (Q, P) of :func:`blasius_law` in the MuJoCo damping callback's
     arithmetic, a kernel (scalars only): |a'|^(3/4) = sqrt(|a'|) sqrt(sqrt(|a'|)),
     Q = -sign(a') K |a'| |a'|^(3/4), P = |Q| |a'|. Square roots are correctly rounded,
@@ -127,6 +140,7 @@ def blasius_law_roots(alpha_dot_rad_s, k):
     :func:`blasius_law` to a few ulp (tests/test_kernels.py). Kept as the callback's form
     because the committed MuJoCo results depend on it bitwise: a final spin sense of the
     paper report (case H, free-flying model) changes with the last bit of the friction.
+    ``crossover_rate_rad_s`` is ignored (as in :func:`blasius_law`).
     """
     a = abs(alpha_dot_rad_s)
     r = math.sqrt(a)
@@ -134,8 +148,9 @@ def blasius_law_roots(alpha_dot_rad_s, k):
     return (q if alpha_dot_rad_s < 0.0 else -q), q * a
 
 
-def blasius_law_slope(alpha_dot_rad_s, k):
-    """dQ/da' = -(7/4) K |a'|^(3/4) of the Blasius torque, N m s (0 at a' = 0), a kernel."""
+def blasius_law_slope(alpha_dot_rad_s, k, crossover_rate_rad_s=0.0):
+    """dQ/da' = -(7/4) K |a'|^(3/4) of the Blasius torque, N m s (0 at a' = 0), a kernel
+    (``crossover_rate_rad_s`` ignored)."""
     return -1.75 * k * np.abs(alpha_dot_rad_s) ** 0.75
 
 
@@ -147,6 +162,48 @@ def blasius_torque(alpha_dot_rad_s, k):
 def blasius_power(alpha_dot_rad_s, k):
     """Dissipation rate K |a'|^(11/4) >= 0, W (the energy leaving the system, -Q a')."""
     return blasius_law(alpha_dot_rad_s, k)[1]
+
+
+def no_crossover_rate(viscosity_m2_s, ring_radius_m, tube_diameter_ratio):
+    """The crossover rate of a law without one (Blasius): 0 rad/s."""
+    return 0.0
+
+
+def laminar_turbulent_crossover_rate(viscosity_m2_s, ring_radius_m, tube_diameter_ratio):
+    """a_c = Rn_c nu_f / (R D), rad/s: the slug rate at which Rn = R D |a'| / nu_f equals
+    :data:`LAMINAR_TURBULENT_RN`, where Hagen-Poiseuille and Blasius give the same f."""
+    d = tube_diameter_ratio * ring_radius_m
+    return LAMINAR_TURBULENT_RN * viscosity_m2_s / (ring_radius_m * d)
+
+
+def laminar_turbulent_law(alpha_dot_rad_s, k, crossover_rate_rad_s):
+    """(Q N m, P W) of the laminar-turbulent wall friction, a kernel (docs/model.md §15):
+    the Darcy factor f = 64/Rn (Hagen-Poiseuille) below Rn_c and f = 0.316 Rn^(-1/4)
+    (Blasius) above, continuous at Rn_c (:data:`LAMINAR_TURBULENT_RN`). With K the Blasius
+    coefficient (:func:`blasius_coefficient`) and a_c = ``crossover_rate_rad_s`` (rad/s,
+    > 0; :func:`laminar_turbulent_crossover_rate`):
+
+        |a'| >= a_c:  Q = -K sign(a') |a'|^(7/4),  P = K |a'|^(11/4)     (Blasius)
+        |a'| <  a_c:  Q = -K a_c^(3/4) a',          P = K a_c^(3/4) a'^2  (laminar)
+
+    K a_c^(3/4) = 8 pi rho nu_f beta R^3, the Hagen-Poiseuille torque per unit rate. Written
+    without a branch, with m = max(|a'|, a_c) and r = |a'| / m (r = 1 exactly when
+    turbulent): Q = -K sign(a') m^(7/4) r and P = (K m^(11/4)) r^2, so at and above a_c
+    the result is bitwise :func:`blasius_law`'s; arrays accepted; NaN rates give NaN.
+    Q is continuous (C^0) with a slope that jumps by the factor 7/4 at |a'| = a_c.
+    """
+    mag = np.abs(alpha_dot_rad_s)
+    m = np.maximum(mag, crossover_rate_rad_s)
+    r = mag / m
+    return -k * np.copysign(m**1.75 * r, alpha_dot_rad_s), (k * m**2.75) * (r * r)
+
+
+def laminar_turbulent_law_slope(alpha_dot_rad_s, k, crossover_rate_rad_s):
+    """dQ/da' of :func:`laminar_turbulent_law`, N m s, a kernel: -K a_c^(3/4) below a_c,
+    -(7/4) K |a'|^(3/4) at and above (the value at |a'| = a_c is the turbulent side's)."""
+    m = np.maximum(np.abs(alpha_dot_rad_s), crossover_rate_rad_s)
+    lam = np.abs(alpha_dot_rad_s) < crossover_rate_rad_s
+    return -k * m**0.75 * (1.0 + 0.75 * (1.0 - lam))
 
 
 # ------------------------------------------------------------------- friction laws
@@ -161,19 +218,26 @@ class FrictionLaw:
 
     name: str
     law: Callable
-    """Kernel (a' rad/s, coefficient) -> (Q N m, P W)."""
+    """Kernel (a' rad/s, coefficient, crossover rate rad/s) -> (Q N m, P W)."""
     callback_law: Callable
     """The same law as the MuJoCo damping callback evaluates it (scalar kernel; may be
     ``law`` itself, and should be for a new law)."""
     slope: Callable
-    """Kernel (a' rad/s, coefficient) -> dQ/da', N m s."""
+    """Kernel (a' rad/s, coefficient, crossover rate) -> dQ/da', N m s."""
     coefficient: Callable
     """(density kg/m^3, viscosity m^2/s, R m, beta rad, D/R) -> the law's coefficient."""
+    crossover_rate: Callable = no_crossover_rate
+    """(viscosity m^2/s, R m, D/R) -> the law's second parameter, the slug rate a_c
+    (rad/s) at which it changes regime (0: none). Every kernel takes (a', coefficient,
+    crossover rate)."""
 
 
 FRICTION_LAWS: dict[str, FrictionLaw] = {
     "blasius": FrictionLaw("blasius", blasius_law, blasius_law_roots, blasius_law_slope,
                            blasius_coefficient),
+    "laminar-turbulent": FrictionLaw("laminar-turbulent", laminar_turbulent_law,
+                                     laminar_turbulent_law, laminar_turbulent_law_slope,
+                                     blasius_coefficient, laminar_turbulent_crossover_rate),
 }
 """Friction laws by configuration name (``AmapsConfig.friction_law``)."""
 

@@ -203,7 +203,8 @@ def equivalent_viscous_coefficient(cfg: AmapsConfig, rate_ref: float | None = No
     for small c.
     """
     r = cfg.spin_rate_rad_s if rate_ref is None else float(rate_ref)
-    return float(cfg.friction.law(r, cfg.friction_coefficient)[1]) / (r * r)
+    return float(cfg.friction.law(r, cfg.friction_coefficient,
+                                  cfg.friction_crossover_rate_rad_s)[1]) / (r * r)
 
 
 # ------------------------------------------------------------ verdicts

@@ -54,26 +54,29 @@ def test_friction_law_power_slope_and_sign(name):
     law = slug.friction_law(name)
     k = law.coefficient(CFG.density_kg_m3, CFG.viscosity_m2_s, CFG.ring_radius_m,
                         CFG.slug_angle_rad, CFG.tube_diameter_ratio)
-    assert k > 0.0
+    ac = law.crossover_rate(CFG.viscosity_m2_s, CFG.ring_radius_m, CFG.tube_diameter_ratio)
+    assert k > 0.0 and ac >= 0.0
+    # The rates include both sides of a_c (~2.3e-3 rad/s for laminar-turbulent), away
+    # from it by far more than the difference step.
     for v in (-3.0, -0.2, -1e-6, 1e-6, 0.05, 2.5):
-        q, p = law.law(v, k)
+        q, p = law.law(v, k, ac)
         assert q * v < 0.0  # the torque opposes the slip
         # P = -Q a': the two are different roundings of one product, 4 ulp.
         assert p == pytest.approx(-q * v, rel=4 * EPS)
         h = 1e-6 * abs(v)
-        num = (law.law(v + h, k)[0] - law.law(v - h, k)[0]) / (2 * h)
+        num = (law.law(v + h, k, ac)[0] - law.law(v - h, k, ac)[0]) / (2 * h)
         # Central difference at relative step 1e-6: truncation ~1e-12 relative, rounding
         # ~eps/1e-6 = 2e-10 relative; 1e-8 leaves a factor 50.
-        assert float(law.slope(v, k)) == pytest.approx(num, rel=1e-8)
+        assert float(law.slope(v, k, ac)) == pytest.approx(num, rel=1e-8)
     for v in (-3.0, -0.2, -1e-6, 0.0, 1e-6, 0.05, 2.5, math.nan):
-        q, p = law.law(v, k)
-        qc, pc = law.callback_law(v, k)
+        q, p = law.law(v, k, ac)
+        qc, pc = law.callback_law(v, k, ac)
         # The MuJoCo callback's evaluation of the same law: a few roundings apart (4 ulp).
         assert qc == pytest.approx(q, rel=4 * EPS, abs=0.0, nan_ok=True)
         assert pc == pytest.approx(p, rel=4 * EPS, abs=0.0, nan_ok=True)
-    q0, p0 = law.law(0.0, k)
+    q0, p0 = law.law(0.0, k, ac)
     assert q0 == 0.0 and p0 == 0.0
-    assert all(math.isnan(x) for x in law.law(math.nan, k))
+    assert all(math.isnan(x) for x in law.law(math.nan, k, ac))
 
 
 def test_blasius_law_is_the_written_formula():
@@ -85,6 +88,88 @@ def test_blasius_law_is_the_written_formula():
         assert p == pytest.approx(k * abs(v) ** (11 / 4), rel=2 * EPS)
         assert slug.blasius_law_slope(v, k) == pytest.approx(
             -(7 / 4) * k * abs(v) ** (3 / 4), rel=2 * EPS)
+
+
+# --------------------------------------------------------- the laminar-turbulent law
+def _lt_params(cfg=CFG):
+    k = cfg.blasius_K
+    ac = slug.laminar_turbulent_crossover_rate(cfg.viscosity_m2_s, cfg.ring_radius_m,
+                                               cfg.tube_diameter_ratio)
+    return k, ac
+
+
+def test_laminar_turbulent_crossover_reynolds_number():
+    """Rn_c solves 64/Rn = 0.316 Rn^(-1/4) (found by bisection here, not the closed form),
+    and a_c is the rate with Rn(a_c) = Rn_c."""
+    from scipy.optimize import brentq
+
+    rn = brentq(lambda x: 64.0 / x - 0.316 * x ** -0.25, 100.0, 1e4, xtol=1e-12)
+    # brentq to xtol 1e-12 on a root near 1189: the kernel's closed form agrees to rounding.
+    assert slug.LAMINAR_TURBULENT_RN == pytest.approx(rn, rel=1e-12)
+    assert 1189.0 < slug.LAMINAR_TURBULENT_RN < 1190.0
+    _, ac = _lt_params()
+    rn_ac = float(slug.reynolds_number(ac, CFG.ring_radius_m, CFG.tube_diameter_ratio,
+                                       CFG.viscosity_m2_s))
+    assert rn_ac == pytest.approx(rn, rel=4 * EPS)  # two products and a quotient
+
+
+def test_laminar_turbulent_is_continuous_at_the_crossover():
+    """Q and P continuous at |a'| = a_c (the two sides 1e-12 relative apart meet to that
+    order); the slope jumps by 7/4 there (a C^0 law)."""
+    k, ac = _lt_params()
+    law = slug.laminar_turbulent_law
+    for s in (1.0, -1.0):
+        below = law(s * ac * (1 - 1e-12), k, ac)
+        above = law(s * ac * (1 + 1e-12), k, ac)
+        at = law(s * ac, k, ac)
+        # Q changes by |dQ/da'| * 2e-12 a_c <= 1.75 * 2e-12 |Q|; P by 2.75 * 2e-12 |P|.
+        assert below[0] == pytest.approx(above[0], rel=4e-12)
+        assert below[1] == pytest.approx(above[1], rel=6e-12)
+        assert below[0] == pytest.approx(at[0], rel=4e-12)
+        lo = slug.laminar_turbulent_law_slope(s * ac * (1 - 1e-9), k, ac)
+        hi = slug.laminar_turbulent_law_slope(s * ac * (1 + 1e-9), k, ac)
+        # Each slope is smooth on its side; 1e-9 away the (7/4) |a'|^(3/4) side moves
+        # by 0.75e-9 relative.
+        assert hi / lo == pytest.approx(1.75, rel=2e-9)
+
+
+def test_laminar_limit_is_hagen_poiseuille():
+    """Below a_c the torque is the Hagen-Poiseuille wall shear written out: f = 64/Rn,
+    tau0 = (f/4) rho v^2/2 on the wetted area pi D R beta at lever arm R, i.e.
+    Q = -8 pi rho nu_f beta R^3 a' (independent of the Blasius K)."""
+    k, ac = _lt_params()
+    rho, nu_f, beta, r = (CFG.density_kg_m3, CFG.viscosity_m2_s, CFG.slug_angle_rad,
+                          CFG.ring_radius_m)
+    d = CFG.tube_diameter_ratio * r
+    for v in (-0.9 * ac, -1e-3 * ac, 1e-7, 0.5 * ac):
+        vel = r * v
+        rn = abs(vel) * d / nu_f
+        tau0 = (64.0 / rn) / 4.0 * rho * vel * vel / 2.0
+        q_ref = -math.copysign(tau0 * math.pi * d * r * beta * r, v)
+        q, p = slug.laminar_turbulent_law(v, k, ac)
+        # K a_c^(3/4) against 8 pi rho nu_f beta R^3: a dozen roundings, 1e-13.
+        assert q == pytest.approx(q_ref, rel=1e-13)
+        assert p == pytest.approx(-q_ref * v, rel=1e-13)
+    assert k * ac**0.75 == pytest.approx(8 * math.pi * rho * nu_f * beta * r**3, rel=1e-13)
+
+
+def test_turbulent_limit_is_blasius_bitwise(rng):
+    """At and above a_c the law is blasius_law, bit for bit (also in numba and on arrays)."""
+    import numba as nb
+
+    k, ac = _lt_params()
+    v = np.concatenate([[ac, -ac], ac * np.exp(rng.uniform(0.0, 8.0, 40))
+                        * rng.choice([-1.0, 1.0], 40)])
+    q, p = slug.laminar_turbulent_law(v, k, ac)
+    qb, pb = slug.blasius_law(v, k)
+    assert np.array_equal(q, qb) and np.array_equal(p, pb)
+    lt = nb.njit(slug.laminar_turbulent_law)
+    for x in v[:10]:
+        assert lt(x, k, ac) == tuple(float(y) for y in slug.blasius_law(x, k))
+    sl = slug.laminar_turbulent_law_slope(v, k, ac)
+    assert np.allclose(sl, slug.blasius_law_slope(v, k), rtol=2 * EPS, atol=0.0)
+    # A zero crossover rate is Blasius at every rate but 0 (0/0 there: not a use).
+    assert slug.laminar_turbulent_law(0.3, k, 0.0) == slug.blasius_law(0.3, k)
 
 
 def test_kernels_compile_for_numba_and_agree_bitwise_with_python(rng):
@@ -100,6 +185,10 @@ def test_kernels_compile_for_numba_and_agree_bitwise_with_python(rng):
         assert ring(a, beta, scale) == tuple(float(x) for x in slug.ring_moments(a, beta, scale))
         assert law(a, k) == tuple(float(x) for x in slug.blasius_law(a, k))
         assert roots(a, k) == slug.blasius_law_roots(a, k)
+    lt = nb.njit(slug.laminar_turbulent_law)
+    k, ac = _lt_params()
+    for a in rng.normal(0.0, 3.0, 20) * rng.choice([1.0, 1e-3], 20):
+        assert lt(a, k, ac) == tuple(float(x) for x in slug.laminar_turbulent_law(a, k, ac))
 
 
 # ------------------------------------------------------------------ config resolution

@@ -38,10 +38,12 @@ RKMK correction; MJX has no public form of them). pyproject pins the mujoco-mjx 
 they were checked for; tests/test_mjx_engine.py checks that undamped MJX equals the C
 engine, which fails if they change.
 
-The friction law in JAX: :func:`blasius_law_jax` is the arithmetic of the C callback's
+The friction laws in JAX: :func:`blasius_law_jax` is the arithmetic of the C callback's
 kernel :func:`analytic.slug.blasius_law_roots` (square roots only, correctly rounded, so
-the two agree bitwise: tested) in jax.numpy, which ``analytic`` may not import; it is the
-only law offered (a configuration with another friction law is refused).
+the two agree bitwise: tested) in jax.numpy, which ``analytic`` may not import;
+:func:`laminar_turbulent_law_jax` is :func:`analytic.slug.laminar_turbulent_law` (the
+same branch-free operations; its powers are XLA's, so agreement is to a few ulp). A
+configuration with a law not in :data:`_JAX_LAWS` is refused.
 
 Run loop
 --------
@@ -160,10 +162,11 @@ def _mjx_private():
     return f._integrate_pos, f._rk_correct_vel
 
 
-def blasius_law_jax(alpha_dot_rad_s, k):
+def blasius_law_jax(alpha_dot_rad_s, k, crossover_rate_rad_s=0.0):
     """(Q, P) of the Blasius law, Q = -K sign(a')|a'|^(7/4) (N m), P = K|a'|^(11/4) (W),
     in jax.numpy with the arithmetic of :func:`analytic.slug.blasius_law_roots`:
-    |a'|^(3/4) = sqrt(|a'|) sqrt(sqrt(|a'|)), q = K (|a'| |a'|^(3/4)), P = q |a'|."""
+    |a'|^(3/4) = sqrt(|a'|) sqrt(sqrt(|a'|)), q = K (|a'| |a'|^(3/4)), P = q |a'|
+    (``crossover_rate_rad_s`` ignored, as in the analytic kernel)."""
     _, jnp, _ = _jax()
     a = jnp.abs(alpha_dot_rad_s)
     r = jnp.sqrt(a)
@@ -171,7 +174,18 @@ def blasius_law_jax(alpha_dot_rad_s, k):
     return jnp.where(alpha_dot_rad_s < 0.0, q, -q), q * a
 
 
-_JAX_LAWS = {"blasius": blasius_law_jax}
+def laminar_turbulent_law_jax(alpha_dot_rad_s, k, crossover_rate_rad_s):
+    """(Q N m, P W) of :func:`analytic.slug.laminar_turbulent_law` in jax.numpy, the same
+    operations: m = max(|a'|, a_c), r = |a'| / m, Q = -K sign(a') m^(7/4) r,
+    P = (K m^(11/4)) r^2 (Hagen-Poiseuille below a_c, Blasius above; docs/model.md §15)."""
+    _, jnp, _ = _jax()
+    mag = jnp.abs(alpha_dot_rad_s)
+    m = jnp.maximum(mag, crossover_rate_rad_s)
+    r = mag / m
+    return -k * jnp.copysign(m**1.75 * r, alpha_dot_rad_s), (k * m**2.75) * (r * r)
+
+
+_JAX_LAWS = {"blasius": blasius_law_jax, "laminar-turbulent": laminar_turbulent_law_jax}
 """Friction-law name (:data:`analytic.slug.FRICTION_LAWS`) -> its JAX kernel."""
 
 # Classic RK4 (MuJoCo's mj_RungeKutta and mjx.rungekutta4): stage nodes c, diagonal of
@@ -182,9 +196,9 @@ _RK4_B = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
 
 def _stage_forward(m, d, k, dof: int, ctrl: int, law):
     """``mjx.forward`` with the slug friction of the stage's state: Q into
-    qfrc_applied[dof], P into ctrl[ctrl] (module docstring)."""
+    qfrc_applied[dof], P into ctrl[ctrl] (module docstring); ``k`` = (K, a_c)."""
     _, _, mjx = _jax()
-    q, p = law(d.qvel[dof], k)
+    q, p = law(d.qvel[dof], k[0], k[1])
     d = d.replace(qfrc_applied=d.qfrc_applied.at[dof].set(q), ctrl=d.ctrl.at[ctrl].set(p))
     return mjx.forward(m, d)
 
@@ -215,7 +229,7 @@ def _rk4(m, d0, stage):
 
 @functools.cache
 def _block_fn(integrator: str, dof: int, ctrl: int, law_name: str):
-    """The jitted block (module docstring): (m, d, K, counts) -> (d, rows)."""
+    """The jitted block (module docstring): (m, d, (K, a_c), counts) -> (d, rows)."""
     jax, jnp, mjx = _jax()
     law = _JAX_LAWS[law_name]
 
@@ -248,6 +262,8 @@ class MjxModel:
     block: Callable
     k: float
     """The friction coefficient, 0 for an undamped run."""
+    crossover_rate: float = 0.0
+    """The friction law's crossover slug rate a_c, rad/s (0 for Blasius)."""
 
 
 def prepare(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
@@ -290,8 +306,9 @@ def prepare(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     lay = physics.layout
     ctrl = int(m.actuator(damping.ENERGY_ACTUATOR).id)
     block = _block_fn(integrator, int(lay.alpha_dot), ctrl, cfg.friction_law)
-    k = float(physics.cfg.blasius_K) if damped else 0.0
-    return MjxModel(physics=physics, mx=mx, dx=dx, block=block, k=k)
+    k = float(physics.cfg.friction_coefficient) if damped else 0.0
+    return MjxModel(physics=physics, mx=mx, dx=dx, block=block, k=k,
+                    crossover_rate=float(physics.cfg.friction_crossover_rate_rad_s))
 
 
 def run_loop(p: MjxModel, t_end_s: float, sample_every: int,
@@ -316,7 +333,7 @@ def run_loop(p: MjxModel, t_end_s: float, sample_every: int,
     counts[-1] = n_steps_total - k_every * (n_samples - 1)
     ends = np.cumsum(counts)
 
-    kk = jnp.asarray(p.k, dtype=jnp.float64)
+    kk = jnp.asarray([p.k, p.crossover_rate], dtype=jnp.float64)
     wall0 = time.perf_counter()
     d, _ = p.block(p.mx, p.dx, kk, jnp.zeros(BLOCK_SAMPLES, dtype=jnp.int64))
     jax.block_until_ready(d)
