@@ -28,6 +28,8 @@ REPORTS = {
                   "Reproduce the paper's results with every engine and write the report."),
     "validate": ("validate", "reports/validation",
                  "Validate MuJoCo's integrators against exact and analytic references."),
+    "friction-law": ("friction_law", "reports/paper",
+                     "The laminar-turbulent friction law against Blasius: friction-law.md."),
 }
 COMMITTED = tuple(folder for _, folder, _ in REPORTS.values())
 """The committed full reports: a --quick run never writes into them."""
