@@ -66,7 +66,7 @@ class AmapsConfig:
     counted in A, B, C. |h| stays C w0 for the whole assembly."""
     friction_law: str = "blasius"
     """Wall-friction law of the slug, a name in :data:`analytic.slug.FRICTION_LAWS`
-    (``blasius``, or ``laminar-turbulent``: docs/model.md §15); resolved once by
+    (``blasius``, or ``laminar-turbulent``: docs/model.md §3.1); resolved once by
     :attr:`friction`."""
     name: str = field(default="custom", compare=False)
     """A label: the Table 1 case letter, or 'custom'."""
@@ -172,7 +172,7 @@ class AmapsConfig:
     @property
     def friction_crossover_rate_rad_s(self) -> float:
         """The friction law's crossover slug rate a_c, rad/s (0 for Blasius; the
-        laminar-turbulent law: Rn = Rn_c at |a'| = a_c, docs/model.md §15)."""
+        laminar-turbulent law: Rn = Rn_c at |a'| = a_c, docs/model.md §3.1)."""
         return self.friction.crossover_rate(self.viscosity_m2_s, self.ring_radius_m,
                                             self.tube_diameter_ratio)
 

@@ -17,7 +17,7 @@ Equations (docs/model.md §4, with the fidelities of §4.6):
                        = Pxy (wx^2 - wy^2) - f (Iy - Ix) wx wy + Q
             (dIx/dalpha = 2 Pxy, dIy/dalpha = -2 Pxy, dPxy/dalpha = Iy - Ix)
     Blasius Q = -K sign(alpha-dot) |alpha-dot|^(7/4),  de_diss/dt = K |alpha-dot|^(11/4)
-            (or the configuration's other law, (Q, -Q alpha-dot), docs/model.md §15)
+            (or the configuration's other law, (Q, -Q alpha-dot), docs/model.md §3.1)
     attitude dq/dt = q (x) (0, w) / 2
 
 with f = 0 for the ``paper`` fidelity (Pxy neglected in h and T, as published)

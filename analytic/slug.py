@@ -94,7 +94,7 @@ HAGEN_POISEUILLE_F_RN = 64.0
 """Hagen-Poiseuille (laminar pipe flow): f Rn = 64."""
 
 LAMINAR_TURBULENT_RN = (HAGEN_POISEUILLE_F_RN / BLASIUS_FACTOR) ** (4.0 / 3.0)
-"""Rn_c where 64/Rn = 0.316 Rn^(-1/4): (64/0.316)^(4/3) = 1189.39 (docs/model.md §15)."""
+"""Rn_c where 64/Rn = 0.316 Rn^(-1/4): (64/0.316)^(4/3) = 1189.39 (docs/model.md §3.1)."""
 
 
 def blasius_coefficient(density_kg_m3, viscosity_m2_s, ring_radius_m, slug_angle_rad,
@@ -177,7 +177,7 @@ def laminar_turbulent_crossover_rate(viscosity_m2_s, ring_radius_m, tube_diamete
 
 
 def laminar_turbulent_law(alpha_dot_rad_s, k, crossover_rate_rad_s):
-    """(Q N m, P W) of the laminar-turbulent wall friction, a kernel (docs/model.md §15):
+    """(Q N m, P W) of the laminar-turbulent wall friction, a kernel (docs/model.md §3.1):
     the Darcy factor f = 64/Rn (Hagen-Poiseuille) below Rn_c and f = 0.316 Rn^(-1/4)
     (Blasius) above, continuous at Rn_c (:data:`LAMINAR_TURBULENT_RN`). With K the Blasius
     coefficient (:func:`blasius_coefficient`) and a_c = ``crossover_rate_rad_s`` (rad/s,

@@ -176,3 +176,33 @@ def test_simulate_json_names_the_versions_and_precision(capsys, tmp_path):
     assert res["versions"]["jax"] == jax.__version__ and "mujoco-mjx" in res["versions"]
     assert res["integrator"] == "RK4" and res["dt_s"] > 0.0
     assert res["energy_balance_rel"] < 1e-9  # RK4 at the default step (step_size.py)
+
+
+# ------------------------------------------------------- the laminar-turbulent law
+def test_the_jax_laminar_turbulent_kernel_is_the_analytic_one(rng):
+    # The same branch-free operations; the powers are XLA's, not the C library's, so a
+    # few ulp apart (4 ulp), and exactly the JAX Blasius kernel's values above a_c up to
+    # the pow-vs-roots difference (tests/test_kernels.py: 4 ulp).
+    k, ac = 0.37, 2e-3
+    rates = np.concatenate([rng.normal(0.0, 1.0, 100), rng.uniform(-3 * ac, 3 * ac, 100),
+                            [0.0, ac, -ac]])
+    q, p = mjx_engine.laminar_turbulent_law_jax(rates, k, ac)
+    qr, pr = slug.laminar_turbulent_law(rates, k, ac)
+    np.testing.assert_allclose(np.asarray(q), qr, rtol=1e-15, atol=0)
+    np.testing.assert_allclose(np.asarray(p), pr, rtol=1e-15, atol=0)
+
+
+def test_damped_mjx_with_the_laminar_turbulent_law_matches_the_c_engine():
+    # 30 s of case K with the new law (one more MJX compile): the energy lost and T agree
+    # to 1e-9 relative, the bar of the Blasius test above (the laws' arithmetic differs
+    # by ulps only), and the laminar branch is reached (the slug starts at rest).
+    import dataclasses
+
+    cfg = dataclasses.replace(CFG, friction_law="laminar-turbulent")
+    r = mjx_engine.simulate(cfg, "full", t_end_s=30.0, sample_dt_s=1.0)
+    c = mujoco_c.simulate(cfg, "full", dt_s=r.dt_s, t_end_s=30.0, sample_dt_s=1.0)
+    e_m, e_c = r.columns["e_diss_J"][-1], c.columns["e_diss_J"][-1]
+    assert e_c > 1.0
+    assert abs(e_m - e_c) <= 1e-9 * e_c
+    np.testing.assert_allclose(r.columns["T_J"], c.columns["T_J"], rtol=1e-9)
+    assert c.columns["reynolds"].min() < slug.LAMINAR_TURBULENT_RN

@@ -177,7 +177,7 @@ def blasius_law_jax(alpha_dot_rad_s, k, crossover_rate_rad_s=0.0):
 def laminar_turbulent_law_jax(alpha_dot_rad_s, k, crossover_rate_rad_s):
     """(Q N m, P W) of :func:`analytic.slug.laminar_turbulent_law` in jax.numpy, the same
     operations: m = max(|a'|, a_c), r = |a'| / m, Q = -K sign(a') m^(7/4) r,
-    P = (K m^(11/4)) r^2 (Hagen-Poiseuille below a_c, Blasius above; docs/model.md §15)."""
+    P = (K m^(11/4)) r^2 (Hagen-Poiseuille below a_c, Blasius above; docs/model.md §3.1)."""
     _, jnp, _ = _jax()
     mag = jnp.abs(alpha_dot_rad_s)
     m = jnp.maximum(mag, crossover_rate_rad_s)

@@ -2,7 +2,7 @@
 
 The same runs with the slug's wall friction ``blasius`` (the paper's law at every rate,
 docs/model.md §3) and ``laminar-turbulent`` (Hagen-Poiseuille below Rn_c = 1189.39,
-Blasius above, docs/model.md §15), side by side: the 30-min figures (energy drop, the
+Blasius above, docs/model.md §3.1), side by side: the 30-min figures (energy drop, the
 theta envelope at 30 min), the transition (first separatrix crossing), the stall (nu at
 the end of the 24-h run, the slug rate and power over the last hour) and the Reynolds
 numbers each run spends in each regime.
@@ -11,8 +11,9 @@ Engines: the analytic ``full`` model (DOP853) at three tolerances, rtol 1e-12, 1
 1e-14, so that every difference between the laws is printed beside the spread the
 integration itself leaves (docs/model.md §9.3: before the first crossing the slow cases
 are not determined by the integration); MuJoCo pinned (``full``, RK4 at Omega dt = 0.05
-and 0.025 rad) for the 6-h numbers, as an independent engine on the same law. Initial
-state: docs/model.md §6 at theta0 = 89 deg.
+and 0.025 rad), 2 h, for the 30-min figures and the transition of the cases that cross
+within 2 h (D, E, I, J, K), as an independent engine on the same law. Initial state:
+docs/model.md §6 at theta0 = 89 deg.
 
 Writes ``friction-law.md`` and ``friction-law.json`` (default folder ``reports/paper``).
 The Markdown is rendered from the JSON only; every printed number is a JSON value.
@@ -53,7 +54,7 @@ STALL_FROM_H = 6.0
 MARKDOWN, JSON = "friction-law.md", "friction-law.json"
 
 FULL = {"cases": "ABCDEFGHIJK", "rtols": (1e-12, 1e-13, 1e-14), "analytic_t_end_s": 24 * H,
-        "mujoco_cases": "ABCDEFGHIJK", "mujoco_t_end_s": 6 * H,
+        "mujoco_cases": "DEIJK", "mujoco_t_end_s": 2 * H,
         "mujoco_omega_dt_rad": MUJOCO_OMEGA_DT_RAD}
 QUICK = {"cases": "K", "rtols": (1e-12, 1e-13), "analytic_t_end_s": 2 * H,
          "mujoco_cases": "K", "mujoco_t_end_s": 1800.0, "mujoco_omega_dt_rad": (0.05,)}
@@ -275,7 +276,7 @@ def render(res: dict) -> str:
     s, d = res["settings"], res["derived"]
     tight = s["rtols"][-1]
     L = ["# The laminar-turbulent friction law against Blasius", ""]
-    L += [f"The slug's wall friction ``laminar-turbulent`` (docs/model.md §15): Darcy factor "
+    L += [f"The slug's wall friction ``laminar-turbulent`` (docs/model.md §3.1): Darcy factor "
           f"f = 64/Rn below Rn_c = {fmt(s['rn_crossover'], 6)} and the paper's Blasius "
           f"f = 0.316 Rn^(-1/4) above, continuous, against ``blasius`` (docs/model.md §3, "
           f"the paper's law at every rate). Analytic ``full`` model, theta0 = "
