@@ -215,9 +215,10 @@ def _native_callback(friction_law: str):
     _CTX[:] = (_REG.ctypes.data, off["qvel"], off["qfrc_passive"], off["ctrl"])
     llvm.add_symbol(_CTX_SYMBOL, ctypes.addressof(_CTX))
     prims = _primitives()
-    template = _passive_template(source_key(friction_law, sys.modules[__name__], slug))
+    key = source_key(friction_law, sys.modules[__name__], slug)
+    template = _passive_template(key)
     law = njit(slug.friction_law(friction_law).callback_law)
-    fn = with_globals(template, {**prims, "law": law})
+    fn = with_globals(template, {**prims, "law": law}, key)
     return cfunc(types.void(types.voidptr, types.voidptr), nopython=True, cache=True)(fn)
 
 

@@ -224,19 +224,20 @@ def compiled(friction_law: str = DEFAULT_FRICTION_LAW) -> CompiledModel:
         import numba as nb
 
         law = slug.friction_law(friction_law)
+        key = source_key(friction_law, sys.modules[__name__], slug)
         jit = nb.njit  # linked into the cached entry points below
-        rates = jit(with_globals(_rates, {"ring_moments": jit(slug.ring_moments)}))
+        rates = jit(with_globals(_rates, {"ring_moments": jit(slug.ring_moments)}, key))
         deriv = jit(with_globals(derivative_into, {"_rates": rates,
-                                                         "_friction": jit(law.law)}))
-        batch_impl = jit(with_globals(rates_batch_into, {"_rates": rates}))
-        rhs_py, batch_py = _entry_points(source_key(friction_law, sys.modules[__name__], slug))
+                                                   "_friction": jit(law.law)}, key))
+        batch_impl = jit(with_globals(rates_batch_into, {"_rates": rates}, key))
+        rhs_py, batch_py = _entry_points(key)
         sig = nb.types.void(nb.types.CPointer(nb.types.float64), nb.types.float64,
                             nb.types.CPointer(nb.types.float64),
                             nb.types.CPointer(nb.types.float64))
         rhs = nb.cfunc(sig, cache=True)(with_globals(
-            rhs_py, {"carray": nb.carray, "derivative_into": deriv}))
+            rhs_py, {"carray": nb.carray, "derivative_into": deriv}, key))
         batch = nb.njit(cache=True)(with_globals(
-            batch_py, {"rates_batch_into": batch_impl}))
+            batch_py, {"rates_batch_into": batch_impl}, key))
         _KEEP_ALIVE.append(rhs)
         _COMPILED[friction_law] = CompiledModel(address=rhs.address, rates_batch_into=batch,
                                                 rhs=rhs)

@@ -368,18 +368,18 @@ _friction = _slug.blasius_law
 def _cycle_runner(friction_law: str):
     """:func:`_run_cycles` compiled with the named law, disk-cached (:mod:`analytic._jit`)."""
     jit = nb.njit  # linked into the cached entry point
+    key = source_key(friction_law, sys.modules[__name__], _slug)
     acc = jit(with_globals(_slug_acc, {
         "ring_moments": jit(_slug.ring_moments),
-        "_friction": jit(_slug.friction_law(friction_law).law)}))
-    impl = jit(with_globals(_run_cycles, {"_slug_acc": acc}))
-    key = source_key(friction_law, sys.modules[__name__], _slug)
+        "_friction": jit(_slug.friction_law(friction_law).law)}, key))
+    impl = jit(with_globals(_run_cycles, {"_slug_acc": acc}, key))
 
     def run(states, w, wzdot, dt, n_cycles, scale, beta, k, full, ac):  # pragma: no cover
         if key < 0:  # never: ties the cache entry to the key
             raise RuntimeError("bad cache key")
         return _run_cycles(states, w, wzdot, dt, n_cycles, scale, beta, k, full, ac)
 
-    return nb.njit(cache=True)(with_globals(run, {"_run_cycles": impl}))
+    return nb.njit(cache=True)(with_globals(run, {"_run_cycles": impl}, key))
 
 
 @dataclass(frozen=True)

@@ -250,3 +250,53 @@ def test_a_fresh_process_reuses_the_compiled_right_hand_side(tmp_path):
     assert files_second == files_first
     assert len([f for f in files_first if f.endswith(".nbc")]) == 2  # rhs and batch
     assert second["y_end"] == first["y_end"]
+
+
+_TWO_LAWS = """
+import ctypes, dataclasses, json, sys
+import numpy as np
+from analytic import discrete_model as dm, energy_sink as es
+from analytic.config import case_config
+out = {}
+for law in sys.argv[1:]:
+    cfg = dataclasses.replace(case_config("K"), friction_law=law)
+    p = dm.params_vector(cfg, "full")
+    y = dm.initial_state(cfg, "full")
+    y[dm.IDX_P] += cfg.slug_Iz_kg_m2 * 5e-4  # a' = 5e-4 rad/s < a_c: laminar
+    f = ctypes.CFUNCTYPE(None, *[ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p,
+                                 ctypes.c_void_p])(dm.compiled(law).address)
+    dy = np.zeros(dm.N_STATE)
+    f(dy.ctypes.data, 0.0, y.ctypes.data, p.ctypes.data)
+    ref = dm.derivative_numpy(0.0, y, p, friction_law=law)
+    st = np.array([[0.0, 5e-4]])
+    e, _ = es._cycle_runner(law)(st, np.zeros((5, 3)), np.zeros(5), 0.1, 1, 100.0, 1.0,
+                                 p[dm.P_K], 1.0, p[dm.P_AC])
+    adot = dm.body_rates(y, p)[1]
+    pw = float(cfg.friction.law(adot, p[dm.P_K], p[dm.P_AC])[1])
+    p5 = float(cfg.friction.law(5e-4, p[dm.P_K], p[dm.P_AC])[1])
+    out[law] = [float(dy[dm.IDX_E]), float(ref[dm.IDX_E]), pw, float(e[0, 0]), p5]
+print(json.dumps(out))
+"""
+
+
+def test_two_laws_in_one_process_each_run_their_own_compiled_code(tmp_path):
+    """Fresh processes sharing a NUMBA_CACHE_DIR compile or load the right-hand side and
+    the energy sink's cycle runner of both laws: each law's compiled power equals its
+    Python kernel's (laminar and Blasius differ by 2x at this rate).
+    Failed before the copies carried the key in their names (analytic._jit): the second
+    law loaded from the cache ran the first law's code."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    # Each law compiled first in a process of its own (the same numba counters), then
+    # both loaded from the cache in one process, in both orders.
+    for order in ([LAWS[0]], [LAWS[1]], LAWS, LAWS[::-1]):
+        res = json.loads(subprocess.run(
+            [sys.executable, "-c", _TWO_LAWS, *order], env=env, capture_output=True,
+            text=True, check=True, cwd=tmp_path).stdout.strip().splitlines()[-1])
+        for law, (rhs, py, pw, sink, p5) in res.items():
+            assert rhs == py == pw, (order, law)
+            # The sink's slug (Iz = 400 kg m^2 here, no forcing) over 2 RK4 steps of
+            # 0.1 s at a' = 5e-4 rad/s: it decelerates by ~1e-4 relative, so the energy
+            # is P times 0.2 s to 1e-3.
+            assert sink == pytest.approx(0.2 * p5, rel=1e-3), (order, law)
+        if len(res) == 2:
+            assert res["blasius"][0] != res["laminar-turbulent"][0]

@@ -219,3 +219,45 @@ def test_callback_force_is_the_law_on_both_sides_of_a_c(native):
             assert d.qfrc_passive[3] == pytest.approx(q, rel=1e-15, abs=1e-300)
             assert d.ctrl[0] == pytest.approx(-q * v, rel=1e-15, abs=1e-300)
             assert h.torque(v) == pytest.approx(q, rel=1e-15, abs=1e-300)
+
+
+_CALLBACK_PROBE = f"""
+import json, sys
+import mujoco
+from amaps_mj import damping
+XML = '''{SLUG_XML.format(dt=0.01)}'''
+out = {{}}
+for law in sys.argv[1:]:
+    spec = mujoco.MjSpec.from_string(XML)
+    damping.add_energy_state(spec, joint="slug")
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    with damping.blasius_damping(m, 0.7, dof="slug", energy_act=0, friction_law=law,
+                                 crossover_rate=0.5):
+        d.qvel[:] = (0.0, 0.0, 0.0, 0.2)
+        mujoco.mj_forward(m, d)
+        out[law] = float(d.qfrc_passive[3])
+print(json.dumps(out))
+"""
+
+
+def test_native_callbacks_of_two_laws_from_the_disk_cache(tmp_path):
+    """Each law's callback compiled first in a process of its own, then both loaded from
+    a shared NUMBA_CACHE_DIR in one process: each applies its own law (laminar at
+    a' = 0.2 < a_c = 0.5: -K a_c^(3/4) a'; Blasius: -K a'^(7/4)). A guard: the analytic
+    right-hand side did run the other law's code in this situation until the compiled
+    copies carried the cache key in their names (analytic._jit; tests/test_kernels.py);
+    the callback's law kernels have distinct names of their own."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    want = {"blasius": -0.7 * 0.2**1.75, LAW: -0.7 * 0.5**0.75 * 0.2}
+    for order in (["blasius"], [LAW], ["blasius", LAW], [LAW, "blasius"]):
+        got = json.loads(subprocess.run(
+            [sys.executable, "-c", _CALLBACK_PROBE, *order], env=env, capture_output=True,
+            text=True, check=True, cwd=tmp_path).stdout.strip().splitlines()[-1])
+        for law, q in got.items():
+            assert q == pytest.approx(want[law], rel=1e-15), (order, law)
