@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-mjx test-browser install lint bench reports clean
+.PHONY: demo test test-mjx test-browser install lint bench reports friction-law clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -49,6 +49,9 @@ bench: $(STAMP)
 reports: $(STAMP)
 	$(BIN)/amaps-mj reproduce --out reports/paper
 	$(BIN)/amaps-mj validate --out reports/validation
+
+friction-law: $(STAMP)
+	$(BIN)/amaps-mj friction-law --out reports/paper
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

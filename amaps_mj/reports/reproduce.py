@@ -12,6 +12,9 @@ slug at alpha = 0 at rest relative to the ring) and the paper's numbers are read
 Units: times in the JSON are s unless the key says otherwise (``_min``, ``_h``); energy
 fractions are in percent where the key ends in ``_pct``; angles in deg where it ends in
 ``_deg``.
+
+The same figures with the laminar-turbulent friction law: :mod:`amaps_mj.reports.friction_law`
+(``reports/paper/friction-law.md``).
 """
 
 from __future__ import annotations

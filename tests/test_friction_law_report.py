@@ -1,0 +1,92 @@
+"""The friction-law report (amaps_mj/reports/friction_law.py): its two measures on
+synthetic series with known answers, and the committed report (reports/paper/
+friction-law.md) as its JSON rendered, every number traced to a JSON value."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import report_trace as rt
+
+from amaps_mj.reports import common
+from amaps_mj.reports import friction_law as fl
+from analytic import slug
+
+ROOT = Path(__file__).resolve().parents[1]
+FOLDER = ROOT / "reports" / "paper"
+
+
+def test_regime_shares_count_each_interval_by_its_mean_reynolds_number():
+    # Ten 1-s intervals whose mean Rn lies in: laminar x2, transitional x3, band x4,
+    # above x1; the energy grows by 1 J per interval except 5 J in the last one.
+    rn_c = slug.LAMINAR_TURBULENT_RN
+    mids = [0.5 * rn_c] * 2 + [1500.0] * 3 + [5e4] * 4 + [2e5]
+    rn = [mids[0]]
+    for m in mids:
+        rn.append(2 * m - rn[-1])  # so that (rn[i] + rn[i+1]) / 2 = m
+    rn = np.array(rn)
+    t = np.arange(11.0)
+    e = np.concatenate([[0.0], np.cumsum([1.0] * 9 + [5.0])])
+    g = fl.regime_shares(t, rn, e, 0.0, 10.0)
+    assert [g[f"{n}_time_pct"] for n in fl.REGIMES] == pytest.approx([20, 30, 40, 10])
+    assert [g[f"{n}_diss_pct"] for n in fl.REGIMES] == pytest.approx(
+        [200 / 14, 300 / 14, 400 / 14, 500 / 14])
+    assert g["rn_min"] == rn.min() and g["rn_max"] == rn.max()
+    half = fl.regime_shares(t, rn, e, 5.0, 10.0)  # the window: intervals 5..9
+    assert [half[f"{n}_time_pct"] for n in fl.REGIMES] == pytest.approx([0, 0, 80, 20])
+
+
+def test_theta_envelope_of_the_cycle_holding_the_time():
+    # theta = 1 + 0.5 sin(2 pi t / 7) rad, sampled finely: minima every 7 s; the cycle
+    # around t = 30 s runs from its minimum at 26.25 s to the next at 33.25 s.
+    t = np.linspace(0.0, 60.0, 60001)
+    theta = 1.0 + 0.5 * np.sin(2 * math.pi * t / 7.0)
+    env = fl.theta_envelope(t, theta, 30.0)
+    # Sample spacing 1e-3 s: the extremes to (2 pi 1e-3 / 7)^2 / 2 * 0.5 rad ~ 2e-7 rad,
+    # the cycle to one sample, the trapezoid mean to 1e-6 rad; in deg, 1e-4 is ample.
+    assert env["max_deg"] == pytest.approx(math.degrees(1.5), abs=1e-4)
+    assert env["min_deg"] == pytest.approx(math.degrees(0.5), abs=1e-4)
+    assert env["mean_deg"] == pytest.approx(math.degrees(1.0), abs=1e-4)
+    assert env["cycle_s"] == pytest.approx(7.0, abs=2e-3)
+    assert fl.theta_envelope(t, theta, 1.0) == {}  # before the first full cycle
+
+
+UNTRACED = [
+    (r"f = 64/Rn", "the Hagen-Poiseuille law's constant, part of its name"),
+    (r"0\.316 Rn\^\(-1/4\)", "the Blasius law's constant, part of its name"),
+    (r"30[- ]min|at 30 min|first 30 min", "the Table 2 time, settings.check_times_min "
+     "of the reproduce report"),
+]
+
+
+def _check(res: dict, stale_entries_fail: bool) -> None:
+    traced, untraced, problems = rt.check_trace(fl.render, res, (common, fl))
+    assert not problems, problems[:10]
+    assert len(traced) > 100
+    used, loose = set(), []
+    for t in untraced:
+        hit = [i for i, (pat, _) in enumerate(UNTRACED)
+               if any(m.start() <= t.col < m.end() for m in re.finditer(pat, t.line))]
+        used.update(hit)
+        if not hit:
+            loose.append(f"{t.text!r} in: {t.line[:160]}")
+    assert not loose, f"numbers not traced to a JSON value: {loose[:10]}"
+    if stale_entries_fail:
+        stale = [UNTRACED[i][0] for i in range(len(UNTRACED)) if i not in used]
+        assert not stale, f"UNTRACED entries that match nothing any more: {stale}"
+
+
+@pytest.mark.skipif(not (FOLDER / fl.JSON).is_file(), reason="friction-law report not run")
+def test_committed_report_is_its_json_rendered_with_every_number_traced():
+    res = json.loads((FOLDER / fl.JSON).read_text(encoding="utf-8"))
+    assert fl.render(res) == (FOLDER / fl.MARKDOWN).read_text(encoding="utf-8")
+    _check(res, stale_entries_fail=False)
+    # Every run used balances its energy (the analytic at its tolerance, MuJoCo at RK4's
+    # error): 1e-6, the reproduce report's bar.
+    for key, r in res["runs"].items():
+        assert r["energy_balance_rel"] < 1e-6, key
