@@ -61,6 +61,8 @@ UNTRACED = [
     (r"0\.316 Rn\^\(-1/4\)", "the Blasius law's constant, part of its name"),
     (r"30[- ]min|at 30 min|first 30 min", "the Table 2 time, settings.check_times_min "
      "of the reproduce report"),
+    (r"\(a_c/\|a'\|\)\^\(3/4\)", "the ratio of the two torques, a formula"),
+    (r"at least 1 %", "the threshold of the findings' list, typed into render"),
 ]
 
 

@@ -294,7 +294,7 @@ def render(res: dict) -> str:
     L += [f"## 30-minute figures (analytic, rtol {fmt(tight, 1, 'e')})", ""]
     head = ["case", "drop 30 min % Blasius", "laminar-turbulent", "difference",
             "spread (B / LT)", "theta env. max/min 30 min deg Blasius", "laminar-turbulent",
-            "MuJoCo drop diff."]
+            "MuJoCo drop diff. (spread over steps B / LT)"]
     rows = []
     for case in s["cases"]:
         dq = d[case]["drop_30min_pct"]
@@ -308,7 +308,7 @@ def render(res: dict) -> str:
                      f"{fmt(dq['laminar-turbulent']['spread'], 2, 'e')}",
                      f"{fmt(eb.get('max_deg'), 5)} / {fmt(eb.get('min_deg'), 5)}",
                      f"{fmt(el.get('max_deg'), 5)} / {fmt(el.get('min_deg'), 5)}",
-                     fmt(mj.get("difference"), 3, "e")])
+                     _mj_diff(mj)])
     L += [md_table(head, rows), ""]
 
     L += ["## The transition: first separatrix crossing", ""]
@@ -361,6 +361,13 @@ def render(res: dict) -> str:
     return "\n".join(L)
 
 
+def _mj_diff(mj: dict) -> str:
+    if not mj:
+        return "-"
+    return (f"{fmt(mj['difference'], 3, 'e')} ({fmt(mj['blasius']['spread'], 2, 'e')} / "
+            f"{fmt(mj['laminar-turbulent']['spread'], 2, 'e')})")
+
+
 def _range_h(q: dict) -> str:
     if q["n"] == 0:
         return "none"
@@ -392,16 +399,47 @@ def findings(res: dict) -> list[str]:
             f"({fmt(nu['blasius']['values'][-1], 5)} -> "
             f"{fmt(nu['laminar-turbulent']['values'][-1], 5)} deg; spreads "
             f"{fmt(nu['blasius']['spread'], 2)} and {fmt(nu['laminar-turbulent']['spread'], 2)}"
-            " deg).")
-    big = max(s["cases"], key=lambda c: abs(d[c]["drop_30min_pct"]["difference"] or 0.0))
-    out.append(f"- Largest change of the 30-min energy drop: case {big}, "
-               f"{fmt(d[big]['drop_30min_pct']['difference'], 2, 'e')} percentage points.")
+            " deg). None of the three is resolved: the law does not change case K's "
+            "figures, its transition or its stall by more than the integration leaves "
+            "undetermined. The stall is turbulent: the slug's rms rate over the last hour "
+            f"is {fmt(k['adot_rms_last_hour_rad_s']['laminar-turbulent']['values'][-1], 3)} "
+            "rad/s, against a crossover rate a_c of "
+            f"{fmt(_ar(res, 'K', 'laminar-turbulent')['crossover_rate_rad_s'], 3)} rad/s, "
+            "and the laminar regime takes "
+            f"{fmt(_ar(res, 'K', 'laminar-turbulent')['regimes']['stall']['laminar_diss_pct'], 2)}"
+            " % of the stall's dissipation.")
+    res_drop = [c for c in s["cases"] if d[c]["drop_30min_pct"]["resolved"]]
+    if res_drop:
+        big = max(res_drop, key=lambda c: abs(d[c]["drop_30min_pct"]["difference"]))
+        out.append(f"- 30-min energy drop changed by more than the spread in "
+                   f"{', '.join(res_drop)}; the largest of these changes: case {big}, "
+                   f"{fmt(d[big]['drop_30min_pct']['difference'], 2, 'e')} percentage "
+                   "points.")
     res_sep = [c for c in s["cases"] if d[c]["t_sep_s"]["resolved"]]
     out.append("- First crossing changed by more than the integration's spread in: "
                + (", ".join(res_sep) if res_sep else "no case") + ".")
+    for c in res_sep:
+        sep = d[c]["t_sep_h"]
+        out.append(f"- Case {c}: the first crossing moves from {_range_h(sep['blasius'])} h "
+                   f"to {_range_h(sep['laminar-turbulent'])} h "
+                   f"({fmt(d[c]['t_sep_s']['difference'], 4)} s).")
+    lam = []
+    for c in s["cases"]:
+        st = _ar(res, c, "laminar-turbulent")["regimes"].get("stall", {})
+        if (st.get("laminar_diss_pct") or 0.0) >= 1.0:
+            pw = d[c]["power_last_hour_W"]
+            lam.append(f"{c} ({fmt(st['laminar_diss_pct'], 2)} % of the stall's "
+                       f"dissipation laminar; power over the last hour "
+                       f"{fmt(pw['blasius']['values'][-1], 3)} -> "
+                       f"{fmt(pw['laminar-turbulent']['values'][-1], 3)} W)")
+    out.append("- Where the laminar regime carries at least 1 % of the stall's dissipation "
+               "(below a_c the laminar torque is larger than Blasius' by (a_c/|a'|)^(3/4)): "
+               + ("; ".join(lam) if lam else "no case") + ".")
     res_nu = [c for c in s["cases"] if d[c]["nu_mean_end_deg"]["resolved"]]
     out.append(f"- nu at {fmt(s['analytic_t_end_h'], 3)} h changed by more than the "
-               "spread in: " + (", ".join(res_nu) if res_nu else "no case") + ".")
+               "spread in: " + (", ".join(
+                   f"{c} ({fmt(d[c]['nu_mean_end_deg']['difference'], 2, 'e')} deg)"
+                   for c in res_nu) if res_nu else "no case") + ".")
     return out
 
 
