@@ -453,6 +453,9 @@ def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
     crossover_rate = float(crossover_rate)
     if not (math.isfinite(crossover_rate) and crossover_rate >= 0.0):
         raise ValueError(f"crossover_rate must be finite and >= 0, got {crossover_rate!r}")
+    if (slug.friction_law(friction_law).crossover_rate is not slug.no_crossover_rate
+            and crossover_rate <= 0.0):
+        raise ValueError(f"friction law {friction_law!r} needs a crossover_rate > 0 rad/s")
     dof_adr = _resolve_dof(model, dof)
     uid = _resolve_energy(model, energy_act)
     handle = BlasiusDamping(K=K, dof=dof_adr, actuator=uid,

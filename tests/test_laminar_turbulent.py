@@ -261,3 +261,12 @@ def test_native_callbacks_of_two_laws_from_the_disk_cache(tmp_path):
             text=True, check=True, cwd=tmp_path).stdout.strip().splitlines()[-1])
         for law, q in got.items():
             assert q == pytest.approx(want[law], rel=1e-15), (order, law)
+
+
+@pytest.mark.usefixtures("no_callback_leak")
+def test_the_callback_refuses_the_new_law_without_a_crossover_rate():
+    spec = mujoco.MjSpec.from_string(SLUG_XML.format(dt=0.01))
+    m = spec.compile()
+    with pytest.raises(ValueError, match="crossover_rate > 0"):
+        with damping.blasius_damping(m, 0.7, dof="slug", friction_law=LAW):
+            pass
