@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-mjx test-browser install lint bench reports clean
+.PHONY: demo test test-mjx test-browser install lint bench reports friction-law clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -63,6 +63,9 @@ reports: $(STAMP)
 	$(BIN)/amaps-mj reproduce --out reports/paper
 	$(BIN)/amaps-mj validate --out reports/validation
 	$(BIN)/amaps-mj dampers --out reports/dampers
+
+friction-law: $(STAMP)
+	$(BIN)/amaps-mj friction-law --out reports/paper
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -45,10 +45,11 @@ Registry (the callback is process-global)
 ``mjcb_passive`` is one global pointer for all models. The callback therefore looks the
 model pointer up in a fixed-capacity registry (a numpy buffer, never reallocated, whose
 address is in the context block): ``model address -> (slug dof address, energy ctrl
-index, K)``, one entry per damped hinge (a model with several ring dampers,
-docs/model.md §15, has one entry per slug hinge, each with its own K and energy state;
-the callback applies every entry of the model). A model that is not registered gets
-nothing added: a rigid model, and any
+index, K, a_c)``, K and a_c the friction law's coefficient and crossover rate (rad/s; 0
+for Blasius), so models of one law with different slugs step together; one entry per
+damped hinge (a model with several ring dampers, docs/model.md §15, has one entry per slug
+hinge, each with its own K, a_c and energy state; the callback applies every entry of the
+model). A model that is not registered gets nothing added: a rigid model, and any
 model being compiled (MuJoCo 4.0.1 evaluates one step on the new mjModel inside the
 compiler, calling mjcb_passive once, four times with RK4, before Python holds the model;
 registration comes after compiling).
@@ -124,14 +125,15 @@ _CAPACITY = 64
 """Damped hinges (registry entries) that can be registered at the same time."""
 
 # Registry, read by the native callback through its address (never reallocated):
-#   word 0: number n of slots in use; slot i (0 <= i < n) at words 1+4i .. 4+4i:
+#   word 0: number n of slots in use; slot i (0 <= i < n) at words 1+5i .. 5+5i:
 #   model address (0: free slot), slug dof address, energy ctrl index (-1: none),
-#   K as float64 bits. Slots never move while models are registered (module docstring).
-_ENTRY = 4
+#   K and a_c as float64 bits. Slots never move while models are registered (module
+#   docstring).
+_ENTRY = 5
 _REG = np.zeros(1 + _ENTRY * _CAPACITY, dtype=np.int64)
 _REG_F = _REG.view(np.float64)
-# Mirror for the Python implementation: model address -> [(dof, ctrl index, K), ...].
-_PY_REG: dict[int, list[tuple[int, int, float]]] = {}
+# Mirror for the Python implementation: model address -> [(dof, ctrl index, K, a_c), ...].
+_PY_REG: dict[int, list[tuple[int, int, float, float]]] = {}
 
 
 @dataclass
@@ -147,7 +149,7 @@ class _Installation:
     friction_law: str | None = None
     """Name of the installed callback's friction law while count > 0."""
     law: object = None
-    """That law's kernel (a', K) -> (Q, P), for the Python callback."""
+    """That law's kernel (a', K, a_c) -> (Q, P), for the Python callback."""
     callback: object = None
     """The installed callback object (kept alive while MuJoCo holds its pointer)."""
 
@@ -167,13 +169,13 @@ def blasius_law(alpha_dot: float, K: float) -> tuple[float, float]:
 
 
 def python_passive(m: mujoco.MjModel, d: mujoco.MjData) -> None:
-    """The Blasius law as a Python ``mjcb_passive`` callable (reference implementation).
+    """The friction law as a Python ``mjcb_passive`` callable (reference implementation).
 
     Adds Q to ``d.qfrc_passive[dof]`` and writes P to ``d.ctrl[energy]`` for a registered
     model; does nothing for any other model.
     """
-    for dof, ctrl, K in _PY_REG.get(m._address, ()):
-        q, p = _STATE.law(float(d.qvel[dof]), K)
+    for dof, ctrl, K, ac in _PY_REG.get(m._address, ()):
+        q, p = _STATE.law(float(d.qvel[dof]), K, ac)
         d.qfrc_passive[dof] += q
         if ctrl >= 0:
             d.ctrl[ctrl] = p
@@ -213,9 +215,10 @@ def _native_callback(friction_law: str):
     _CTX[:] = (_REG.ctypes.data, off["qvel"], off["qfrc_passive"], off["ctrl"])
     llvm.add_symbol(_CTX_SYMBOL, ctypes.addressof(_CTX))
     prims = _primitives()
-    template = _passive_template(source_key(friction_law, sys.modules[__name__], slug))
+    key = source_key(friction_law, sys.modules[__name__], slug)
+    template = _passive_template(key)
     law = njit(slug.friction_law(friction_law).callback_law)
-    fn = with_globals(template, {**prims, "law": law})
+    fn = with_globals(template, {**prims, "law": law}, key)
     return cfunc(types.void(types.voidptr, types.voidptr), nopython=True, cache=True)(fn)
 
 
@@ -283,9 +286,10 @@ def _passive_template(key: int):
             dof = load_i64(entry + 8)  # noqa: F821
             ctrl = load_i64(entry + 16)  # noqa: F821
             K = load_f64(entry + 24)  # noqa: F821
+            ac = load_f64(entry + 32)  # noqa: F821
             dp = addr(d)  # noqa: F821
             v = load_f64(load_i64(dp + load_i64(c + 8)) + 8 * dof)  # noqa: F821
-            q, p = law(v, K)  # noqa: F821
+            q, p = law(v, K, ac)  # noqa: F821
             slot = load_i64(dp + load_i64(c + 16)) + 8 * dof  # noqa: F821
             store_f64(slot, load_f64(slot) + q)  # noqa: F821
             if ctrl >= 0:
@@ -303,8 +307,8 @@ def registered_models() -> list[int]:
         return [k for k in keys if k != 0]
 
 
-def _register(model_address: int, entries: list[tuple[int, int, float]]) -> None:
-    """Add one entry per (dof, ctrl, K) (caller holds ``_LOCK``): payload first, then the
+def _register(model_address: int, entries: list[tuple[int, int, float, float]]) -> None:
+    """Add one entry per (dof, ctrl, K, a_c) (caller holds ``_LOCK``): payload first, then the
     key, then n."""
     if model_address in _PY_REG:
         raise ValueError("Blasius damping is already installed for this model")
@@ -313,10 +317,11 @@ def _register(model_address: int, entries: list[tuple[int, int, float]]) -> None
     slots = (free + list(range(n, _CAPACITY)))[:len(entries)]
     if len(slots) < len(entries):
         raise RuntimeError(f"more than {_CAPACITY} hinges with Blasius damping at once")
-    for slot, (dof, ctrl, K) in zip(slots, entries, strict=True):
+    for slot, (dof, ctrl, K, ac) in zip(slots, entries, strict=True):
         base = 1 + _ENTRY * slot
         _REG[base + 1:base + 3] = (dof, ctrl)
         _REG_F[base + 3] = K
+        _REG_F[base + 4] = ac
         _REG[base] = model_address  # publish the entry after it is complete
         if slot >= int(_REG[0]):
             _REG[0] = slot + 1
@@ -384,7 +389,7 @@ class BlasiusDamping:
     """What :func:`blasius_damping` installed for one model."""
 
     K: float
-    """Blasius coefficient, N m s^(7/4)."""
+    """The friction law's coefficient (Blasius: N m s^(7/4))."""
     dof: int
     """Address of the slug hinge dof in qvel / qfrc_passive."""
     actuator: int
@@ -393,6 +398,10 @@ class BlasiusDamping:
     """Index in ``data.act`` of the dissipated energy E (J), or -1."""
     native: bool
     """True: numba cfunc; False: the Python callable."""
+    crossover_rate: float = 0.0
+    """The law's crossover slug rate a_c, rad/s (0 for Blasius)."""
+    friction_law: str = DEFAULT_FRICTION_LAW
+    """The law's name (:data:`analytic.slug.FRICTION_LAWS`)."""
 
     def energy(self, data: mujoco.MjData) -> float:
         """Energy dissipated since act was last set (J): E = integral of K|a'|^(11/4) dt."""
@@ -401,14 +410,17 @@ class BlasiusDamping:
         return float(data.act[self.act_adr])
 
     def torque(self, alpha_dot: float) -> float:
-        """Q = -K sign(a')|a'|^(7/4), N m, for a slug rate in rad/s."""
-        return blasius_law(alpha_dot, self.K)[0]
+        """Q of the installed law (Blasius: -K sign(a')|a'|^(7/4)), N m, for a slug rate
+        in rad/s, as the callback computes it."""
+        law = slug.friction_law(self.friction_law).callback_law
+        return float(law(float(alpha_dot), self.K, self.crossover_rate)[0])
 
 
 @contextlib.contextmanager
 def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
                     energy_act: int | str | None = None, native: bool = True,
-                    friction_law: str = DEFAULT_FRICTION_LAW) -> Iterator[BlasiusDamping]:
+                    friction_law: str = DEFAULT_FRICTION_LAW,
+                    crossover_rate: float = 0.0) -> Iterator[BlasiusDamping]:
     """Install the Blasius slug friction for ``model`` for the duration of a ``with`` block.
 
     Adds Q = -K sign(a')|a'|^(7/4) (N m) to ``qfrc_passive[dof]``, a' = ``qvel[dof]``
@@ -424,6 +436,8 @@ def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
         native: True for the numba cfunc, False for the Python reference callable.
         friction_law: the law of :data:`analytic.slug.FRICTION_LAWS` (``AmapsConfig.
             friction_law``); K is then that law's coefficient.
+        crossover_rate: the law's crossover slug rate a_c, rad/s, finite and >= 0
+            (``AmapsConfig.friction_crossover_rate_rad_s``; Blasius ignores it).
 
     Other registered models keep their damping; unregistered models get none. Blocks may
     overlap and end in any order, on any threads: the first open block installs the
@@ -431,7 +445,7 @@ def blasius_damping(model: mujoco.MjModel, K: float, *, dof: int | str,
     (or None), also on exceptions. Native and Python blocks, or blocks of two friction
     laws, cannot be open together (one callback serves all models).
     """
-    with blasius_dampers(model, [(K, dof, energy_act)], native=native,
+    with blasius_dampers(model, [(K, dof, energy_act, crossover_rate)], native=native,
                          friction_law=friction_law) as handles:
         yield handles[0]
 
@@ -441,26 +455,35 @@ def blasius_dampers(model: mujoco.MjModel, dampers, *, native: bool = True,
                     friction_law: str = DEFAULT_FRICTION_LAW
                     ) -> Iterator[tuple[BlasiusDamping, ...]]:
     """:func:`blasius_damping` for several hinges of one model (docs/model.md §15): one
-    registry entry per ``(K, dof, energy_act)`` of ``dampers``, each hinge with its own
-    coefficient and energy state, applied by the same one callback (no Python in the
-    step). Yields one :class:`BlasiusDamping` per entry, in order."""
+    registry entry per ``(K, dof, energy_act)`` or ``(K, dof, energy_act, crossover_rate)``
+    of ``dampers``, each hinge with its own coefficient, crossover rate (rad/s, default 0)
+    and energy state, applied by the same one callback (no Python in the step). Yields
+    one :class:`BlasiusDamping` per entry, in order."""
     if friction_law not in slug.FRICTION_LAWS:
         raise ValueError(f"unknown friction_law {friction_law!r}; choose one of "
                          f"{', '.join(slug.FRICTION_LAWS)}")
+    needs_crossover = (slug.friction_law(friction_law).crossover_rate
+                       is not slug.no_crossover_rate)
     handles = []
-    for K, dof, energy_act in dampers:
+    for K, dof, energy_act, *rest in dampers:
         K = float(K)
         if not (math.isfinite(K) and K >= 0.0):
             raise ValueError(f"K must be finite and >= 0, got {K!r}")
+        crossover_rate = float(rest[0]) if rest else 0.0
+        if not (math.isfinite(crossover_rate) and crossover_rate >= 0.0):
+            raise ValueError(f"crossover_rate must be finite and >= 0, got {crossover_rate!r}")
+        if needs_crossover and crossover_rate <= 0.0:
+            raise ValueError(f"friction law {friction_law!r} needs a crossover_rate > 0 rad/s")
         dof_adr = _resolve_dof(model, dof)
         uid = _resolve_energy(model, energy_act)
         handles.append(BlasiusDamping(
             K=K, dof=dof_adr, actuator=uid,
-            act_adr=int(model.actuator_actadr[uid]) if uid >= 0 else -1, native=bool(native)))
+            act_adr=int(model.actuator_actadr[uid]) if uid >= 0 else -1, native=bool(native),
+            crossover_rate=crossover_rate, friction_law=friction_law))
     if len({h.dof for h in handles}) != len(handles):
         raise ValueError("a hinge is damped twice")
     handles = tuple(handles)
-    entries = [(h.dof, h.actuator, h.K) for h in handles]
+    entries = [(h.dof, h.actuator, h.K, h.crossover_rate) for h in handles]
     key = model._address
     with _LOCK:
         if _STATE.count and _STATE.native != bool(native):

@@ -119,7 +119,8 @@ class RingsPhysics(AmapsPhysics):
         for k in range(self.n_rings):
             names = mb.damper_names(k)
             coeff = float(p[mr.N_HEADER + mr.RING_STRIDE * k + 15])
-            entries.append((coeff, names["joint"], energy_actuator(k)))
+            crossover = float(p[mr.N_HEADER + mr.RING_STRIDE * k + 16])
+            entries.append((coeff, names["joint"], energy_actuator(k), crossover))
         with damping.blasius_dampers(self.model, entries, native=native,
                                      friction_law=self.cfg.friction_law) as handles:
             yield handles

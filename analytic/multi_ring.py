@@ -53,8 +53,9 @@ from analytic.quaternion import quat_313
 
 N_HEADER = 5
 P_A, P_B, P_C, P_HR, P_N = range(N_HEADER)
-RING_STRIDE = 16
-"""Per ring: u (3), v (3), n (3), c (3), R, lambda, beta, friction coefficient."""
+RING_STRIDE = 17
+"""Per ring: u (3), v (3), n (3), c (3), R, lambda, beta, friction coefficient, the
+friction law's crossover rate a_c (rad/s; 0 for Blasius, docs/model.md §3.1)."""
 
 
 def n_state(n_rings: int) -> int:
@@ -84,8 +85,9 @@ def params_vector(cfg: AmapsConfig, fidelity: str = "full") -> np.ndarray:
         b = N_HEADER + RING_STRIDE * k
         p[b:b + 3], p[b + 3:b + 6], p[b + 6:b + 9] = u, v, n
         p[b + 9:b + 12] = d.centre_m
-        p[b + 12:b + 16] = (d.ring_radius_m, d.line_density_kg_m, d.slug_angle_rad,
-                            d.friction_coefficient(cfg.friction_law))
+        p[b + 12:b + 17] = (d.ring_radius_m, d.line_density_kg_m, d.slug_angle_rad,
+                            d.friction_coefficient(cfg.friction_law),
+                            d.friction_crossover_rate_rad_s(cfg.friction_law))
     return p
 
 
@@ -205,7 +207,8 @@ def derivative_into(dy, t, y, p):
     power = 0.0
     for k in range(n):
         adot = dy[3 + k]
-        q_friction, pk = _friction(adot, p[N_HEADER + RING_STRIDE * k + 15])
+        q_friction, pk = _friction(adot, p[N_HEADER + RING_STRIDE * k + 15],
+                                   p[N_HEADER + RING_STRIDE * k + 16])
         dy[3 + n + k] = ring_force(p, k, y[3 + k], wx, wy, wz, adot) + q_friction
         power += pk
     hx, hy, hz = y[0], y[1], y[2]

@@ -117,7 +117,8 @@ def derivative(y: np.ndarray, p: np.ndarray, friction_law: str = "blasius") -> n
     dy[3:3 + n] = adot
     power = 0.0
     for k in range(n):
-        q, pw = law(adot[k], p[mr.N_HEADER + mr.RING_STRIDE * k + 15])
+        q, pw = law(adot[k], p[mr.N_HEADER + mr.RING_STRIDE * k + 15],
+                    p[mr.N_HEADER + mr.RING_STRIDE * k + 16])
         dy[3 + n + k] = float(force(*w, adot[k], alpha[k], *_ring_args(p, k))) + q
         power += pw
     dy[3 + 2 * n] = power

@@ -7,6 +7,7 @@ import pytest
 from analytic import discrete_model as dm
 from analytic import multi_ring as mr
 from analytic import rings_symbolic as rs
+from analytic import slug
 from analytic.config import ConfigError, RingDamper, case_config
 from analytic.integrate import integrate
 
@@ -50,7 +51,8 @@ def test_energy_identity_and_constant_momentum_at_random_states():
         eps = 1e-5
         t_mid = mr.kinetic_energy(y, p)
         dtdt = (mr.kinetic_energy(y + eps * dy, p) - mr.kinetic_energy(y - eps * dy, p)) / (2 * eps)
-        q_sum = sum(float(mr._friction(adot[k], p[mr.N_HEADER + mr.RING_STRIDE * k + 15])[0])
+        q_sum = sum(float(mr._friction(adot[k], p[mr.N_HEADER + mr.RING_STRIDE * k + 15],
+                                          p[mr.N_HEADER + mr.RING_STRIDE * k + 16])[0])
                     * adot[k] for k in range(n))
         # The conservative exchange terms alpha-dot_k dT/dalpha_k, which must cancel in
         # dT/dt, are of order 1: a wrong term would miss by that much.
@@ -148,3 +150,39 @@ def test_a_three_ring_run_keeps_momentum_and_energy_balance():
     total = c["T_J"] + c["e_diss_J"]
     assert np.ptp(total) < 1e-9 * total[0]
     assert c["e_diss_J"][-1] > 0.0
+
+
+def test_laminar_turbulent_law_per_ring_takes_each_rings_own_crossover_rate():
+    """Each ring's block carries its own a_c (docs/model.md §3.1): on a three-ring state
+    with slug rates on both sides of the rings' crossovers, the energy state's rate is
+    -sum Q_k a'_k with Q_k the law written out per ring (the kernel, independently called
+    with that ring's K and a_c from its own damper)."""
+    cfg = _three_rings().replace(friction_law="laminar-turbulent")
+    p = mr.params_vector(cfg)
+    n = len(cfg.rings)
+    crossovers = [d.friction_crossover_rate_rad_s("laminar-turbulent") for d in cfg.rings]
+    assert all(c > 0 for c in crossovers)
+    # Slug momenta solved so the slug rates are 0.3 a_c, then 3 a_c, ring by ring (the
+    # rates are affine in the slug momenta at fixed h and angles: one linear solve).
+    y = mr.initial_state(cfg)
+    law = slug.laminar_turbulent_law
+    y[3 + n:3 + 2 * n] = 0.0
+    a0 = mr.body_rates(y, p)[1]
+    jac = np.empty((n, n))
+    for j in range(n):
+        e = y.copy()
+        e[3 + n + j] = 1.0
+        jac[:, j] = mr.body_rates(e, p)[1] - a0
+    for scale in (0.3, 3.0):
+        y[3 + n:3 + 2 * n] = np.linalg.solve(jac, scale * np.array(crossovers) - a0)
+        assert mr.body_rates(y, p)[1] == pytest.approx(scale * np.array(crossovers), rel=1e-9)
+        dy = mr.derivative_numpy(0.0, y, p, "laminar-turbulent")
+        _, adot = mr.body_rates(y, p)
+        q = [law(adot[k], cfg.rings[k].friction_coefficient("laminar-turbulent"),
+                 crossovers[k])[0] for k in range(n)]
+        # One sum of N products: a few ulp of the largest term.
+        expected = -sum(q[k] * adot[k] for k in range(n))
+        assert dy[3 + 2 * n] == pytest.approx(expected, rel=1e-13)
+        blasius = mr.derivative_numpy(0.0, y, p, "blasius")
+        if scale < 1.0:  # below a_c the laminar law differs from Blasius: the test can fail
+            assert abs(dy[3 + 2 * n] - blasius[3 + 2 * n]) > 1e-3 * abs(blasius[3 + 2 * n])

@@ -31,6 +31,8 @@ REPORTS = {
     "dampers": ("dampers", "reports/dampers",
                 "Compare ring-damper configurations (configs/dampers/*.toml) and write the "
                 "report."),
+    "friction-law": ("friction_law", "reports/paper",
+                     "The laminar-turbulent friction law against Blasius: friction-law.md."),
 }
 COMMITTED = tuple(folder for _, folder, _ in REPORTS.values())
 """The committed full reports: a --quick run never writes into them."""
