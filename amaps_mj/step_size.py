@@ -29,6 +29,44 @@ Default: Omega dt = DT_DEFAULT_RAD[integrator] (RK4 0.01 rad: energy balance ~1e
 a first-order method at an affordable step), then shortened so that an integer number of
 steps fits in the sampling interval (the samples fall on the analytic engine's time
 grid). Case K with the default sampling: 5.82 ms.
+
+Sweep step (:func:`sweep_omega_dt_rad`, :func:`sweep_dt_s`; RK4)
+----------------------------------------------------------------
+A sweep needs only the final sense of many runs, and the sense past the separatrix
+crossing depends on the last digits anyway (docs/model.md, the ambiguity), so its step is
+the largest one that keeps the model's two conserved quantities within stated bounds over
+the capped run:
+
+    energy balance max |T + E - T0| / T0 <= SWEEP_ENERGY_BALANCE_MAX = 1e-6
+    |h| drift      max ||h| - |h0|| / |h0| <= SWEEP_H_DRIFT_MAX = 1e-6
+
+Reasons: 1e-6 is the bound of the MuJoCo benchmark (benchmarks/results/mujoco.md) and 50
+times the analytic engine's balance error at its default tolerance; the separatrix
+energy |h|^2 / 2B moves by 2 |h| drift, so the crossing criterion T = |h|^2 / 2B errs by
+at most 3e-6 T0. Whether the *statistics* depend on the step is measured, not assumed:
+P(+z) at the sweep step against a step 4 times smaller (benchmarks/bench_sweeps.py).
+
+Error model. Both errors scale as (Omega dt)^5 (RK4; fixed time, measured: 1.4x the step
+gives 5.5x the error, 1.67x gives 13.5x), and the time scale of every configuration is
+1/Omega, so an error coefficient c = error / (Omega dt)^5 over the capped run is a
+dimensionless number of the model class. Measured over 5 h (the default cap) for all 11
+cases of Table 1 at Omega dt about 0.27 and 0.43 (max over the two): c_h = 9.3e-4 (K),
+7.9e-4 (J), 6.3e-4 (I), 5.0e-4 (D), 4.8e-4 (E), 3.2e-4 (H), 1.2e-4 (G), 1.1e-5 (F),
+2.2e-6 (A), below 1e-7 (B, C); c_E is 0.45 to 0.65 of c_h in each (K: 6.1e-4). Most of
+the error is made in the dissipative transient around the first crossing (case K: 70 %
+of it by 30 min), and the rest grows slower than linearly in time. The rule takes the
+envelope SWEEP_ERROR_COEFF (c_E 7e-4, c_h 1e-3: above every case) and, for a cap T
+longer than SWEEP_CAP_REF_S (5 h), grows it as T / 5 h (conservative: sublinear growth):
+
+    Omega dt = min over (E, h) of (bound / (c * max(1, T / 5 h)))^(1/5),  <= DT_LIMIT_RAD
+
+= 0.251 rad for caps up to 5 h (the |h| bound decides). The step is then dt = Omega dt /
+Omega of each configuration (the rate bound above), shortened to an integer divisor of
+the sampling interval like the default: case K with the sweep's 8 samples per spin,
+6 steps per sample, dt = 0.1309 s (Omega dt 0.223 rad; 3.2e-7 balance, 5.4e-7 |h| drift
+measured over 5 h). A shorter cap keeps the step of the 5 h cap (the error of a prefix of
+a run is no larger). The first-order integrators cannot meet the bounds at an affordable
+step (2e-5 per revolution at 1e-3 rad): their sweep step is their default step.
 """
 
 from __future__ import annotations
@@ -46,6 +84,17 @@ first-order integrators)."""
 
 DT_DEFAULT_RAD = {"RK4": 0.01, "Euler": 1e-3, "implicit": 1e-3, "implicitfast": 1e-3}
 """Default Omega dt, rad (module docstring)."""
+
+
+SWEEP_ENERGY_BALANCE_MAX = 1e-6
+"""Bound on the energy balance max |T + E - T0| / T0 over a sweep's capped run."""
+SWEEP_H_DRIFT_MAX = 1e-6
+"""Bound on the |h| drift max ||h| - |h0|| / |h0| over a sweep's capped run."""
+SWEEP_CAP_REF_S = 5.0 * 3600.0
+"""The run length over which SWEEP_ERROR_COEFF was measured (the default cap), s."""
+SWEEP_ERROR_COEFF = {"energy_balance": 7e-4, "h_drift": 1e-3}
+"""RK4 error / (Omega dt)^5 over SWEEP_CAP_REF_S: the envelope of Table 1's cases
+(module docstring, "Sweep step")."""
 
 
 class StepSizeError(AmapsError):
@@ -79,6 +128,29 @@ def default_dt_s(integrator: str, rate_bound: float, sample_dt_s: float | None =
     if sample_dt_s is not None and sample_dt_s > 0.0:
         dt = sample_dt_s / math.ceil(sample_dt_s / dt * (1.0 - 1e-12))
     return dt
+
+
+def sweep_omega_dt_rad(integrator: str, cap_s: float) -> float:
+    """The sweep step as Omega dt, rad (module docstring, "Sweep step"): the largest that
+    keeps the energy balance and the |h| drift of a run of ``cap_s`` under
+    SWEEP_ENERGY_BALANCE_MAX and SWEEP_H_DRIFT_MAX; first-order integrators: their
+    default."""
+    if integrator != "RK4":
+        return DT_DEFAULT_RAD[integrator]
+    if not (cap_s > 0.0 and math.isfinite(cap_s)):
+        raise StepSizeError(f"the time cap must be positive, got {cap_s!r} s")
+    growth = max(1.0, cap_s / SWEEP_CAP_REF_S)
+    bounds = {"energy_balance": SWEEP_ENERGY_BALANCE_MAX, "h_drift": SWEEP_H_DRIFT_MAX}
+    rad = min((bounds[k] / (c * growth)) ** 0.2 for k, c in SWEEP_ERROR_COEFF.items())
+    return min(rad, DT_LIMIT_RAD[integrator])
+
+
+def sweep_dt_s(integrator: str, rate_bound: float, cap_s: float,
+               sample_dt_s: float | None = None) -> float:
+    """The sweep step, s: :func:`sweep_omega_dt_rad` / Omega, shortened to an integer
+    divisor of sample_dt (as :func:`default_dt_s`)."""
+    return default_dt_s(integrator, rate_bound, sample_dt_s,
+                        sweep_omega_dt_rad(integrator, cap_s))
 
 
 def dt_limit_s(integrator: str, rate_bound: float) -> float:

@@ -64,8 +64,8 @@ def compare(cfg: AmapsConfig, opts: CompareOptions, run: Execution) -> dict:
     if opts.with_mujoco:
         specs["m1"] = opts.spec(cfg, "mujoco", dt_s=opts.dt_s)
         specs["m1"].validate()
-        # The engine's default step for the sweep's sampling, made explicit to halve it.
-        dt1 = default_step_s(cfg) if opts.dt_s is None else opts.dt_s
+        # The sweep's step (the sweep step rule) for its sampling, made explicit to halve it.
+        dt1 = default_step_s(cfg, specs["m1"]) if opts.dt_s is None else opts.dt_s
         specs["m1"] = opts.spec(cfg, "mujoco", dt_s=dt1)
         specs["m2"] = opts.spec(cfg, "mujoco", dt_s=dt1 * opts.dt_factor)
     for s in specs.values():

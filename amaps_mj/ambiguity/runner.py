@@ -26,9 +26,18 @@ def engine_options(spec: SweepSpec) -> dict:
     names = {f.name for f in dataclasses.fields(get_engine(spec.engine).options)}
     opts = {k: getattr(spec, k) for k in ("rtol", "integrator", "dt_s", "inertia")
             if k in names}
+    if sweep_step_applies(spec) and "omega_dt_rad" in names:
+        from amaps_mj import step_size
+
+        opts["omega_dt_rad"] = step_size.sweep_omega_dt_rad(spec.integrator, spec.cap_s)
     if "chunk_s" in names:  # the analytic engine restarts DOP853 at chunk boundaries
         opts["chunk_s"] = ANALYTIC_CHUNK_S
     return opts
+
+
+def sweep_step_applies(spec: SweepSpec) -> bool:
+    """True when the sweep's MuJoCo step is the sweep step rule (no --dt given)."""
+    return spec.engine != "analytic" and spec.dt_s is None and spec.step_rule == "sweep"
 
 
 def run_engine(spec: SweepSpec, cfg: AmapsConfig, sample_dt: float,
@@ -68,12 +77,17 @@ def check_engine_options(spec: SweepSpec) -> None:
                                    dt_s=spec.dt_s, sample_dt_s=sample_dt_s(cfg))
 
 
-def default_step_s(cfg: AmapsConfig) -> float:
-    """MuJoCo's default step for the sweep's sampling of ``cfg``, s (made explicit so that
-    a comparison can halve it)."""
-    from amaps_mj import mujoco_engine
+def default_step_s(cfg: AmapsConfig, spec: SweepSpec | None = None) -> float:
+    """MuJoCo's step for the sweep's sampling of ``cfg``, s (made explicit so that a
+    comparison can halve it): the sweep step rule of ``spec`` (its integrator and cap)
+    when it applies, else the engine's default."""
+    from amaps_mj import mujoco_engine, step_size
 
-    return mujoco_engine.AmapsPhysics(cfg, sample_dt_s=sample_dt_s(cfg)).dt
+    integrator = "RK4" if spec is None else spec.integrator
+    rad = (step_size.sweep_omega_dt_rad(integrator, spec.cap_s)
+           if spec is not None and sweep_step_applies(spec) else None)
+    return mujoco_engine.AmapsPhysics(cfg, integrator=integrator,
+                                      sample_dt_s=sample_dt_s(cfg), omega_dt_rad=rad).dt
 
 
 def prepare_workers(spec: SweepSpec) -> None:

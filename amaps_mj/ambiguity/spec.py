@@ -35,6 +35,7 @@ MuJoCo ones every k steps, so the sampling does not change the trajectory."""
 ENGINES = ("analytic", "mujoco")
 MODELS = {"analytic": ("full", "paper"), "mujoco": ("full", "free")}
 INERTIAS = ("paper", "geometry")
+STEP_RULES = ("sweep", "default")
 
 
 def cap_s_from_minutes(cap_minutes: float) -> float:
@@ -118,6 +119,10 @@ class SweepSpec:
     rtol: float = 1e-10
     integrator: str = "RK4"
     dt_s: float | None = None
+    step_rule: str = "sweep"
+    """MuJoCo's step when ``dt_s`` is None: ``sweep`` (:func:`amaps_mj.step_size.sweep_dt_s`,
+    the largest step within the energy and |h| bounds over the cap) or ``default`` (the
+    engine's default, Omega dt 0.01 rad)."""
     inertia: str = "paper"
     grid: tuple[tuple[str, tuple[float, ...]], ...] | None = None
     """Instead of random draws: a product grid ((name, values), (name, values)), run i
@@ -146,6 +151,9 @@ class SweepSpec:
         if (isinstance(self.decide_cycles, bool) or not isinstance(self.decide_cycles, int)
                 or self.decide_cycles < 1):
             raise AmapsError(f"--decide-cycles must be at least 1, got {self.decide_cycles}")
+        if self.step_rule not in STEP_RULES:
+            raise AmapsError(f"--step-rule must be one of {', '.join(STEP_RULES)}, got "
+                             f"{self.step_rule!r}")
         if not self.vary and not self.grid:
             raise AmapsError("nothing varies: give --vary")
         if self.grid:
@@ -178,7 +186,8 @@ class SweepSpec:
             "grid": [[n, list(v)] for n, v in self.grid] if self.grid else None,
             "chunk_s": ANALYTIC_CHUNK_S if self.engine == "analytic" else None,
             "samples_per_spin": SAMPLES_PER_SPIN,
-        }
+        } | ({"step_rule": self.step_rule}  # keys of analytic sweeps unchanged
+             if self.engine != "analytic" and self.dt_s is None else {})
 
     # -------------------------------------------------------------- initial conditions
     def grid_size(self) -> int:

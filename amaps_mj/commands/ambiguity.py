@@ -41,7 +41,11 @@ CyclesOpt = Annotated[int, typer.Option(
     "--decide-cycles", help="Nutation cycles on one side that decide the sense.")]
 RtolOpt = Annotated[float, typer.Option(help="Relative tolerance (analytic engine).")]
 DtOpt = Annotated[float | None, typer.Option(
-    "--dt", help="MuJoCo time step, s (default: the engine's).", show_default=False)]
+    "--dt", help="MuJoCo time step, s (default: the --step-rule).", show_default=False)]
+StepRuleOpt = Annotated[str, typer.Option(
+    help="MuJoCo step without --dt: sweep (the largest step within the energy and |h| "
+         "bounds over the cap, amaps_mj.step_size) or default (the engine's, Omega dt "
+         "0.01 rad).")]
 IntegratorOpt = Annotated[str, typer.Option(help="MuJoCo integrator.")]
 OutOpt = Annotated[Path | None, typer.Option(
     help="Directory for the streamed results (one JSON line per run; resumes).",
@@ -91,6 +95,7 @@ def register(app: typer.Typer) -> None:
         rtol: RtolOpt = 1e-10,
         integrator: IntegratorOpt = "RK4",
         dt: DtOpt = None,
+        step_rule: StepRuleOpt = "sweep",
         out: OutOpt = None,
         progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
         as_json: JsonOption = False,
@@ -104,7 +109,7 @@ def register(app: typer.Typer) -> None:
                              rotor_fraction=rotor_fraction,
                              cap_s=amb.cap_s_from_minutes(cap_minutes),
                              decide_cycles=decide_cycles, rtol=rtol, integrator=integrator,
-                             dt_s=dt)
+                             dt_s=dt, step_rule=step_rule)
         console = out_console(as_json)
         run = amb.Execution(workers=workers, scheduler=scheduler, out_dir=out,
                             console=console, progress=progress)
