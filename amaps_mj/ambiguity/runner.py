@@ -109,10 +109,15 @@ def run_one(spec: SweepSpec, i: int) -> dict:
     run = run_engine(spec, cfg, sample_dt_s(cfg), decider.update)
     if getattr(run, "interrupted", False):
         raise KeyboardInterrupt(f"run {i} interrupted")
+    return record(spec, i, decider, time.perf_counter() - wall0)
+
+
+def record(spec: SweepSpec, i: int, decider: SenseDecider, wall_s: float) -> dict:
+    """The JSON-ready record of run i from its decider (every sweep path writes this)."""
     return {"i": i, "params": spec.params(i), "sense": decider.sense,
             "t_sep_s": decider.t_sep, "t_decided_s": decider.t_decided,
             "t_run_s": decider.t_last, "hz_recrossings": decider.hz_crossings_after_sep,
-            "wall_s": time.perf_counter() - wall0}
+            "wall_s": wall_s}
 
 
 def run_block(spec: SweepSpec, indices: list[int]) -> list[dict]:

@@ -1,4 +1,5 @@
-"""Where the runs of a sweep execute: this process, a local process pool, or Dask.
+"""Where the runs of a sweep execute: this process, a local process pool, MuJoCo's rollout
+threads in this process (:mod:`amaps_mj.ambiguity.threads`), or Dask.
 
 :func:`run_sweep` checks everything first (N, workers, the spec and its engine options,
 the output folder, the scheduler), then runs the missing indices in blocks and appends
@@ -197,10 +198,12 @@ def _run_dask(client, spec: SweepSpec, todo: list[int], take) -> None:
 def run_sweep(spec: SweepSpec, n: int, workers: int | None = None,
               scheduler: str | None = None, out_dir: Path | None = None,
               on_record: Callable[[dict, int, int], None] | None = None,
-              stop_after: int | None = None) -> dict:
+              stop_after: int | None = None, threads: bool = False) -> dict:
     """Run (or resume) runs 0..n-1 of ``spec``; returns the summary with wall time.
 
     ``workers``: local processes (default all cores; 1 runs in this process).
+    ``threads``: MuJoCo runs in this process on ``workers`` of MuJoCo's rollout threads
+    instead (:mod:`amaps_mj.ambiguity.threads`).
     ``scheduler``: the address of a Dask distributed scheduler instead. ``stop_after``
     stops after that many new runs (to test resume). Raises :class:`SweepInterrupted`
     on SIGINT/SIGTERM (the finished runs kept).
@@ -213,6 +216,12 @@ def run_sweep(spec: SweepSpec, n: int, workers: int | None = None,
                                 or workers < 1):
         raise AmapsError(f"--workers must be at least 1, got {workers!r}")
     spec.validate()
+    if threads:
+        from amaps_mj.ambiguity.threads import check_threads
+
+        check_threads(spec)
+        if scheduler:
+            raise AmapsError("give --threads or --scheduler, not both")
     if out_dir is not None:
         check_out_dir(out_dir)
     client = _connect(scheduler) if scheduler else None  # fail fast, before any run
@@ -246,6 +255,12 @@ def run_sweep(spec: SweepSpec, n: int, workers: int | None = None,
                 if client is not None:
                     used = f"dask:{scheduler}"
                     _run_dask(client, spec, todo, take)
+                elif threads:
+                    from amaps_mj.ambiguity.threads import run_threads
+
+                    nw = (os.cpu_count() or 1) if workers is None else workers
+                    used = f"threads:{nw}"
+                    run_threads(spec, todo, nw, take)
                 else:
                     nw = (os.cpu_count() or 1) if workers is None else workers
                     used = f"local:{nw}"

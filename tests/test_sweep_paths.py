@@ -1,0 +1,64 @@
+"""The sweep paths give the same records: MuJoCo's rollout threads against the run loop and
+the process pool (amaps_mj.engines.mujoco_rollout, amaps_mj.ambiguity.threads)."""
+
+import numpy as np
+import pytest
+
+from amaps_mj import ambiguity as amb
+from amaps_mj.ambiguity import runner
+from amaps_mj.engines import get_engine, make_options, mujoco_rollout
+from analytic.config import case_config
+
+# 40 min of case K with 2 decision cycles: the crossing (19-24 min) and a decision inside
+# the cap for most draws; the sweep step makes a run about 18k steps.
+SPEC = amb.SweepSpec(cfg=case_config("K"), engine="mujoco",
+                     vary=amb.parse_vary("tilt-direction,alpha0"), seed=7, cap_s=2400.0,
+                     decide_cycles=2)
+
+
+def _strip(records):
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in records]
+
+
+def test_rollout_threads_give_the_run_loop_samples_bitwise():
+    """Each run's chunks of columns from the rollout threads (2 threads, 3 runs stepped
+    at once, sharing one compiled model) equal bitwise the C engine's run loop (mj_step)
+    from the same physics: same steps, same native callback, same chunk boundaries.
+    Bitwise, not a tolerance: the same IEEE operations in the same order."""
+    cap = 300.0
+    sample_dt = amb.spec.sample_dt_s(SPEC.cfg)
+    opts = runner.engine_options(SPEC)
+    got = {}
+
+    def job(i):
+        got[i] = []
+        return i, SPEC.run_config(i), lambda c: got[i].append(c) and False
+
+    mujoco_rollout.run_batch([job(i) for i in range(3)], "full", t_end_s=cap,
+                             sample_dt_s=sample_dt, nthread=2,
+                             options=make_options(get_engine("mujoco"), **opts))
+    for i in range(3):
+        ref = []
+        get_engine("mujoco").run(SPEC.run_config(i), "full", t_end_s=cap,
+                                 sample_dt_s=sample_dt,
+                                 on_chunk=lambda c, ref=ref: ref.append(c) and False, **opts)
+        assert [len(c["t_s"]) for c in got[i]] == [len(c["t_s"]) for c in ref]
+        for a, b in zip(ref, got[i], strict=True):
+            for key in b:
+                assert np.array_equal(a[key], b[key]), key
+
+
+def test_a_sweep_on_rollout_threads_gives_the_process_pool_records():
+    """Four runs to their decision: the records (sense, crossing and decision times,
+    hz recrossings, the run's end) equal the process pool's, wall time aside."""
+    pool = amb.run_sweep(SPEC, 4, workers=2)
+    thr = amb.run_sweep(SPEC, 4, workers=2, threads=True)
+    assert thr["workers"] == "threads:2"
+    assert _strip(thr["records"]) == _strip(pool["records"])
+    assert any(r["sense"] for r in thr["records"])
+
+
+def test_threads_refuse_the_analytic_engine():
+    spec = amb.SweepSpec(cfg=case_config("K"), vary=amb.parse_vary("tilt-direction"))
+    with pytest.raises(amb.spec.AmapsError, match="--threads runs MuJoCo sweeps only"):
+        amb.run_sweep(spec, 2, threads=True)
