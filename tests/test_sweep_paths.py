@@ -16,6 +16,12 @@ SPEC = amb.SweepSpec(cfg=case_config("K"), engine="mujoco",
                      decide_cycles=2)
 
 
+@pytest.fixture(scope="module")
+def pool():
+    """The process pool's sweep of 4 runs (the reference of the other paths)."""
+    return amb.run_sweep(SPEC, 4, workers=2)
+
+
 def _strip(records):
     return [{k: v for k, v in r.items() if k != "wall_s"} for r in records]
 
@@ -48,10 +54,9 @@ def test_rollout_threads_give_the_run_loop_samples_bitwise():
                 assert np.array_equal(a[key], b[key]), key
 
 
-def test_a_sweep_on_rollout_threads_gives_the_process_pool_records():
+def test_a_sweep_on_rollout_threads_gives_the_process_pool_records(pool):
     """Four runs to their decision: the records (sense, crossing and decision times,
     hz recrossings, the run's end) equal the process pool's, wall time aside."""
-    pool = amb.run_sweep(SPEC, 4, workers=2)
     thr = amb.run_sweep(SPEC, 4, workers=2, threads=True)
     assert thr["workers"] == "threads:2"
     assert _strip(thr["records"]) == _strip(pool["records"])
@@ -62,3 +67,19 @@ def test_threads_refuse_the_analytic_engine():
     spec = amb.SweepSpec(cfg=case_config("K"), vary=amb.parse_vary("tilt-direction"))
     with pytest.raises(amb.spec.AmapsError, match="--threads runs MuJoCo sweeps only"):
         amb.run_sweep(spec, 2, threads=True)
+
+
+def test_a_dask_cluster_of_two_single_threaded_workers_gives_the_pool_records(pool):
+    """The same MuJoCo sweep on a Dask LocalCluster of 2 workers, 1 thread each: the
+    pool's counts, and its records run by run (each run is deterministic). In-process
+    workers (processes=False): worker processes take about 15 s to start and import here;
+    benchmarks/bench_sweeps.py runs them as processes."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  protocol="tcp", host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        res = amb.run_sweep(SPEC, 4, scheduler=cluster.scheduler_address)
+    assert res["workers"].startswith("dask:")
+    keys = ("n", "plus_z", "minus_z", "undecided")
+    assert {k: res[k] for k in keys} == {k: pool[k] for k in keys}
+    assert _strip(res["records"]) == _strip(pool["records"])
