@@ -45,6 +45,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_analytic.py
 	$(BIN)/python benchmarks/bench_mujoco.py
 	$(BIN)/python benchmarks/bench_callback.py
+	$(BIN)/python benchmarks/bench_sweeps.py
 
 reports: $(STAMP)
 	$(BIN)/amaps-mj reproduce --out reports/paper

@@ -136,7 +136,8 @@ class SenseDecider:
         if self.sense is not None or t.size < 2:
             return self.sense is not None
         sy, sz = np.signbit(hy), np.signbit(hz)
-        for k in range(1, t.size):
+        # Only samples where hy or hz changes sign do anything: visit those alone.
+        for k in (np.flatnonzero((sy[1:] != sy[:-1]) | (sz[1:] != sz[:-1])) + 1).tolist():
             cy, cz = sy[k] != sy[k - 1], sz[k] != sz[k - 1]
             if cy and self.t_sep is None:
                 frac = hy[k - 1] / (hy[k - 1] - hy[k])
