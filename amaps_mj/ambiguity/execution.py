@@ -16,13 +16,15 @@ class Execution:
     ``workers``: local processes (None: all cores); ``scheduler``: a Dask scheduler
     address instead; ``out_dir``: the folder of the streamed results (None: memory only);
     ``console``: a rich Console for the progress bar (None: rich's default);
-    ``progress``: show the bar."""
+    ``progress``: show the bar; ``threads``: MuJoCo runs on ``workers`` rollout threads
+    in this process (:mod:`amaps_mj.ambiguity.threads`) instead of processes."""
 
     workers: int | None = None
     scheduler: str | None = None
     out_dir: Path | None = None
     console: object | None = None
     progress: bool = True
+    threads: bool = False
 
 
 def _progress(console, label: str, enabled: bool):
@@ -44,4 +46,4 @@ def sweep_with_progress(spec: SweepSpec, n: int, run: Execution, label: str) -> 
             bar.update(task, completed=done, total=total)
 
         return run_sweep(spec, n, workers=run.workers, scheduler=run.scheduler,
-                         out_dir=run.out_dir, on_record=on_record)
+                         out_dir=run.out_dir, on_record=on_record, threads=run.threads)

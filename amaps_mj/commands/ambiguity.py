@@ -96,6 +96,9 @@ def register(app: typer.Typer) -> None:
         integrator: IntegratorOpt = "RK4",
         dt: DtOpt = None,
         step_rule: StepRuleOpt = "sweep",
+        threads: Annotated[bool, typer.Option(
+            "--threads", help="MuJoCo: run on --workers of MuJoCo's rollout threads in this "
+                              "process instead of worker processes.")] = False,
         out: OutOpt = None,
         progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
         as_json: JsonOption = False,
@@ -112,7 +115,7 @@ def register(app: typer.Typer) -> None:
                              dt_s=dt, step_rule=step_rule)
         console = out_console(as_json)
         run = amb.Execution(workers=workers, scheduler=scheduler, out_dir=out,
-                            console=console, progress=progress)
+                            console=console, progress=progress, threads=threads)
         with _interrupt_exit(as_json):
             res = amb.sweep_with_progress(spec, n, run, f"{engine} case {cfg.name}")
         res.pop("records")
