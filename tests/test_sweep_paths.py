@@ -83,3 +83,28 @@ def test_a_dask_cluster_of_two_single_threaded_workers_gives_the_pool_records(po
     keys = ("n", "plus_z", "minus_z", "undecided")
     assert {k: res[k] for k in keys} == {k: pool[k] for k in keys}
     assert _strip(res["records"]) == _strip(pool["records"])
+
+
+def test_an_interrupted_threads_sweep_keeps_its_finished_runs_and_frees_the_callback():
+    """SIGINT (the sweep's handler, as from Ctrl-C) after the first finished run: the
+    sweep stops with SweepInterrupted, the finished run is kept whole, and the shared
+    models leave the damping registry (the callback is process-global). A 2-minute cap:
+    the six runs end together, at the end of their first chunk."""
+    import dataclasses
+    import signal
+
+    from amaps_mj import damping
+
+    spec = dataclasses.replace(SPEC, cap_s=120.0)
+
+    before = damping.registered_models()
+
+    def on_record(_r, done, _n):
+        if done == 1:
+            signal.raise_signal(signal.SIGINT)
+
+    with pytest.raises(amb.SweepInterrupted) as exc:
+        amb.run_sweep(spec, 6, workers=2, threads=True, on_record=on_record)
+    assert exc.value.kept == 1 and exc.value.total == 6
+    assert all(set(r) >= {"i", "sense", "t_sep_s"} for r in exc.value.summary["records"])
+    assert damping.registered_models() == before
