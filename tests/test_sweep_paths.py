@@ -108,3 +108,21 @@ def test_an_interrupted_threads_sweep_keeps_its_finished_runs_and_frees_the_call
     assert exc.value.kept == 1 and exc.value.total == 6
     assert all(set(r) >= {"i", "sense", "t_sep_s"} for r in exc.value.summary["records"])
     assert damping.registered_models() == before
+
+
+def test_runs_whose_steps_differ_get_their_own_models_on_the_threads():
+    """Draws of theta0 and alpha-dot0 change each run's kinetic energy, so its rate bound
+    and its sweep step (here three distinct steps over 8 runs): the threads path gives
+    such runs a physics of their own and still the in-process records (4 min each)."""
+    from amaps_mj.physics import AmapsPhysics
+
+    spec = amb.SweepSpec(cfg=case_config("K"), engine="mujoco",
+                         vary=amb.parse_vary("theta0=20:89.5,alpha-dot0=-0.5:0.5"), seed=3,
+                         cap_s=240.0, decide_cycles=2)
+    rad = runner.engine_options(spec)["omega_dt_rad"]
+    dts = {AmapsPhysics(spec.run_config(i), sample_dt_s=amb.spec.sample_dt_s(spec.cfg),
+                        omega_dt_rad=rad).dt for i in range(8)}
+    assert len(dts) >= 2
+    alone = amb.run_sweep(spec, 8, workers=1)
+    thr = amb.run_sweep(spec, 8, workers=2, threads=True)
+    assert _strip(thr["records"]) == _strip(alone["records"])

@@ -25,6 +25,14 @@ mission) the run is *undecided*: counted, never dropped. P(+z) is plus_z / n wit
 undecided runs counted as not +z (the conservative reading for "is the sense
 certain"); the fraction among decided runs is reported beside it.
 
+MuJoCo step
+-----------
+A MuJoCo sweep steps at the sweep step (:func:`amaps_mj.step_size.sweep_dt_s`: the largest
+RK4 step whose energy balance and |h| drift over the cap stay under 1e-6, 0.131 s for case
+K) unless ``--dt`` is given or ``--step-rule default`` asks for the engine's default
+(5.9 ms in case K). That P(+z) does not depend on it is measured by
+benchmarks/bench_sweeps.py (the same runs at a step 4 times smaller).
+
 Reproducibility
 ---------------
 Run i of a sweep draws its initial condition from
@@ -48,7 +56,8 @@ Modules
 :mod:`~amaps_mj.ambiguity.spec` (what a sweep runs), :mod:`~amaps_mj.ambiguity.runner`
 (one run, the engine dispatch), :mod:`~amaps_mj.ambiguity.stats` (counts and intervals),
 :mod:`~amaps_mj.ambiguity.store` (the JSON-lines file), :mod:`~amaps_mj.ambiguity.scheduling`
-(pool, Dask, interrupts), :mod:`~amaps_mj.ambiguity.execution` (options and progress),
+(pool, Dask, interrupts), :mod:`~amaps_mj.ambiguity.threads` (MuJoCo runs on MuJoCo's
+rollout threads in one process), :mod:`~amaps_mj.ambiguity.execution` (options and progress),
 :mod:`~amaps_mj.ambiguity.maps`, :mod:`~amaps_mj.ambiguity.compare`,
 :mod:`~amaps_mj.ambiguity.plots`, :mod:`~amaps_mj.ambiguity.report`. The energy-sink
 estimate of the rotor threshold is :func:`analytic.gyrostat.predicted_threshold`.
