@@ -220,6 +220,11 @@ def main() -> None:
     print(f"wrote {args.out / 'sweeps.json'} and {args.out / 'sweeps.md'}")
 
 
+def rerender(out: Path) -> None:
+    """Write sweeps.md again from sweeps.json (the text changed, the numbers did not)."""
+    (out / "sweeps.md").write_text(render(json.loads((out / "sweeps.json").read_text())))
+
+
 def _f(x, nd: int) -> str:
     return "" if x is None else f"{x:.{nd}f}"
 
@@ -271,7 +276,11 @@ def render(res: dict) -> str:
     L += ["", "Runs per second are measured wall; CPU ms per run (this process's threads "
           "and the pool's joined workers) is what other jobs on the machine do not change, "
           "so runs/s on free cores = cores / CPU per run projects the wall time without "
-          "them.", ""]
+          "them. The pool's CPU includes each run's model build and MuJoCo's own "
+          "diagnostics per sample, which the threads path does not compute; the threads "
+          "path's Python between chunks (columns, decisions: about 5 % of its CPU, "
+          "amaps_mj/engines/mujoco_rollout.py) runs while its C threads wait, so its "
+          "free-core wall is about that much above the projection.", ""]
     if d:
         L += [f"Dask: the cluster (2 worker processes, 1 thread each) took {d['start_s']:.1f} s "
               f"to start and warm up (not in its row); over the pool its sweep costs "

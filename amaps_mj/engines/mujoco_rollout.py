@@ -18,6 +18,11 @@ no constraint whose solver warmstart would be lost), the same chunk boundaries
 (``DEFAULT_CHUNK_S``), so the same decisions; tests/test_sweep_paths.py checks this
 against the run loop and a sweep against the process pool's records.
 
+The Python between chunks (columns, decisions, starting runs) runs on the calling thread
+while the C threads wait: 5 % of the path's CPU on 128 runs of case K to their decision
+(the main thread's ``time.thread_time`` against the process's), so 2 threads keep about
+95 % of 2 cores busy.
+
 The columns here are the analytic formulas only (no MuJoCo diagnostics, which need a
 scratch mj_forward per sample: the sweep's decision reads t, hy, hz). Each chunk is
 checked like the run loop's (:func:`amaps_mj.engines.mujoco_c.check_chunk`: MuJoCo's
