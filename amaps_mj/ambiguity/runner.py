@@ -26,9 +26,18 @@ def engine_options(spec: SweepSpec) -> dict:
     names = {f.name for f in dataclasses.fields(get_engine(spec.engine).options)}
     opts = {k: getattr(spec, k) for k in ("rtol", "integrator", "dt_s", "inertia")
             if k in names}
+    if sweep_step_applies(spec) and "omega_dt_rad" in names:
+        from amaps_mj import step_size
+
+        opts["omega_dt_rad"] = step_size.sweep_omega_dt_rad(spec.integrator, spec.cap_s)
     if "chunk_s" in names:  # the analytic engine restarts DOP853 at chunk boundaries
         opts["chunk_s"] = ANALYTIC_CHUNK_S
     return opts
+
+
+def sweep_step_applies(spec: SweepSpec) -> bool:
+    """True when the sweep's MuJoCo step is the sweep step rule (no --dt given)."""
+    return spec.engine != "analytic" and spec.dt_s is None and spec.step_rule == "sweep"
 
 
 def run_engine(spec: SweepSpec, cfg: AmapsConfig, sample_dt: float,
@@ -69,13 +78,18 @@ def check_engine_options(spec: SweepSpec) -> None:
                      integrator=spec.integrator, dt_s=spec.dt_s, sample_dt_s=sample_dt_s(cfg))
 
 
-def default_step_s(cfg: AmapsConfig) -> float:
-    """MuJoCo's default step for the sweep's sampling of ``cfg``, s (made explicit so that
-    a comparison can halve it)."""
-
+def default_step_s(cfg: AmapsConfig, spec: SweepSpec | None = None) -> float:
+    """MuJoCo's step for the sweep's sampling of ``cfg``, s (made explicit so that a
+    comparison can halve it): the sweep step rule of ``spec`` (its integrator and cap)
+    when it applies, else the engine's default."""
+    from amaps_mj import step_size
     from amaps_mj.physics import make_physics
 
-    return make_physics(cfg, sample_dt_s=sample_dt_s(cfg)).dt
+    integrator = "RK4" if spec is None else spec.integrator
+    rad = (step_size.sweep_omega_dt_rad(integrator, spec.cap_s)
+           if spec is not None and sweep_step_applies(spec) else None)
+    return make_physics(cfg, integrator=integrator, sample_dt_s=sample_dt_s(cfg),
+                        omega_dt_rad=rad).dt
 
 
 def prepare_workers(spec: SweepSpec) -> None:
@@ -100,10 +114,15 @@ def run_one(spec: SweepSpec, i: int) -> dict:
     run = run_engine(spec, cfg, sample_dt_s(cfg), decider.update)
     if getattr(run, "interrupted", False):
         raise KeyboardInterrupt(f"run {i} interrupted")
+    return record(spec, i, decider, time.perf_counter() - wall0)
+
+
+def record(spec: SweepSpec, i: int, decider: SenseDecider, wall_s: float) -> dict:
+    """The JSON-ready record of run i from its decider (every sweep path writes this)."""
     return {"i": i, "params": spec.params(i), "sense": decider.sense,
             "t_sep_s": decider.t_sep, "t_decided_s": decider.t_decided,
             "t_run_s": decider.t_last, "hz_recrossings": decider.hz_crossings_after_sep,
-            "wall_s": time.perf_counter() - wall0}
+            "wall_s": wall_s}
 
 
 def run_block(spec: SweepSpec, indices: list[int]) -> list[dict]:
