@@ -4,6 +4,12 @@ An engine is one object (one module) with a name, the models it offers, a frozen
 dataclass of its options (each with a default and a command-line flag), an availability
 check with an install hint, the optional column groups it adds (:mod:`analytic.run`) and
 ``run(cfg, model, *, t_end_s, sample_dt_s, on_chunk, keep=True, **options) -> Run``.
+
+Batch path (optional): an engine that can step several initial states of one model
+together offers ``run_batch(cfgs, model, *, t_end_s, sample_dt_s, on_chunk, on_end,
+width, **options)``: ``on_chunk(i, columns)`` for run i (True ends that run),
+``on_end(i, result)`` as each run ends (result: i, steps, t_end_s, stopped, wall_s).
+Callers ask :func:`batch_path` and never an engine's name (the MJX engine has one).
 """
 
 from __future__ import annotations
@@ -78,6 +84,12 @@ class Engine(Protocol):
         An engine may ignore it and keep everything.
         """
         ...
+
+
+def batch_path(engine: Engine) -> Callable | None:
+    """The engine's ``run_batch`` (module docstring), None when it has none."""
+    fn = getattr(engine, "run_batch", None)
+    return fn if callable(fn) else None
 
 
 # --------------------------------------------------------------------------- helpers

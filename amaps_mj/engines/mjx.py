@@ -53,6 +53,10 @@ the state are arguments, so other steps and cases reuse it); the first call of a
 does no step and is timed as ``compile_s``. Every ``chunk_s`` of motion the rows become
 columns and go to ``on_chunk`` (True stops; Ctrl-C keeps the samples so far), as in the
 C engine. A non-finite value stops the run with one :class:`MjxEngineError`.
+
+Batches: :meth:`MjxEngine.run_batch` steps several initial states of one model together
+(``jax.vmap``, :mod:`amaps_mj.engines.mjx_batch`), each run stopping at its own
+``on_chunk``; the ambiguity sweeps use it.
 """
 
 from __future__ import annotations
@@ -70,6 +74,8 @@ import numpy as np
 
 from amaps_mj.engines.base import (
     EngineError,
+    check_model,
+    make_options,
     modules_available,
     package_versions,
 )
@@ -128,6 +134,21 @@ class MjxEngine(MujocoEngine):
 
     def simulate_fn(self):
         return simulate
+
+    def run_batch(self, cfgs, model: str, *, t_end_s: float,
+                  sample_dt_s: float | None = None, on_chunk=None, on_end=None,
+                  width: int | None = None, **options):
+        """Runs of one model from several initial states, stepped together
+        (:func:`amaps_mj.engines.mjx_batch.run_batch`; the batch path of
+        :mod:`amaps_mj.engines.base`)."""
+        from amaps_mj.engines import mjx_batch
+
+        check_model(self, model)
+        o = make_options(self, **options)
+        return mjx_batch.run_batch(cfgs, model, o.integrator, o.dt_s, o.inertia,
+                                   t_end_s=t_end_s, sample_dt_s=sample_dt_s,
+                                   on_chunk=on_chunk, on_end=on_end, width=width,
+                                   omega_dt_rad=o.omega_dt_rad)
 
 
 ENGINE = MjxEngine()

@@ -1,0 +1,130 @@
+"""MJX batches (amaps_mj.engines.mjx_batch): N initial states stepped together by
+jax.vmap, each run as its single MJX run (amaps_mj.engines.mjx.simulate) would be.
+
+The reference is the single MJX run of each configuration (its own compiled step, no
+vmap), chunk by chunk as on_chunk sees it. Skipped when mujoco-mjx or jax is missing
+(`make test-mjx` installs them). One compile of the batched step (width 2, RK4, the ball
+model) serves every test here; runs are 30 s of case K.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("jax", reason="the mjx extra is not installed (pip install '.[mjx]')")
+pytest.importorskip("mujoco.mjx", reason="the mjx extra is not installed "
+                    "(pip install '.[mjx]')")
+
+from amaps_mj.engines import get_engine, mjx_batch
+from amaps_mj.engines.base import batch_path
+from analytic.config import case_config
+from analytic.errors import AmapsError
+
+CFG = case_config("K")
+# Three initial states (nutation angle, its direction, slug angle): their steps differ
+# (the step rule gives each initial energy its own step), so the batch's per-slot step
+# is exercised too.
+CFGS = [CFG.replace(theta0_rad=math.radians(th), tilt_direction_rad=tilt, alpha0_rad=a)
+        for th, tilt, a in ((85.0, 0.3, 0.0), (88.0, 2.0, 1.0), (82.0, 4.0, 3.0))]
+RUN = {"t_end_s": 30.0, "sample_dt_s": 0.5, "chunk_s": 7.5}
+"""60 samples of 0.5 s in chunks of 15: the blocks of 16 samples cut across chunks."""
+WIDTH = 2
+"""Fewer slots than runs: the third run takes the slot of the first to end."""
+STATE_KEYS = ("qw", "qx", "qy", "qz", "wx_rad_s", "wy_rad_s", "wz_rad_s", "alpha_rad",
+              "alpha_dot_rad_s", "e_diss_J", "hx_kg_m2_s", "hy_kg_m2_s", "hz_kg_m2_s")
+
+
+def stop_run_1_at_chunk_3(i: int, n_seen: int) -> bool:
+    """The on_chunk decision of the test: run 1 ends after its 3rd call, the others run
+    to the end (as a sweep's run ends when its sense is decided)."""
+    return i == 1 and n_seen == 3
+
+
+@pytest.fixture(scope="module")
+def singles():
+    from amaps_mj.engines import mjx
+
+    out = []
+    for i, c in enumerate(CFGS):
+        seen: list[dict] = []
+
+        def on_chunk(cols, seen=seen, i=i):
+            seen.append(cols)
+            return stop_run_1_at_chunk_3(i, len(seen))
+
+        r = mjx.simulate(c, "full", on_chunk=on_chunk, **RUN)
+        out.append((seen, r))
+    return out
+
+
+@pytest.fixture(scope="module")
+def batch():
+    seen: dict[int, list[dict]] = {i: [] for i in range(len(CFGS))}
+    ended: list[int] = []
+
+    def on_chunk(i, cols):
+        seen[i].append(cols)
+        return stop_run_1_at_chunk_3(i, len(seen[i]))
+
+    res = mjx_batch.run_batch(CFGS, "full", on_chunk=on_chunk,
+                              on_end=lambda i, _r: ended.append(i), width=WIDTH, **RUN)
+    return seen, ended, res
+
+
+def test_a_batch_of_three_equals_three_single_runs(singles, batch):
+    # The same samples (times exact: both count steps), the same chunks, the same stop,
+    # and states equal to float64 rounding: the vmapped step is the single step's
+    # arithmetic, but XLA may order batched sums differently, so not bitwise. About
+    # 5100 RK4 steps: measured 5e-15 relative; 1e-13 leaves a few ulp per 100 steps,
+    # far below any difference of a wrong step, stage or friction (>1e-6 over 30 s).
+    seen, ended, res = batch
+    assert res.width == WIDTH
+    assert sorted(ended) == [0, 1, 2] and ended[0] == 1  # run 1 stopped first
+    for i, (want, run) in enumerate(singles):
+        got = seen[i]
+        assert len(got) == len(want), i
+        for a, b in zip(want, got, strict=True):
+            np.testing.assert_array_equal(b["t_s"], a["t_s"])
+            for k in STATE_KEYS:
+                scale = max(1.0, float(np.max(np.abs(a[k]))))
+                np.testing.assert_allclose(b[k], a[k], rtol=0, atol=1e-13 * scale,
+                                           err_msg=f"run {i} {k}")
+        r = res.runs[i]
+        assert r["i"] == i and r["steps"] == run.steps and r["dt_s"] == run.dt_s
+        assert r["t_end_s"] == pytest.approx(float(want[-1]["t_s"][-1]), abs=0)
+        assert r["stopped"] == (i == 1)
+    assert len(seen[1]) == 3 and res.runs[1]["t_end_s"] < RUN["t_end_s"]
+
+
+def batch_block():
+    """The jitted batched step of the ball model with RK4 (cached per process)."""
+    from amaps_mj import damping
+    from amaps_mj.physics import AmapsPhysics
+
+    ph = AmapsPhysics(CFG)
+    ctrl = int(ph.model.actuator(damping.ENERGY_ACTUATOR).id)
+    return mjx_batch._batch_fns("RK4", int(ph.layout.alpha_dot), ctrl, "blasius")[0]
+
+
+def test_the_batch_is_compiled_once_for_its_width(batch):
+    # Three runs with two different steps through two slots, refilled once: one compile.
+    _seen, _ended, res = batch
+    assert batch_block()._cache_size() == 1
+    assert res.compile_s > 0.0 and res.steps == sum(r["steps"] for r in res.runs)
+
+
+def test_a_batch_of_different_models_is_refused_in_one_line():
+    # Checked before any compile or step: the spin rate builds the model's state and step.
+    with pytest.raises(AmapsError, match=r"configuration 1 differs .* in spin_rate_rad_s"):
+        mjx_batch.run_batch([CFG, CFG.replace(spin_rate_rad_s=CFG.spin_rate_rad_s * 1.1)],
+                            t_end_s=1.0)
+    with pytest.raises(AmapsError, match="batch width must be a positive integer"):
+        mjx_batch.run_batch([CFG], t_end_s=1.0, width=0)
+
+
+def test_the_mjx_engine_offers_the_batch_path():
+    assert batch_path(get_engine("mjx")) is not None
+    assert batch_path(object()) is None  # an engine without run_batch
