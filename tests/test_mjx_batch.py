@@ -128,3 +128,41 @@ def test_a_batch_of_different_models_is_refused_in_one_line():
 def test_the_mjx_engine_offers_the_batch_path():
     assert batch_path(get_engine("mjx")) is not None
     assert batch_path(object()) is None  # an engine without run_batch
+
+
+# ----------------------------------------------------------------- the sweep path
+SWEEP = ["--case", "K", "--n", "4", "--vary", "theta0=5:15,tilt-direction",
+         "--cap-minutes", "1", "--decide-cycles", "1", "--seed", "3"]
+"""Four runs that decide within a minute of motion (small nutation angle, one cycle),
+both senses among them."""
+
+
+def test_an_mjx_sweep_runs_as_batches_with_the_single_runs_records(capsys, tmp_path):
+    import json
+
+    from amaps_mj import ambiguity as amb
+    from amaps_mj.cli import main
+
+    out = tmp_path / "sweep"
+    assert main(["ambiguity", "--engine", "mjx", *SWEEP, "--batch-width", str(WIDTH),
+                 "--no-progress", "--json", "--out", str(out)]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["workers"] == f"mjx batches of {WIDTH}" and res["n"] == 4
+    got = {r["i"]: r for r in map(json.loads, open(res["results_file"]))}
+    spec = amb.SweepSpec(cfg=case_config("K"), engine="mjx",
+                         vary=amb.parse_vary("theta0=5:15,tilt-direction"), seed=3,
+                         cap_s=60.0, decide_cycles=1)
+    assert spec.key() == res["key"]
+    senses = set()
+    for i in range(4):
+        want = amb.run_one(spec, i)  # the single MJX run of the pool path
+        assert got[i].keys() == want.keys()
+        # Sample times are exact step counts and the states agree to rounding (the test
+        # above), so the decision falls on the same sample; the interpolated crossing
+        # time inherits the states' rounding (1e-13 of hy over a sample of 0.8 s).
+        for k in ("i", "params", "sense", "t_decided_s", "t_run_s", "hz_recrossings"):
+            assert got[i][k] == want[k], (i, k)
+        assert got[i]["t_sep_s"] == pytest.approx(want["t_sep_s"], abs=1e-9)
+        senses.add(want["sense"])
+    assert senses == {"+z", "-z"}  # both outcomes occur: the comparison can tell them apart
+    assert batch_block()._cache_size() == 1  # the sweep reused the batch's compile

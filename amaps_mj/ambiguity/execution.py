@@ -16,13 +16,15 @@ class Execution:
     ``workers``: local processes (None: all cores); ``scheduler``: a Dask scheduler
     address instead; ``out_dir``: the folder of the streamed results (None: memory only);
     ``console``: a rich Console for the progress bar (None: rich's default);
-    ``progress``: show the bar."""
+    ``progress``: show the bar; ``batch_width``: runs stepped together on an engine with
+    a batch path (None: the engine's default)."""
 
     workers: int | None = None
     scheduler: str | None = None
     out_dir: Path | None = None
     console: object | None = None
     progress: bool = True
+    batch_width: int | None = None
 
 
 def _progress(console, label: str, enabled: bool):
@@ -44,4 +46,5 @@ def sweep_with_progress(spec: SweepSpec, n: int, run: Execution, label: str) -> 
             bar.update(task, completed=done, total=total)
 
         return run_sweep(spec, n, workers=run.workers, scheduler=run.scheduler,
-                         out_dir=run.out_dir, on_record=on_record)
+                         out_dir=run.out_dir, on_record=on_record,
+                         batch_width=run.batch_width)

@@ -51,10 +51,15 @@ def check_engine_options(spec: SweepSpec) -> None:
             raise AmapsError(f"--rtol must lie in (0, 1e-2), got {spec.rtol!r}")
         return
     from amaps_mj import mujoco_engine
+    from amaps_mj.engines import get_engine
 
-    if spec.integrator not in mujoco_engine.INTEGRATORS:
-        raise AmapsError(f"unknown integrator {spec.integrator!r}; choose one of "
-                         f"{', '.join(mujoco_engine.INTEGRATORS)}")
+    engine = get_engine(spec.engine)  # an engine not installed: its install hint, now
+    integrators = getattr(engine, "integrators", mujoco_engine.INTEGRATORS)
+    if spec.integrator not in integrators:
+        what = ("is not offered by" if spec.integrator in mujoco_engine.INTEGRATORS
+                else "is an unknown integrator for")
+        raise AmapsError(f"--integrator {spec.integrator!r} {what} the {spec.engine} "
+                         f"engine; choose one of {', '.join(integrators)}")
     if spec.inertia not in INERTIAS:
         raise AmapsError(f"--inertia must be one of {', '.join(INERTIAS)}, got "
                          f"{spec.inertia!r}")
@@ -95,10 +100,15 @@ def run_one(spec: SweepSpec, i: int) -> dict:
     run = run_engine(spec, cfg, sample_dt_s(cfg), decider.update)
     if getattr(run, "interrupted", False):
         raise KeyboardInterrupt(f"run {i} interrupted")
+    return make_record(spec, i, decider, time.perf_counter() - wall0)
+
+
+def make_record(spec: SweepSpec, i: int, decider: SenseDecider, wall_s: float) -> dict:
+    """The JSON-ready record of run i from its decider (every path of a sweep)."""
     return {"i": i, "params": spec.params(i), "sense": decider.sense,
             "t_sep_s": decider.t_sep, "t_decided_s": decider.t_decided,
             "t_run_s": decider.t_last, "hz_recrossings": decider.hz_crossings_after_sep,
-            "wall_s": time.perf_counter() - wall0}
+            "wall_s": wall_s}
 
 
 def run_block(spec: SweepSpec, indices: list[int]) -> list[dict]:

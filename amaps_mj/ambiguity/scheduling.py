@@ -1,4 +1,6 @@
-"""Where the runs of a sweep execute: this process, a local process pool, or Dask.
+"""Where the runs of a sweep execute: this process, a local process pool, Dask, or the
+engine's batch path (:mod:`amaps_mj.ambiguity.batch`: the MJX engine steps ``batch_width``
+runs together in this process; asked of the engine, not chosen by its name).
 
 :func:`run_sweep` checks everything first (N, workers, the spec and its engine options,
 the output folder, the scheduler), then runs the missing indices in blocks and appends
@@ -23,6 +25,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from amaps_mj.ambiguity.batch import has_batch_path, run_as_batches
 from amaps_mj.ambiguity.runner import prepare_workers, run_block
 from amaps_mj.ambiguity.spec import SweepSpec
 from amaps_mj.ambiguity.stats import summarize
@@ -197,10 +200,12 @@ def _run_dask(client, spec: SweepSpec, todo: list[int], take) -> None:
 def run_sweep(spec: SweepSpec, n: int, workers: int | None = None,
               scheduler: str | None = None, out_dir: Path | None = None,
               on_record: Callable[[dict, int, int], None] | None = None,
-              stop_after: int | None = None) -> dict:
+              stop_after: int | None = None, batch_width: int | None = None) -> dict:
     """Run (or resume) runs 0..n-1 of ``spec``; returns the summary with wall time.
 
-    ``workers``: local processes (default all cores; 1 runs in this process).
+    ``workers``: local processes (default all cores; 1 runs in this process); an engine
+    with a batch path runs in this process instead, ``batch_width`` runs at a time
+    (None: the engine's default; ``workers`` does not apply).
     ``scheduler``: the address of a Dask distributed scheduler instead. ``stop_after``
     stops after that many new runs (to test resume). Raises :class:`SweepInterrupted`
     on SIGINT/SIGTERM (the finished runs kept).
@@ -212,6 +217,9 @@ def run_sweep(spec: SweepSpec, n: int, workers: int | None = None,
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                 or workers < 1):
         raise AmapsError(f"--workers must be at least 1, got {workers!r}")
+    if batch_width is not None and (isinstance(batch_width, bool)
+                                    or not isinstance(batch_width, int) or batch_width < 1):
+        raise AmapsError(f"--batch-width must be at least 1, got {batch_width!r}")
     spec.validate()
     if out_dir is not None:
         check_out_dir(out_dir)
@@ -246,6 +254,12 @@ def run_sweep(spec: SweepSpec, n: int, workers: int | None = None,
                 if client is not None:
                     used = f"dask:{scheduler}"
                     _run_dask(client, spec, todo, take)
+                elif has_batch_path(spec):
+                    info: dict = {}
+                    used = f"{spec.engine} batches"
+                    run_as_batches(spec, todo, width=batch_width, take=take, info=info)
+                    if info:
+                        used = f"{spec.engine} batches of {info['width']}"
                 else:
                     nw = (os.cpu_count() or 1) if workers is None else workers
                     used = f"local:{nw}"

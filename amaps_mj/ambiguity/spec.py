@@ -32,8 +32,8 @@ the minor axis, 1.43 spin periods for these moments) still gets 11 samples, so n
 zero of hy or hz is missed; the analytic samples come from dense output and the
 MuJoCo ones every k steps, so the sampling does not change the trajectory."""
 
-ENGINES = ("analytic", "mujoco")
-MODELS = {"analytic": ("full", "paper"), "mujoco": ("full", "free")}
+ENGINES = ("analytic", "mujoco", "mjx")
+MODELS = {"analytic": ("full", "paper"), "mujoco": ("full", "free"), "mjx": ("full", "free")}
 INERTIAS = ("paper", "geometry")
 
 
@@ -129,7 +129,8 @@ class SweepSpec:
         The engine's own options (tolerance, integrator, step) are checked by
         :func:`amaps_mj.ambiguity.runner.check_engine_options`."""
         if self.engine not in ENGINES:
-            raise AmapsError(f"unknown engine {self.engine!r}; choose analytic or mujoco")
+            raise AmapsError(f"unknown engine {self.engine!r}; choose one of "
+                             f"{', '.join(ENGINES)}")
         if self.model not in MODELS[self.engine]:
             raise AmapsError(f"--model {self.model!r} is not a model of the {self.engine} "
                              f"engine; choose one of {', '.join(MODELS[self.engine])}")
@@ -141,6 +142,9 @@ class SweepSpec:
             raise AmapsError(f"--rotor-fraction must lie in [0, 1), got {self.rotor_fraction!r}")
         if self.rotor_fraction > 0.0 and self.engine == "mujoco" and self.inertia != "paper":
             raise AmapsError("the MuJoCo rotor is built with --inertia paper only")
+        if self.rotor_fraction > 0.0 and self.engine == "mjx":
+            raise AmapsError("the mjx engine does not run the gyrostat rotor; use "
+                             "--engine mujoco for --rotor-fraction")
         if not (math.isfinite(self.cap_s) and self.cap_s > 0.0):
             raise AmapsError(f"the time cap must be positive, got {self.cap_s!r} s")
         if (isinstance(self.decide_cycles, bool) or not isinstance(self.decide_cycles, int)
@@ -172,9 +176,9 @@ class SweepSpec:
             "rotor_fraction": self.rotor_fraction, "cap_s": self.cap_s,
             "decide_cycles": self.decide_cycles,
             "rtol": self.rtol if self.engine == "analytic" else None,
-            "integrator": self.integrator if self.engine == "mujoco" else None,
-            "dt_s": self.dt_s if self.engine == "mujoco" else None,
-            "inertia": self.inertia if self.engine == "mujoco" else None,
+            "integrator": self.integrator if self.engine != "analytic" else None,
+            "dt_s": self.dt_s if self.engine != "analytic" else None,
+            "inertia": self.inertia if self.engine != "analytic" else None,
             "grid": [[n, list(v)] for n, v in self.grid] if self.grid else None,
             "chunk_s": ANALYTIC_CHUNK_S if self.engine == "analytic" else None,
             "samples_per_spin": SAMPLES_PER_SPIN,

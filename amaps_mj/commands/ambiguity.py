@@ -23,9 +23,14 @@ from amaps_mj.cli_common import (
 )
 from analytic.errors import AmapsError
 
-EngineOpt = Annotated[str, typer.Option(help="analytic or mujoco.")]
+EngineOpt = Annotated[str, typer.Option(
+    help="analytic, mujoco or mjx (mjx runs the sweep as batches, --batch-width runs "
+         "stepped together in this process).")]
 ModelOpt = Annotated[str, typer.Option(
-    help="analytic: full or paper; mujoco: full (ball joint) or free.")]
+    help="analytic: full or paper; mujoco, mjx: full (ball joint) or free.")]
+BatchWidthOpt = Annotated[int | None, typer.Option(
+    "--batch-width", help="Runs stepped together on an engine with a batch path (mjx; "
+                          "default 64, at most N).", show_default=False)]
 SeedOpt = Annotated[int, typer.Option(help="Seed of the initial-condition draws.")]
 WorkersOpt = Annotated[int | None, typer.Option(
     help="Local worker processes (default: all cores).", show_default=False)]
@@ -94,6 +99,7 @@ def register(app: typer.Typer) -> None:
         out: OutOpt = None,
         progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
         as_json: JsonOption = False,
+        batch_width: BatchWidthOpt = None,
     ):
         """Monte Carlo of the final spin sense: P(+z) with a 95 % Wilson interval."""
         from amaps_mj import ambiguity as amb
@@ -107,7 +113,7 @@ def register(app: typer.Typer) -> None:
                              dt_s=dt)
         console = out_console(as_json)
         run = amb.Execution(workers=workers, scheduler=scheduler, out_dir=out,
-                            console=console, progress=progress)
+                            console=console, progress=progress, batch_width=batch_width)
         with _interrupt_exit(as_json):
             res = amb.sweep_with_progress(spec, n, run, f"{engine} case {cfg.name}")
         res.pop("records")

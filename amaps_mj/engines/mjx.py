@@ -124,6 +124,7 @@ class MjxEngine(MujocoEngine):
     description = ("the MuJoCo engine's model stepped by MJX (MuJoCo in JAX), float64, "
                    "the slug friction at every integrator stage")
     options = MjxOptions
+    integrators = INTEGRATORS
     install_hint = "pip install 'amaps-mj[mjx]' (mujoco-mjx and jax)"
 
     def available(self) -> bool:
