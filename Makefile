@@ -23,10 +23,11 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -n 2 -q
 
 # The MJX engine's tests (amaps_mj/engines/mjx.py): the mjx extra (mujoco-mjx, jax; CPU),
-# then the tests that need it. One compile of the MJX step per model, about 10 s each.
+# then the tests that need it. One compile of the MJX step per model, about 10 s each,
+# and one of the batched step (tests/test_mjx_batch.py: width 2).
 test-mjx: $(STAMP)
 	$(BIN)/pip install --quiet -e ".[test,mjx]"
-	$(BIN)/python -m pytest -p no:xdist -q tests/test_mjx_engine.py \
+	$(BIN)/python -m pytest -p no:xdist -q tests/test_mjx_engine.py tests/test_mjx_batch.py \
 	  tests/test_engines.py -k "mjx or contract"
 
 # The browser test of the web replay: Debian's Chromium (Playwright's own browser download

@@ -148,6 +148,8 @@ class BatchResult:
     """The first call of the compiled function (the compile, when not cached), s."""
     wall_s: float = 0.0
     """Wall time of the stepping (compile excluded), s."""
+    cpu_s: float = 0.0
+    """Process CPU time of the stepping (compile excluded; XLA may use several cores), s."""
 
     @property
     def steps(self) -> int:
@@ -254,7 +256,7 @@ def run_batch(cfgs: Iterable[AmapsConfig], model: str = "full", integrator: str 
                                 jnp.zeros((nw, BLOCK_SAMPLES), dtype=jnp.int64)))
     out.compile_s = time.perf_counter() - wall0
     out.width = nw
-    run_wall0 = time.perf_counter()
+    run_wall0, run_cpu0 = time.perf_counter(), time.process_time()
     while True:
         live = [j for j, s in enumerate(slots) if s is not None]
         if not live:
@@ -282,6 +284,7 @@ def run_batch(cfgs: Iterable[AmapsConfig], model: str = "full", integrator: str 
                 d = set_slot(d, s1.p.dx, j)
                 dts[j] = s1.p.physics.dt
     out.wall_s = time.perf_counter() - run_wall0
+    out.cpu_s = time.process_time() - run_cpu0
     out.runs = [results[i] for i in range(len(cfgs))]
     return out
 
