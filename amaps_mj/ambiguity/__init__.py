@@ -48,12 +48,14 @@ Modules
 :mod:`~amaps_mj.ambiguity.spec` (what a sweep runs), :mod:`~amaps_mj.ambiguity.runner`
 (one run, the engine dispatch), :mod:`~amaps_mj.ambiguity.stats` (counts and intervals),
 :mod:`~amaps_mj.ambiguity.store` (the JSON-lines file), :mod:`~amaps_mj.ambiguity.scheduling`
-(pool, Dask, interrupts), :mod:`~amaps_mj.ambiguity.execution` (options and progress),
+(pool, Dask, interrupts), :mod:`~amaps_mj.ambiguity.batch` (the runs as batches on an
+engine that offers them: MJX), :mod:`~amaps_mj.ambiguity.execution` (options and progress),
 :mod:`~amaps_mj.ambiguity.maps`, :mod:`~amaps_mj.ambiguity.compare`,
 :mod:`~amaps_mj.ambiguity.plots`, :mod:`~amaps_mj.ambiguity.report`. The energy-sink
 estimate of the rotor threshold is :func:`analytic.gyrostat.predicted_threshold`.
 """
 
+from amaps_mj.ambiguity.batch import run_as_batches
 from amaps_mj.ambiguity.compare import CompareOptions, compare, strip
 from amaps_mj.ambiguity.execution import Execution, sweep_with_progress
 from amaps_mj.ambiguity.maps import MapOptions, make_map, neighbour_same_fraction
@@ -92,6 +94,6 @@ __all__ = [
     "MapOptions", "RunStore", "SenseDecider", "SweepInterrupted", "SweepSpec", "VaryParam",
     "agreement", "cap_s_from_minutes", "check_out_dir", "compare", "intervals_overlap",
     "make_map", "neighbour_same_fraction", "parse_vary", "plot_map", "plot_rotor",
-    "plot_tsep", "predicted_threshold", "run_block", "run_engine", "run_one", "run_sweep",
-    "runs_needed_for", "strip", "summarize", "sweep_with_progress", "wilson_interval",
+    "plot_tsep", "predicted_threshold", "run_as_batches", "run_block", "run_engine", "run_one",
+    "run_sweep", "runs_needed_for", "strip", "summarize", "sweep_with_progress", "wilson_interval",
 ]
