@@ -22,8 +22,15 @@ time cap) ends the run, ``on_end(i, result)`` gets its result, and the next
 configuration takes the slot (its data written into the batch by one small jitted
 update). So every run stops at its own decision, the batch shape never changes, and
 there is one compile per process, integrator, model structure and width (the step, K
-and the states are arguments). The only waste is the rest of the block in which a run
-ends (at most BLOCK_SAMPLES samples per run) and the empty slots of the last runs.
+and the states are arguments).
+
+Waste: the rest of the block in which a run ends (at most BLOCK_SAMPLES samples per
+run), the samples of a slot whose step is finer than the batch's coarsest (a vmapped
+loop runs its longest lane: 133 to 135 steps per sample in case K, 1 %), and the empty
+slots once no run is left to fill them: a vmapped step costs the same for an empty
+slot, so the batch runs at full cost until its longest run ends. Runs to a decision
+differ in length (7 to 30 min of motion in case K), so a sweep gains from a width well
+below its number of runs (the slots stay full until the last ``width`` runs).
 
 Memory: per slot the samples of the chunk in progress (the state rows of at most one
 chunk) and nothing after it; no trajectory is kept (``on_chunk`` sees each chunk once).
@@ -62,8 +69,9 @@ decisions, refills). 16 samples of case K are about 2100 RK4 steps."""
 
 DEFAULT_WIDTH = 64
 """Slots of a batch when not given (capped at the number of runs). On this 2-core CPU
-the cost per run-step falls about 6-fold from 1 to 64 slots and no further at 256
-(benchmarks/results/mjx.md)."""
+the CPU time per simulated second of a run falls 5-fold from 1 slot to 64 and no
+further at 256 (benchmarks/results/mjx.md); fewer slots also waste less at a sweep's
+end (module docstring)."""
 
 
 def check_same_model(cfgs: list[AmapsConfig]) -> None:
