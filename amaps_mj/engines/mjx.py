@@ -235,10 +235,11 @@ def _rk4(m, d0, stage):
                      act=d0.act + act_dot * dt, time=d0.time + dt)
 
 
-@functools.cache
-def _block_fn(integrator: str, dof: int, ctrl: int, law_name: str):
-    """The jitted block (module docstring): (m, d, K, counts) -> (d, rows)."""
-    jax, jnp, mjx = _jax()
+def step_fn(integrator: str, dof: int, ctrl: int, law_name: str) -> Callable:
+    """One step (m, d, K) -> d: the friction of the step's start, then RK4 (:func:`_rk4`,
+    the friction at every stage) or ``mjx.euler``; traced by the jitted blocks (here and
+    in :mod:`amaps_mj.engines.mjx_batch`)."""
+    _, _, mjx = _jax()
     law = _JAX_LAWS[law_name]
 
     def step(m, d, k):
@@ -246,14 +247,29 @@ def _block_fn(integrator: str, dof: int, ctrl: int, law_name: str):
         d = stage(m, d)
         return _rk4(m, d, stage) if integrator == "RK4" else mjx.euler(m, d)
 
+    return step
+
+
+@functools.cache
+def _block_fn(integrator: str, dof: int, ctrl: int, law_name: str):
+    """The jitted block (module docstring): (m, d, K, counts) -> (d, rows)."""
+    jax, _, _ = _jax()
+    step = step_fn(integrator, dof, ctrl, law_name)
+
     def block(m, d, k, counts):
         def sample(d, n):
             d = jax.lax.fori_loop(0, n, lambda _, dd: step(m, dd, k), d)
-            return d, jnp.concatenate([d.time[None], d.qpos, d.qvel, d.act])
+            return d, state_row(d)
 
         return jax.lax.scan(sample, d, counts)
 
     return jax.jit(block)
+
+
+def state_row(d):
+    """The C engine's state row (time, qpos, qvel, act) of an mjx.Data."""
+    _, jnp, _ = _jax()
+    return jnp.concatenate([d.time[None], d.qpos, d.qvel, d.act])
 
 
 # -------------------------------------------------------------------------- simulate

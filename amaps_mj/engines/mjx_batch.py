@@ -60,8 +60,8 @@ from amaps_mj.engines.mjx import MjxEngineError
 from analytic.config import AmapsConfig
 
 INITIAL_STATE_FIELDS = ("theta0_rad", "tilt_direction_rad", "alpha0_rad", "alpha_dot0_rad_s")
-"""The configuration fields that set the initial state only (docs/model.md: nutation
-angle, its direction, slug angle and rate); every other field builds the model."""
+"""The configuration fields that set the initial state only (docs/model.md §6: nutation
+angle, tilt direction, slug angle and rate); every other field builds the model."""
 
 BLOCK_SAMPLES = 16
 """Samples per slot per call of the compiled function (the host's turn: chunks,
@@ -94,20 +94,15 @@ def _batch_fns(integrator: str, dof: int, ctrl: int, law_name: str):
     the batched data ``d`` by its counts (width, BLOCK_SAMPLES) of steps per sample at
     its step ``dt`` (width,) and returns (d, rows (width, BLOCK_SAMPLES, state size));
     ``set_slot(d, d1, j)`` writes the unbatched data ``d1`` into slot j."""
-    jax, jnp, mjx_ = mjx._jax()
-    law = mjx._JAX_LAWS[law_name]
-
-    def step(m, d, k):
-        stage = functools.partial(mjx._stage_forward, k=k, dof=dof, ctrl=ctrl, law=law)
-        d = stage(m, d)
-        return mjx._rk4(m, d, stage) if integrator == "RK4" else mjx_.euler(m, d)
+    jax, _, _ = mjx._jax()
+    step = mjx.step_fn(integrator, dof, ctrl, law_name)
 
     def lane(m, d, dt, k, counts):
         m = m.replace(opt=m.opt.replace(timestep=dt))
 
         def sample(d, n):
             d = jax.lax.fori_loop(0, n, lambda _, dd: step(m, dd, k), d)
-            return d, jnp.concatenate([d.time[None], d.qpos, d.qvel, d.act])
+            return d, mjx.state_row(d)
 
         return jax.lax.scan(sample, d, counts)
 
