@@ -17,7 +17,9 @@ class Execution:
     address instead; ``out_dir``: the folder of the streamed results (None: memory only);
     ``console``: a rich Console for the progress bar (None: rich's default);
     ``progress``: show the bar; ``threads``: MuJoCo runs on ``workers`` rollout threads
-    in this process (:mod:`amaps_mj.ambiguity.threads`) instead of processes."""
+    in this process (:mod:`amaps_mj.ambiguity.threads`) instead of processes;
+    ``batch_width``: runs stepped together on an engine with a batch path (None: the
+    engine's default)."""
 
     workers: int | None = None
     scheduler: str | None = None
@@ -25,6 +27,7 @@ class Execution:
     console: object | None = None
     progress: bool = True
     threads: bool = False
+    batch_width: int | None = None
 
 
 def _progress(console, label: str, enabled: bool):
@@ -46,4 +49,5 @@ def sweep_with_progress(spec: SweepSpec, n: int, run: Execution, label: str) -> 
             bar.update(task, completed=done, total=total)
 
         return run_sweep(spec, n, workers=run.workers, scheduler=run.scheduler,
-                         out_dir=run.out_dir, on_record=on_record, threads=run.threads)
+                         out_dir=run.out_dir, on_record=on_record, threads=run.threads,
+                         batch_width=run.batch_width)

@@ -60,10 +60,15 @@ def check_engine_options(spec: SweepSpec) -> None:
             raise AmapsError(f"--rtol must lie in (0, 1e-2), got {spec.rtol!r}")
         return
     from amaps_mj import mujoco_engine
+    from amaps_mj.engines import get_engine
 
-    if spec.integrator not in mujoco_engine.INTEGRATORS:
-        raise AmapsError(f"unknown integrator {spec.integrator!r}; choose one of "
-                         f"{', '.join(mujoco_engine.INTEGRATORS)}")
+    engine = get_engine(spec.engine)  # an engine not installed: its install hint, now
+    integrators = getattr(engine, "integrators", mujoco_engine.INTEGRATORS)
+    if spec.integrator not in integrators:
+        what = ("is not offered by" if spec.integrator in mujoco_engine.INTEGRATORS
+                else "is an unknown integrator for")
+        raise AmapsError(f"--integrator {spec.integrator!r} {what} the {spec.engine} "
+                         f"engine; choose one of {', '.join(integrators)}")
     if spec.inertia not in INERTIAS:
         raise AmapsError(f"--inertia must be one of {', '.join(INERTIAS)}, got "
                          f"{spec.inertia!r}")

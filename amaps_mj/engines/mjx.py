@@ -55,6 +55,10 @@ the state are arguments, so other steps and cases reuse it); the first call of a
 does no step and is timed as ``compile_s``. Every ``chunk_s`` of motion the rows become
 columns and go to ``on_chunk`` (True stops; Ctrl-C keeps the samples so far), as in the
 C engine. A non-finite value stops the run with one :class:`MjxEngineError`.
+
+Batches: :meth:`MjxEngine.run_batch` steps several initial states of one model together
+(``jax.vmap``, :mod:`amaps_mj.engines.mjx_batch`), each run stopping at its own
+``on_chunk``; the ambiguity sweeps use it.
 """
 
 from __future__ import annotations
@@ -72,6 +76,8 @@ import numpy as np
 
 from amaps_mj.engines.base import (
     EngineError,
+    check_model,
+    make_options,
     modules_available,
     package_versions,
 )
@@ -120,6 +126,7 @@ class MjxEngine(MujocoEngine):
     description = ("the MuJoCo engine's model stepped by MJX (MuJoCo in JAX), float64, "
                    "the slug friction at every integrator stage")
     options = MjxOptions
+    integrators = INTEGRATORS
     install_hint = "pip install 'amaps-mj[mjx]' (mujoco-mjx and jax)"
 
     def available(self) -> bool:
@@ -130,6 +137,21 @@ class MjxEngine(MujocoEngine):
 
     def simulate_fn(self):
         return simulate
+
+    def run_batch(self, cfgs, model: str, *, t_end_s: float,
+                  sample_dt_s: float | None = None, on_chunk=None, on_end=None,
+                  width: int | None = None, **options):
+        """Runs of one model from several initial states, stepped together
+        (:func:`amaps_mj.engines.mjx_batch.run_batch`; the batch path of
+        :mod:`amaps_mj.engines.base`)."""
+        from amaps_mj.engines import mjx_batch
+
+        check_model(self, model)
+        o = make_options(self, **options)
+        return mjx_batch.run_batch(cfgs, model, o.integrator, o.dt_s, o.inertia,
+                                   t_end_s=t_end_s, sample_dt_s=sample_dt_s,
+                                   on_chunk=on_chunk, on_end=on_end, width=width,
+                                   omega_dt_rad=o.omega_dt_rad)
 
 
 ENGINE = MjxEngine()
@@ -227,10 +249,11 @@ def _rk4(m, d0, stage):
                      act=d0.act + act_dot * dt, time=d0.time + dt)
 
 
-@functools.cache
-def _block_fn(integrator: str, dof: int, ctrl: int, law_name: str):
-    """The jitted block (module docstring): (m, d, (K, a_c), counts) -> (d, rows)."""
-    jax, jnp, mjx = _jax()
+def step_fn(integrator: str, dof: int, ctrl: int, law_name: str) -> Callable:
+    """One step (m, d, k) -> d, ``k`` = (K, a_c): the friction of the step's start, then
+    RK4 (:func:`_rk4`, the friction at every stage) or ``mjx.euler``; traced by the jitted
+    blocks (here and in :mod:`amaps_mj.engines.mjx_batch`)."""
+    _, _, mjx = _jax()
     law = _JAX_LAWS[law_name]
 
     def step(m, d, k):
@@ -238,14 +261,29 @@ def _block_fn(integrator: str, dof: int, ctrl: int, law_name: str):
         d = stage(m, d)
         return _rk4(m, d, stage) if integrator == "RK4" else mjx.euler(m, d)
 
+    return step
+
+
+@functools.cache
+def _block_fn(integrator: str, dof: int, ctrl: int, law_name: str):
+    """The jitted block (module docstring): (m, d, (K, a_c), counts) -> (d, rows)."""
+    jax, _, _ = _jax()
+    step = step_fn(integrator, dof, ctrl, law_name)
+
     def block(m, d, k, counts):
         def sample(d, n):
             d = jax.lax.fori_loop(0, n, lambda _, dd: step(m, dd, k), d)
-            return d, jnp.concatenate([d.time[None], d.qpos, d.qvel, d.act])
+            return d, state_row(d)
 
         return jax.lax.scan(sample, d, counts)
 
     return jax.jit(block)
+
+
+def state_row(d):
+    """The C engine's state row (time, qpos, qvel, act) of an mjx.Data."""
+    _, jnp, _ = _jax()
+    return jnp.concatenate([d.time[None], d.qpos, d.qvel, d.act])
 
 
 # -------------------------------------------------------------------------- simulate
