@@ -50,11 +50,23 @@ PathFn = Callable[[amb.SweepSpec, list[int], int], list[dict]]
 """A sweep path: (spec, run indices, cores) -> the runs' records (the format of
 :func:`amaps_mj.ambiguity.runner.record`), in any order."""
 
-# ---------------------------------------------------------------- MJX batch path: SLOT
-# SLOT for the coordinator: the vmap branch's "N runs as MJX batches" function, wrapped
-# as a PathFn (spec, indices, cores) -> records. None: the row says "not plugged in".
-MJX_BATCH_PATH: PathFn | None = None
-# ---------------------------------------------------------------------------------------
+# ---------------------------------------------------------------- MJX batch path
+def _mjx_batch_path(spec, indices, cores):
+    """The same runs on the MJX engine as batches (:func:`amaps_mj.ambiguity.
+    run_as_batches`, jax.vmap in one process; ``cores`` does not apply: XLA uses them)."""
+    import dataclasses
+
+    return amb.run_as_batches(dataclasses.replace(spec, engine="mjx"), indices)
+
+
+def _mjx_available() -> bool:
+    from amaps_mj.engines import registry
+
+    return registry["mjx"].available()
+
+
+MJX_BATCH_PATH: PathFn | None = _mjx_batch_path if _mjx_available() else None
+"""None (the row says so) when the [mjx] extra is not installed."""
 
 
 def pool_path(spec, indices, cores):
@@ -157,7 +169,7 @@ def main() -> None:
     for engine, name, fn in paths:
         if fn is None:
             rows.append({"engine": engine, "path": name, "plugged_in": False})
-            print(f"{name}: slot not plugged in", flush=True)
+            print(f"{name}: not available (pip install 'amaps-mj[mjx]')", flush=True)
             continue
         r = timed(fn, spec, args.n_paths, args.cores,
                   dask_info if name == "Dask LocalCluster" else None)
@@ -266,7 +278,8 @@ def render(res: dict) -> str:
     ]
     for r in res["paths"]:
         if not r.get("plugged_in"):
-            L.append(f"| {r['engine']} | {r['path']} | | | | | | | | slot: not plugged in | |")
+            L.append(f"| {r['engine']} | {r['path']} | | | | | | | "
+                     "| not run: the [mjx] extra was not installed | |")
             continue
         L.append(f"| {r['engine']} | {r['path']} | {r['n']} | {r['wall_s']:.1f} | "
                  f"{r['runs_per_s']:.2f} | {r['vs_baseline']:.1f} | "
