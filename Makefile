@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-mjx test-browser install lint bench reports clean
+.PHONY: demo test test-mjx test-warp test-browser install lint bench reports clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -28,6 +28,14 @@ test-mjx: $(STAMP)
 	$(BIN)/pip install --quiet -e ".[test,mjx]"
 	$(BIN)/python -m pytest -p no:xdist -q tests/test_mjx_engine.py \
 	  tests/test_engines.py -k "mjx or contract"
+
+# The Warp engine's tests (amaps_mj/engines/warp.py): the warp extra (mujoco-warp,
+# warp-lang; CPU here), then the tests that need it. The first kernel compile takes 30 s to
+# minutes and is cached (~/.cache/warp); later runs load it in seconds.
+test-warp: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[test,warp]"
+	$(BIN)/python -m pytest -p no:xdist -q tests/test_warp_engine.py \
+	  tests/test_engines.py -k "warp or contract"
 
 # The browser test of the web replay: Debian's Chromium (Playwright's own browser download
 # is not needed), a Vulkan driver for headless screenshots, websockets to drive Chromium.

@@ -288,7 +288,8 @@ def test_commands_and_reports_never_branch_on_an_engine_name():
 
 # ------------------------------------------------------------------- bounded memory
 # Several chunks each (the analytic engine's chunk_s option; MuJoCo's chunks are 120 s).
-_KEEP_RUNS = {"analytic": (900.0, {"chunk_s": 200.0}), "mujoco": (250.0, {})}
+_KEEP_RUNS = {"analytic": (900.0, {"chunk_s": 200.0}), "mujoco": (250.0, {}),
+              "warp": (250.0, {"omega_dt_rad": 0.8})}  # Warp: ~10 ms a CPU step
 
 
 @pytest.mark.parametrize(("name", "model"), ENGINE_MODELS)

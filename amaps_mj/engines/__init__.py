@@ -12,7 +12,7 @@ missing as unavailable, with its install hint.
 
 from __future__ import annotations
 
-from amaps_mj.engines import analytic_engine, mjx, mujoco_c
+from amaps_mj.engines import analytic_engine, mjx, mujoco_c, warp
 from amaps_mj.engines.base import (
     Engine,
     EngineError,
@@ -40,6 +40,7 @@ registry: dict[str, Engine] = {e.name: e for e in (
     analytic_engine.ENGINE,
     mujoco_c.ENGINE,
     mjx.ENGINE,
+    warp.ENGINE,
 )}
 """Engine name -> engine, in the order ``amaps-mj engines`` lists them."""
 
