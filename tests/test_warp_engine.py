@@ -118,6 +118,22 @@ def test_damped_warp_loses_the_energy_the_c_engine_does():
                                atol=r.steps * EPS32)
 
 
+def test_euler_follows_the_c_engine_to_float32_rounding():
+    # Euler at its largest accepted step (Omega dt 0.01), 0.5 s (86 steps), damped: Warp's
+    # euler against C's mj_Euler, bound N eps32 as above (measured 1e-9 in alpha-dot).
+    # Fails if Warp's implicit-damping solve runs on the unset efc.Ma (contacts and
+    # constraints disabled): the slug then does not move at all (energy lost 0).
+    r = warp_engine.simulate(CFG, "full", integrator="Euler", dt_s=0.005818, t_end_s=0.5,
+                             sample_dt_s=0.1)
+    c = mujoco_c.simulate(CFG, "full", integrator="Euler", dt_s=0.005818, t_end_s=0.5,
+                          sample_dt_s=0.1)
+    for k in (*STATE_KEYS, "e_diss_J"):
+        np.testing.assert_allclose(r.columns[k], c.columns[k], rtol=0,
+                                   atol=r.steps * EPS32 * max(1.0, np.max(np.abs(
+                                       c.columns[k]))), err_msg=k)
+    assert c.columns["e_diss_J"][-1] > 5e-4
+
+
 # ----------------------------------------------------------------------------- CLI
 def test_simulate_json_names_the_versions_and_precision(capsys, tmp_path):
     import warp

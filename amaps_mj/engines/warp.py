@@ -23,7 +23,12 @@ them from the state) and contacts and constraints disabled (the model has neithe
 geom collides, no equality or limit), and ``put_data(..., njmax=0, nconmax=0)``: no
 constraint rows. Both leave the dynamics as they are (the same state to the last bit
 after 100 steps, measured) and halve the cost: with the default buffers every step
-runs the constraint solver (measured by the study, reports/validation/warp.md).
+runs the constraint solver (measured by the study, reports/validation/warp.md). Euler's
+implicit joint damping is disabled too (``mjDSBL_EULERDAMP``): the model has no joint
+damping (the C engine's ``mj_Euler`` skips that solve when all damping is zero), and
+MuJoCo Warp 4.0.0's Euler always does it, from ``efc.Ma``, which is left unset when
+constraints are disabled: the step then comes out wrong (measured: no slug motion at
+all, the energy lost 0 where C loses 9.4e-4 J in 0.5 s; tests/test_warp_engine.py).
 
 The slug friction, stage by stage
 ---------------------------------
@@ -284,7 +289,8 @@ def prepare(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     if not constraint_buffers:
         m2.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_ENERGY)
         m2.opt.disableflags |= (int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
-                                | int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT))
+                                | int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+                                | int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP))
     buffers = {} if constraint_buffers else {"njmax": 0, "nconmax": 0}
     dof = int(physics.layout.alpha_dot)
     ctrl_id = int(m.actuator(damping.ENERGY_ACTUATOR).id)
