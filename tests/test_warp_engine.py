@@ -134,6 +134,18 @@ def test_euler_follows_the_c_engine_to_float32_rounding():
     assert c.columns["e_diss_J"][-1] > 5e-4
 
 
+def test_the_free_model_follows_the_c_engine_to_float32_rounding():
+    # The free joint (quaternion and translation of the bus), damped, 1 s (172 steps):
+    # bound N eps32 max(1, |x|) as above (measured 3e-7 in the quaternion, 3e-8 m in the
+    # mass centre, which C holds at 1e-14 m and float32 positions cannot).
+    r = warp_engine.simulate(CFG, "free", t_end_s=1.0, sample_dt_s=0.25)
+    c = mujoco_c.simulate(CFG, "free", dt_s=r.dt_s, t_end_s=1.0, sample_dt_s=0.25)
+    for k in (*STATE_KEYS, "e_diss_J", "com_x_m", "bus_x_m"):
+        np.testing.assert_allclose(r.columns[k], c.columns[k], rtol=0,
+                                   atol=r.steps * EPS32 * max(1.0, np.max(np.abs(
+                                       c.columns[k]))), err_msg=k)
+
+
 # ----------------------------------------------------------------------------- CLI
 def test_simulate_json_names_the_versions_and_precision(capsys, tmp_path):
     import warp
