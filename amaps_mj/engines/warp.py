@@ -292,22 +292,23 @@ def prepare(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
                                 | int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
                                 | int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP))
     buffers = {} if constraint_buffers else {"njmax": 0, "nconmax": 0}
-    dof = int(physics.layout.alpha_dot)
-    ctrl_id = int(m.actuator(damping.ENERGY_ACTUATOR).id)
-    k = float(physics.cfg.blasius_K) if damped else 0.0
+    k = float(physics.cfg.blasius_K) if damped and physics.has_slug else 0.0
     calls = [0]
     with wp.ScopedDevice(dev), contextlib.redirect_stdout(io.StringIO()):
         mw = mjw.put_model(m2)
         dw = mjw.put_data(m2, physics.data, **buffers)
-        k_arr = wp.full(dw.nworld, k, dtype=float)
-        kernel = _kernels()["passive"]
+        if physics.has_slug:  # a model without the slug has no friction and no E
+            dof = int(physics.layout.alpha_dot)
+            ctrl_id = int(m.actuator(damping.ENERGY_ACTUATOR).id)
+            k_arr = wp.full(dw.nworld, k, dtype=float)
+            kernel = _kernels()["passive"]
 
-        def passive(mw_, dw_):
-            calls[0] += 1
-            wp.launch(kernel, dim=dw_.nworld, inputs=[dw_.qvel, k_arr, dof, ctrl_id],
-                      outputs=[dw_.qfrc_passive, dw_.ctrl])
+            def passive(mw_, dw_):
+                calls[0] += 1
+                wp.launch(kernel, dim=dw_.nworld, inputs=[dw_.qvel, k_arr, dof, ctrl_id],
+                          outputs=[dw_.qfrc_passive, dw_.ctrl])
 
-        mw.callback.passive = passive
+            mw.callback.passive = passive
     return WarpModel(physics=physics, mw=mw, dw=dw, device=dev, k=k, passive_calls=calls)
 
 
