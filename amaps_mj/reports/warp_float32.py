@@ -279,6 +279,26 @@ def _conclusion(res: dict) -> list[str]:
         lines.append(f"  - Omega dt {fmt(r['omega_dt_rad'], 3)} rad ({r['steps']} steps in "
                      f"{fmt(r['t_end_s'], 5)} s): Warp fit for {fmt(r['warp_fit_s'], 4)} s, "
                      f"C at the same step for {fmt(r['c_fit_s'], 4)} s.")
+    longest = max(rk4, key=lambda r: r["t_end_s"])
+    end = longest["warp"][-1]
+    lines.append(
+        f"- **Longest run** ({fmt(end['t_s'], 5)} s at Omega dt "
+        f"{fmt(longest['omega_dt_rad'], 3)} rad): energy balance within "
+        f"{fmt(end['energy_balance_rel'], 2)} and |h| within {fmt(end['h_drift_rel'], 2)} "
+        f"(C at the same step: {fmt(longest['c'][-1]['energy_balance_rel'], 2)} and "
+        f"{fmt(longest['c'][-1]['h_drift_rel'], 2)}): the conserved quantities stay usable; "
+        "the trajectory (theta sample by sample) does not survive the first separatrix "
+        f"crossing (analytic {fmt(longest['separatrix_time_s']['analytic'], 6)} s) in "
+        "either engine at these steps: the crossing time is ill-conditioned.")
+    at = {r["omega_dt_rad"]: next((e for e in r["warp"] if e["t_s"] >= 59.0), None)
+          for r in rk4}
+    parts = [f"{fmt(e['energy_balance_rel'], 2)} at Omega dt {fmt(w, 3)}"
+             for w, e in sorted(at.items(), reverse=True) if e is not None]
+    lines.append(
+        "- **float32, not the step, sets Warp's error** below Omega dt ~0.2 rad: energy "
+        f"balance over 60 s {', '.join(parts)} rad. A smaller step means more roundings: "
+        "Warp's default step (the C engine's rule, Omega dt 0.01) takes 18 times the "
+        "steps of Omega dt 0.18 for a larger error; use `--omega-dt 0.2` with Warp.")
     return lines
 
 
@@ -296,7 +316,9 @@ def render(res: dict) -> str:
          f"{res['versions'].get('warp-lang')}, MuJoCo {res['versions']['mujoco']}.", "",
          "## Conclusion", ""]
     L += _conclusion(res)
-    L += ["", "## Errors against the analytic model", ""]
+    L += ["", "The machine was a 2-core CPU shared with other jobs (load 15 to 20): the "
+          "wall times below are several times those of an idle machine, for both engines.",
+          "", "## Errors against the analytic model", ""]
     header = ["integrator", "Omega dt (rad)", "dt (s)", "t (s)", "engine",
               "energy balance", "abs h drift", "theta error (deg)", "energy lost error"]
     rows = []
@@ -330,8 +352,8 @@ def render(res: dict) -> str:
           "(contacts, constraints and the energy flag off: the engine's setting), "
           f"{fmt(b['default_buffers']['s_per_step'] * 1e3, 3)} ms with the model as it is "
           f"and Warp's default buffers (the constraint solver runs every stage): "
-          f"{fmt(b['ratio'], 3)} times the cost; the same energy lost "
-          f"({fmt(b['njmax0']['e_diss_J'], 10)} and "
+          f"{fmt(b['ratio'], 3)} times the cost; the energy lost agrees to float32 "
+          f"rounding ({fmt(b['njmax0']['e_diss_J'], 10)} and "
           f"{fmt(b['default_buffers']['e_diss_J'], 10)} J). The passive callback ran "
           f"{fmt(b['njmax0']['passive_calls_per_step'], 3)} times a step (RK4: once per "
           "stage).", "",
