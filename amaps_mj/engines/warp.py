@@ -22,8 +22,8 @@ flag cleared (Warp would compute MuJoCo's energies at every stage; the columns c
 them from the state) and contacts and constraints disabled (the model has neither: no
 geom collides, no equality or limit), and ``put_data(..., njmax=0, nconmax=0)``: no
 constraint rows. Both leave the dynamics as they are (the same state to the last bit
-after 100 steps, measured) and halve the cost: with the default buffers every step
-runs the constraint solver (measured by the study, reports/validation/warp.md). Euler's
+after 100 steps, measured) and cost 1/2.3 of a step with the default buffers, where every
+stage runs the constraint solver (measured by the study, reports/validation/warp.md). Euler's
 implicit joint damping is disabled too (``mjDSBL_EULERDAMP``): the model has no joint
 damping (the C engine's ``mj_Euler`` skips that solve when all damping is zero), and
 MuJoCo Warp 4.0.0's Euler always does it, from ``efc.Ma``, which is left unset when
@@ -51,9 +51,9 @@ Run loop
 --------
 A step is ``mujoco_warp.step`` (a Python function that launches about 220 kernels); on a
 CUDA device one step is captured as a CUDA graph and replayed. The kernels are compiled
-once per machine (Warp's kernel cache; the first compile took 30 s to minutes on a loaded
-CPU), loaded in about 2 s by a later process: a first step, the state then put back,
-timed as ``compile_s``. The state is read back every sample (k = round(sample_dt / dt)
+once per machine (Warp's kernel cache; 133 s with an empty cache on a loaded 2-core CPU),
+loaded in 1.4 s by a later process: a first step, the state then put back, timed as
+``compile_s``. The state is read back every sample (k = round(sample_dt / dt)
 steps); every ``chunk_s`` of motion the rows become columns and go to ``on_chunk`` (True
 stops; Ctrl-C keeps the samples so far), as in the C engine. A non-finite value stops
 the run with one :class:`WarpEngineError`. On the CPU a step costs milliseconds (the
