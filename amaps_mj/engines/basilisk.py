@@ -529,6 +529,9 @@ def simulate(cfg: AmapsConfig, model: str = "free", *, integrator: str = "RK4",
     if friction not in FRICTIONS:
         raise BasiliskEngineError(f"friction must be one of {', '.join(FRICTIONS)}, got "
                                   f"{friction!r}")
+    if not cfg.original_geometry:
+        raise BasiliskEngineError("the basilisk engine runs the paper's one ring only (no "
+                                  "damper list, docs/model.md §15); use --engine mujoco")
     slug = MODEL_SLUG[model]
     if friction == "blasius" and slug and cfg.friction_law != "blasius":
         raise BasiliskEngineError(
