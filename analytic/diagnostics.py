@@ -155,16 +155,25 @@ class SenseDecider:
         return False
 
 
+def nutation_cycles(theta: np.ndarray,
+                    min_prominence_rad: float = math.radians(0.01)) -> np.ndarray:
+    """Sample indices of the local minima of theta (prominence above min_prominence_rad)
+    that delimit the nutation cycles (docs/model.md §9.5), increasing."""
+    from scipy.signal import find_peaks
+
+    minima, _ = find_peaks(-np.asarray(theta, float), prominence=min_prominence_rad)
+    return minima
+
+
 def cycle_mean_nutation(t: np.ndarray, theta: np.ndarray,
                         min_prominence_rad: float = math.radians(0.01)):
-    """(t_mid, mean theta) per nutation cycle, cycles between local minima of theta.
+    """(t_mid, mean theta) per nutation cycle, cycles between local minima of theta
+    (:func:`nutation_cycles`).
 
     The mean is the trapezoidal time average of theta over the cycle, rad.
     Returns two empty arrays if fewer than two minima are found.
     """
-    from scipy.signal import find_peaks
-
-    minima, _ = find_peaks(-theta, prominence=min_prominence_rad)
+    minima = nutation_cycles(theta, min_prominence_rad)
     if minima.size < 2:
         return np.empty(0), np.empty(0)
     # Cumulative trapezoid integral of theta, then differences between minima.
