@@ -92,6 +92,12 @@ def run_metrics(cfg, c: dict, series: bool | str) -> dict:
     out["t_nu10_h"] = float(ntmid[below[0]] / H) if below.size else None
     out["nu_mean_end_deg"] = float(nu_deg[-1]) if nu_means.size else None
     out["nu_mean_min_deg"] = float(nu_deg.min()) if nu_means.size else None
+    # The end state at fixed times (runs of different lengths compared at the same time):
+    # the cycle mean of nu interpolated between the cycles' mid times.
+    for th in (6.0, 24.0):
+        if th * H <= t[-1] * (1 + 1e-9):
+            out[f"nu_mean_{th:g}h_deg"] = (float(np.interp(th * H, ntmid, nu_deg))
+                                           if nu_means.size else None)
     out["energy_balance_rel"] = summ["energy_balance_rel"]
     out["h_drift_rel"] = summ["h_drift_rel"]
     out["reynolds_min"], out["reynolds_max"] = summ["reynolds_min"], summ["reynolds_max"]

@@ -222,10 +222,19 @@ MIN_WINDOW_H = 6.0
 to say anything."""
 
 
+MIN_BLOCKS = 4
+"""Fewest blocks fitted: three rates between neighbouring blocks, one degree of freedom
+left for the standard error of each law."""
 SMALL_NU_EXPONENT = 2 * 11 / 4 - 1
 """The exponent of -dnu/dt in the limit nu -> 0 with Blasius friction (docs/model.md §15):
 alpha'_rms ~ nu^2, P = K |alpha'|^(11/4) ~ nu^5.5 and T - T_final ~ nu^2, so
 -dnu/dt = P / (d(T - T_final)/dnu) ~ nu^4.5."""
+
+
+EXPECTED_SMALL_NU = {"adot_rms": 2.0, "power": 2.0 * 11 / 4, "dnu_dt": SMALL_NU_EXPONENT,
+                     "energy_slope": 1.0}
+"""The exponents of the four laws of :func:`stall_fit` in the limit nu -> 0 with Blasius
+friction (docs/model.md §15)."""
 
 
 def stall_fit(t_s, h_body, theta_rad, alpha_dot_rad_s, e_diss_J, energy_J,
@@ -266,8 +275,13 @@ def stall_fit(t_s, h_body, theta_rad, alpha_dot_rad_s, e_diss_J, energy_J,
         return {"fitted": False, "reason": f"window shorter than {min_window_h:g} h", **base}
     sense = "+z" if h[-1, 2] > 0 else "-z"
     nu = nu_angle(theta_rad, sense)
-    b = stall_blocks(t, nu, alpha_dot_rad_s, e_diss_J, start, stop, block_s,
-                     energy_left_J=np.asarray(energy_J, float) - energy_final_J)
+    try:
+        b = stall_blocks(t, nu, alpha_dot_rad_s, e_diss_J, start, stop, block_s,
+                         energy_left_J=np.asarray(energy_J, float) - energy_final_J)
+    except StallError as e:
+        return {"fitted": False, "reason": str(e), **base}
+    if b["t_h"].size < MIN_BLOCKS:
+        return {"fitted": False, "reason": f"fewer than {MIN_BLOCKS} blocks", **base}
     nu_mid, dnu = block_rate(b["t_h"], b["nu_deg"])
     _, dg = block_rate(b["t_h"], b["energy_left_J"])
     if np.any(dnu >= 0.0) or np.any(dg >= 0.0):

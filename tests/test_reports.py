@@ -16,12 +16,13 @@ from pathlib import Path
 import pytest
 import report_trace as rt
 
-from amaps_mj.reports import common
+from amaps_mj.reports import common, spreads
 from amaps_mj.reports import reproduce as rp
+from amaps_mj.reports import stall as stall_report
 from amaps_mj.reports import validate as va
 
 ROOT = Path(__file__).resolve().parents[1]
-MODULES = (common, rp, va)  # where ``fmt`` is bound
+MODULES = (common, rp, va, spreads, stall_report)  # where ``fmt`` is bound
 CAUSAL_SAMPLE = 30
 """Traced values re-rendered with that one JSON value perturbed (each ~10 ms)."""
 

@@ -42,6 +42,9 @@ class AnalyticEngine:
         "paper": "the paper's equations (Pxy neglected in h and T)"})
     options = AnalyticOptions
     install_hint = "pip install 'numba>=0.60' 'CyRK>=0.20,<0.21'"
+    spread_options = ({"rtol": 1e-11}, {"rtol": 1e-12}, {"rtol": 1e-13})
+    """Option sets whose runs bracket the integration error (amaps_mj/reports/spreads.py):
+    the default tolerance and a decade either side."""
 
     def available(self) -> bool:
         return modules_available("numba", "CyRK")

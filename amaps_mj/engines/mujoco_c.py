@@ -93,6 +93,11 @@ class MujocoEngine:
         "free": "bus on a free joint (free flight about the system mass centre)"})
     options = MujocoOptions
     install_hint = "pip install 'mujoco>=4.0.1,<5'"
+    spread_options = ({"integrator": "RK4", "omega_dt_rad": 0.1},
+                      {"integrator": "RK4", "omega_dt_rad": 0.05})
+    """Option sets whose runs bracket the integration error (amaps_mj/reports/spreads.py):
+    RK4 at the reports' step, Omega dt = 0.1 rad (amaps_mj/reports/reproduce.py), and
+    half of it."""
 
     def available(self) -> bool:
         return modules_available("mujoco")

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from amaps_mj.reports import spreads
+from amaps_mj.reports import stall as stall_report
 from amaps_mj.reports.common import (
     Task,
     Timer,
@@ -67,18 +69,34 @@ MUJOCO_CASES_QUICK = "AK"
 
 # ============================================================== per-run metrics (workers)
 def engine_task(engine: str, model: str, case: str, theta0_deg: float, t_end_s: float,
-                series: bool | str, options: dict, report_keys: dict) -> dict:
+                series: bool | str, options: dict, report_keys: dict,
+                stall: dict | None = None, stop_when_decided: bool = False) -> dict:
     """One run of a registered engine at the given options, summarized (run_metrics), with
     the options it used and the engine's summary entries ``report_keys`` (result key ->
-    extra_summary key)."""
+    extra_summary key). ``stall``: also the stall laws (analytic.stall.stall_fit, these
+    keyword arguments) under the key ``stall``; ``stop_when_decided``: the run stops once
+    its final sense is decided (analytic.diagnostics.SenseDecider), t_end_s at most."""
     from amaps_mj.engines import get_engine
     from analytic.config import case_config
 
     cfg = case_config(case, theta0_rad=math.radians(theta0_deg))
-    run = get_engine(engine).run(cfg, model, t_end_s=t_end_s, **options)
+    on_chunk = None
+    if stop_when_decided:
+        from analytic.diagnostics import SenseDecider
+
+        on_chunk = SenseDecider().update
+    run = get_engine(engine).run(cfg, model, t_end_s=t_end_s, on_chunk=on_chunk, **options)
     out = run_metrics(run.cfg, run.columns, series)
     out.update(engine=engine, model=model, **run.options, wall_s=run.wall_s, steps=run.steps)
     out.update({k: run.extra_summary.get(v) for k, v in report_keys.items()})
+    if stall is not None:
+        from analytic.stall import stall_fit
+
+        c = run.columns
+        out["stall"] = stall_fit(
+            c["t_s"], np.column_stack([c["hx_kg_m2_s"], c["hy_kg_m2_s"], c["hz_kg_m2_s"]]),
+            c["theta_rad"], c["alpha_dot_rad_s"], c["e_diss_J"], c["T_J"],
+            run.cfg.energy_final_J, **stall)
     return out
 
 
@@ -155,6 +173,7 @@ def plan(quick: bool) -> tuple[dict, list[Task]]:
     tasks: list[Task] = []
     from analytic import paper
 
+    stall_kw = stall_report.fit_kwargs(quick)
     for case in s["cases"]:
         w0 = paper.CASES[case][0]
         for fid in ("paper", "full"):
@@ -163,6 +182,8 @@ def plan(quick: bool) -> tuple[dict, list[Task]]:
                 tasks.append(_engine_run("analytic", fid, case, th, s["analytic_t_end_s"],
                                          (th == paper.DEFAULT_THETA0_DEG) and (
                                              "cycles" if fid == "full" else True), cost))
+                if th == paper.DEFAULT_THETA0_DEG and fid == stall_report.MODEL:
+                    tasks[-1].kwargs["stall"] = stall_kw
     mj_cases = MUJOCO_CASES_QUICK if quick else s["cases"]
     for case in mj_cases:
         for model in ("full", "free"):
@@ -175,7 +196,23 @@ def plan(quick: bool) -> tuple[dict, list[Task]]:
     for case in s["cases"]:
         tasks.append(Task(f"equilibrium/{case}", equilibrium_task, dict(case=case), 0.05))
     s["mujoco_cases"] = mj_cases
+    # Quick: only the engines the report runs anyway (an optional engine's compile and
+    # cost stay out of the smoke run); full: every available engine that declares spreads.
+    s["spreads"] = spreads.plan(s, tasks, RUNS, engine_task, stall_kw, (stall_report.MODEL,),
+                                only=set(RUNS) if quick else None)
+    s["stall"] = stall_settings(stall_kw)
     return s, tasks
+
+
+def stall_settings(kw: dict) -> dict:
+    """The stall fit's settings as the report prints them (analytic.stall)."""
+    from analytic import stall as st
+
+    block_s = kw.get("block_s", st.BLOCK_S)
+    return {**kw, "block_s": block_s, "block_min": block_s / 60.0, "n_boot": st.N_BOOT,
+            "level": st.LEVEL, "level_pct": 100.0 * st.LEVEL, "seed": st.SEED,
+            "nu_target_deg": NU_MEAN_DONE_DEG, "small_nu_exponent": st.SMALL_NU_EXPONENT,
+            "expected": dict(st.EXPECTED_SMALL_NU)}
 
 
 def compute(quick: bool = False, workers: int | None = None, progress: bool = True,
@@ -207,6 +244,12 @@ def compute(quick: bool = False, workers: int | None = None, progress: bool = Tr
                      "check_times_min": list(CHECK_TIMES_MIN),
                      "sink_matched_window_s": [300.0, 300.0],
                      "mujoco_t_end_h": settings["mujoco_t_end_s"] / H,
+                     "spread_time_rel_max": spreads.TIME_REL_MAX,
+                     "spread_time_pct_max": 100.0 * spreads.TIME_REL_MAX,
+                     "spread_nu_rel_max": spreads.NU_REL_MAX,
+                     "spread_nu_pct_max": 100.0 * spreads.NU_REL_MAX,
+                     "spread_energy_pp_max": spreads.ENERGY_PP_MAX,
+                     "spread_check_h": list(spreads.CHECK_H),
                      "blasius_rn": list(paper.BLASIUS_RN_RANGE)},
         "paper": {"cases": {k: list(v) for k, v in paper.CASES.items()},
                   "table2_30min_pct": dict(paper.TABLE2_ENERGY_DECREASE_30MIN_PERCENT),
@@ -365,7 +408,8 @@ def derive(res: dict) -> dict:
     d = {"claims": claims(res), "assumption_sets": assumption_sets(res),
          "assumption_sets_rule": {"tolerance_pp": PAPER_PRINT_PP,
                                   "tilt_grid_deg": TILT_GRID_DEG},
-         "assumptions": {}, "tilt_factor": {}}
+         "assumptions": {}, "tilt_factor": {}, "spreads": spreads.spread_rows(res)}
+    d["stall"] = stall_report.rows(res)
     for c in s["cases"]:
         rp, rf = _run(res, "analytic", "paper", c), _run(res, "analytic", "full", c)
         mf, mfree = _run(res, "mujoco", "full", c), _run(res, "mujoco", "free", c)
@@ -505,22 +549,29 @@ def render(res: dict, out_dir: Path | None = None) -> str:
           f"{fmt(res['paper']['stabilization_60rpm_h'], 2)} h for w0 = 60 rad/min; "
           f"Baines {fmt(res['paper']['stabilization_baines_h'], 2)} h.", ""]
     rows = []
+    undet = {(r["model"], r["case"]): r["not_determined"]
+             for r in res["derived"].get("spreads") or []}
     for c in cases:
         for e in ENGINES:
             r = _run(res, *e, c)
             if r is None:
                 continue
             within = r["t_end_h"]
+            nd = undet.get((e[1], c))
             rows.append([c, LABEL[e], _hours(r["t_sep_h"], within),
                          _hours(r["t_nu10_h"], within), r["final_sense"] or "undecided",
                          fmt(r["nu_mean_end_deg"], 3), fmt(r["nu_mean_min_deg"], 3),
                          _pct(r.get("lost_6h_pct")), _pct(r["lost_end_pct"]),
-                         fmt(within, 3)])
+                         fmt(within, 3),
+                         "-" if nd is None else
+                         (", ".join(spreads.label(res, k) for k in nd) or "none")])
     L += [md_table(["case", "engine", "t_sep h", "t10 h", "final sense",
                     "cycle-mean nu end deg", "min cycle-mean nu deg", "lost 6 h %",
-                    "lost end %", "run h"], rows), ""]
+                    "lost end %", "run h", "not determined (spreads)"], rows), ""]
     L += ["![Cycle-mean nutation of every case](transition.png)", "",
           "![Fig. 8 analogue: the theta envelope](fig8_theta_envelope.png)", ""]
+    L += spreads.render(res)
+    L += stall_report.render(res)
 
     # ---------------------------------------------------------------- theta0 sensitivity
     L += ["## Sensitivity to the initial tilt theta0", "",
@@ -611,6 +662,8 @@ def render(res: dict, out_dir: Path | None = None) -> str:
 
     L += ["## Discussion (generated from the runs above)", ""]
     L += discussion(res)
+    L += spreads.discussion(res)
+    L += stall_report.discussion(res)
     return "\n".join(L) + "\n"
 
 
