@@ -155,6 +155,18 @@ class SenseDecider:
         return False
 
 
+def end_nu(theta_end_rad: float, theta_mean_end_rad: float | None, sense: str | None,
+           hz_end: float) -> dict:
+    """The final nutation in nu (docs/model.md §9.2, finished-run rule): nu at the last
+    sample and the last cycle mean of nu, deg, measured to the final sense, or, when it
+    is undecided, to the end of body z that hz is on at the last sample (``nu_sense``)."""
+    side = sense or ("+z" if hz_end > 0 else "-z")
+    return {"nu_sense": side,
+            "nu_end_deg": math.degrees(float(nu_angle(theta_end_rad, side))),
+            "nu_mean_end_deg": (None if theta_mean_end_rad is None else
+                                math.degrees(float(nu_angle(theta_mean_end_rad, side))))}
+
+
 def nutation_cycles(theta: np.ndarray,
                     min_prominence_rad: float = math.radians(0.01)) -> np.ndarray:
     """Sample indices of the local minima of theta (prominence above min_prominence_rad)
@@ -212,6 +224,7 @@ def summarize(t, h_body, energy_J, e_diss_J, alpha_dot, reynolds, energy_final_J
     t0_energy = float(energy_J[0])
     tm, means = cycle_mean_nutation(t, theta)
     outside = blasius_outside_time(t, np.asarray(reynolds))
+    sense = final_sense(t, h_body)
     return {
         "t_end_s": float(t[-1]),
         "samples": int(t.size),
@@ -223,8 +236,10 @@ def summarize(t, h_body, energy_J, e_diss_J, alpha_dot, reynolds, energy_final_J
         / (t0_energy - float(energy_final_J)),
         "theta_end_deg": math.degrees(float(theta[-1])),
         "theta_mean_end_deg": math.degrees(float(means[-1])) if means.size else None,
+        **end_nu(float(theta[-1]), float(means[-1]) if means.size else None, sense,
+                 float(h_body[-1, 2])),
         "separatrix_time_s": separatrix_time(t, h_body),
-        "final_sense": final_sense(t, h_body),
+        "final_sense": sense,
         "h_drift_rel": float(np.max(np.abs(hmag - hmag[0])) / hmag[0]),
         "energy_balance_rel": float(np.max(np.abs(energy_J + e_diss_J - t0_energy)) / t0_energy),
         "alpha_dot_max_rad_s": float(np.max(np.abs(alpha_dot))),

@@ -379,6 +379,7 @@ class StreamingSummary:
             "energy_lost_fraction": (t0e - e_end) / (t0e - ef),
             "theta_end_deg": math.degrees(self._theta_end),
             "theta_mean_end_deg": math.degrees(mean) if mean is not None else None,
+            **diagnostics.end_nu(self._theta_end, mean, self.final_sense, self._hz_end),
             "separatrix_time_s": self.t_sep,
             "final_sense": self.final_sense,
             "h_drift_rel": float(self._h_dev_max / self._hmag0),

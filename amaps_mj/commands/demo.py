@@ -57,7 +57,7 @@ def register(app: typer.Typer) -> None:
             results.append(run_with_progress(cfg, opts, console))
         console.print(f"Case {cfg.name}, theta0 = {math.degrees(cfg.theta0_rad):g} deg, "
                       f"{minutes:g} min of motion:", markup=False)
-        header = (f"  {'engine/model':18} {'(T0-T)/T0':>10} {'lost':>8} {'theta end':>10} "
+        header = (f"  {'engine/model':18} {'(T0-T)/T0':>10} {'lost':>8} {'nu end':>10} "
                   f"{'t_sep s':>9} {'sense':>6} {'|h| drift':>10} {'E balance':>10} "
                   f"{'wall s':>7}")
         console.print(header, markup=False)
@@ -65,7 +65,7 @@ def register(app: typer.Typer) -> None:
             sep = r["separatrix_time_s"]
             console.print(
                 f"  {r['engine'] + '/' + r['model']:18} {100 * r['energy_drop_fraction']:9.2f}% "
-                f"{100 * r['energy_lost_fraction']:7.2f}% {r['theta_end_deg']:9.2f}° "
+                f"{100 * r['energy_lost_fraction']:7.2f}% {r['nu_end_deg']:9.2f}° "
                 f"{(f'{sep:.0f}' if sep is not None else '-'):>9} "
                 f"{r['final_sense'] or '-':>6} {r['h_drift_rel']:10.1e} "
                 f"{r['energy_balance_rel']:10.1e} {r['wall_s']:7.2f}", markup=False)

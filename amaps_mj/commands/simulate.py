@@ -37,9 +37,12 @@ def print_summary(res: dict, console) -> None:
         f"  initial state: {res['initial_state']}, theta0 = {res['theta0_deg']:g} deg",
         f"  energy drop (T0-T)/T0 = {100 * res['energy_drop_fraction']:.2f} %, "
         f"of the energy to be lost (T0-T)/(T0-Tf) = {100 * res['energy_lost_fraction']:.2f} %",
-        f"  theta at end = {res['theta_end_deg']:.2f} deg"
-        + (f", last cycle mean = {res['theta_mean_end_deg']:.2f} deg"
-           if res["theta_mean_end_deg"] is not None else ""),
+        f"  final nutation nu (body z to {res['nu_sense']}"
+        + ("" if res["final_sense"] else ", the side of hz at the end: sense undecided")
+        + f") at end = {res['nu_end_deg']:.2f} deg"
+        + (f", last cycle mean = {res['nu_mean_end_deg']:.2f} deg"
+           if res["nu_mean_end_deg"] is not None else "")
+        + f" (theta at end {res['theta_end_deg']:.2f} deg)",
         "  first separatrix crossing: "
         + (f"{sep:.1f} s ({sep / 60:.2f} min)" if sep is not None else "not reached")
         + f"; final sense: {res['final_sense'] or 'undecided'}",

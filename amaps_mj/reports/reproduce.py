@@ -198,8 +198,9 @@ def plan(quick: bool) -> tuple[dict, list[Task]]:
     s["mujoco_cases"] = mj_cases
     # Quick: only the engines the report runs anyway (an optional engine's compile and
     # cost stay out of the smoke run); full: every available engine that declares spreads.
-    s["spreads"] = spreads.plan(s, tasks, RUNS, engine_task, stall_kw, (stall_report.MODEL,),
-                                only=set(RUNS) if quick else None)
+    s["spreads"], s["_deferred"] = spreads.plan(s, tasks, RUNS, engine_task, stall_kw,
+                                                (stall_report.MODEL,),
+                                                only=set(RUNS) if quick else None)
     s["stall"] = stall_settings(stall_kw)
     return s, tasks
 
@@ -221,8 +222,12 @@ def compute(quick: bool = False, workers: int | None = None, progress: bool = Tr
     from analytic import paper
 
     settings, tasks = plan(quick)
+    deferred = settings.pop("_deferred")
     with Timer() as tm:
         runs = run_tasks(tasks, workers, progress, "reproduce", console)
+        more, settings["spreads_skipped"] = spreads.second_phase(settings["spreads"],
+                                                                 deferred, runs)
+        runs.update(run_tasks(more, workers, progress, "reproduce, spreads", console))
     from amaps_mj.reports.common import default_workers
 
     return {

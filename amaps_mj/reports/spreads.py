@@ -69,9 +69,11 @@ def options_label(options: dict) -> str:
 
 
 def plan(settings: dict, tasks: list[Task], base_runs: dict, engine_task, stall: dict | None,
-         stall_models: tuple[str, ...], only: set[str] | None = None) -> dict:
-    """Add the spread runs to ``tasks`` (in place) and return the groups:
-    {model: {case: [{"key", "engine", "options", "label", "t_end_h"}, ...]}}.
+         stall_models: tuple[str, ...], only: set[str] | None = None
+         ) -> tuple[dict, list[tuple[str, str, dict, Task]]]:
+    """Add the spread runs of the longest length to ``tasks`` (in place); return the
+    groups {model: {case: [{"key", "engine", "options", "label", "t_end_h"}, ...]}} and
+    the shorter runs, deferred to :func:`second_phase` as (model, case, row, task).
 
     ``base_runs``: engine -> (the report's options, its kept summary entries), the runs
     the report makes at the default tilt (reused when the options are the same);
@@ -87,6 +89,7 @@ def plan(settings: dict, tasks: list[Task], base_runs: dict, engine_task, stall:
     length = {n: settings.get(f"{n}_t_end_s", settings["mujoco_t_end_s"]) for n, _ in engines}
     top = max(length.values(), default=0.0)
     groups: dict = {}
+    deferred: list = []
     for name, option_sets in engines:
         eng = registry[name]
         base = base_runs.get(name)
@@ -116,9 +119,31 @@ def plan(settings: dict, tasks: list[Task], base_runs: dict, engine_task, stall:
                         t_end_s=length[name], series=False, options=dict(opts),
                         report_keys=base[1] if base else {}, stall=fit,
                         stop_when_decided=length[name] < longest), cost)
-                    tasks.append(t)
                     have[key] = t
-    return groups
+                    if length[name] < longest:
+                        deferred.append((model, case, rows[-1], t))
+                    else:
+                        tasks.append(t)
+    return groups, deferred
+
+
+def second_phase(groups: dict, deferred: list, runs: dict) -> tuple[list[Task], dict]:
+    """The deferred (shorter) runs worth making: those of a model and case where a run
+    already made crosses the separatrix within the deferred run's length (elsewhere no
+    run of the model crosses that early: a shorter run would only add 'no crossing' at
+    the cost of its whole length). The others leave their group and are returned as
+    {model: {case: [option labels]}} (``skipped``)."""
+    tasks, skipped = [], {}
+    for model, case, row, task in deferred:
+        made = [runs.get(r["key"]) for r in groups[model][case]]
+        cross = [x["t_sep_h"] for x in made if x and x.get("t_sep_h") is not None]
+        if cross and min(cross) <= row["t_end_h"]:
+            tasks.append(task)
+        else:
+            groups[model][case].remove(row)
+            skipped.setdefault(model, {}).setdefault(case, []).append(
+                f"{row['engine']} {row['label']}")
+    return tasks, skipped
 
 
 # ================================================================================ derive
@@ -270,6 +295,12 @@ def render(res: dict) -> list[str]:
                     ", ".join(label(res, k) for k in r["not_determined"]) or "-"])
     L += [md_table(["case", "model", "runs"] + [label(res, k) for k, _, _ in QUANTITIES]
                    + ["not determined"], tab), ""]
+    sk = res["settings"].get("spreads_skipped") or {}
+    if sk:
+        L += ["Shorter runs not made, because no run of the model crosses within their "
+              "length (they would add only 'no crossing'): "
+              + "; ".join(f"{m} {c}: {', '.join(v)}" for m, cs in sk.items()
+                          for c, v in cs.items()) + ".", ""]
     return L
 
 

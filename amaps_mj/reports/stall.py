@@ -42,7 +42,8 @@ def rows(res: dict) -> list[dict]:
         if fit is None:
             continue
         others = [res["runs"].get(r["key"], {}).get("stall") for r in groups.get(case, [])]
-        fits = [f for f in others if f and f.get("fitted")]
+        others = [f for f in others if f is not None]  # the long runs: those with a fit
+        fits = [f for f in others if f.get("fitted")]
         row = {"case": case, "fit": fit, "n_fits": len(fits), "of": len(others),
                "range": {}}
         for law, _ in LAWS:
