@@ -186,3 +186,27 @@ def test_nu_angle_and_side_nu():
     np.testing.assert_allclose(np.degrees(dg.side_nu_angle(theta)), [10.0, 90.0, 10.0])
     with pytest.raises(ValueError):
         dg.nu_angle(theta, None)
+
+
+@pytest.mark.parametrize("sense", [1.0, -1.0])
+def test_summary_gives_the_final_nutation_in_nu(sense):
+    """The run summary states the final nutation in nu (docs/model.md §9.2): a run ending
+    on -z with theta near 180 deg - x has nu = x, the same as its +z mirror image; theta
+    stays in the summary as data. Exact: nu = pi - theta is one subtraction."""
+    t = np.linspace(0, 120, 12001)
+    h = polhode_like(t, 30.5, sense)
+    h[:, 0] = 0.3  # a tilt of atan(0.3) = 16.7 deg from the end of body z after t_sep
+    z = np.zeros(t.size)
+    s = dg.summarize(t, h, 1.0 + z, z, z, 1e4 + z, energy_final_J=0.5)
+    theta_end = math.degrees(math.atan2(math.hypot(0.3, h[-1, 1]), sense))
+    assert s["theta_end_deg"] == pytest.approx(theta_end, abs=1e-12)
+    assert s["nu_sense"] == s["final_sense"] == ("+z" if sense > 0 else "-z")
+    nu_end = math.degrees(math.atan2(math.hypot(0.3, h[-1, 1]), 1.0))
+    assert s["nu_end_deg"] == pytest.approx(nu_end, abs=1e-12)
+    assert s["nu_mean_end_deg"] < 90.0
+    # Undecided: measured to the side of hz at the last sample.
+    short = t < 40.0
+    u = dg.summarize(t[short], h[short], 1.0 + z[short], z[short], z[short],
+                     1e4 + z[short], energy_final_J=0.5)
+    assert u["final_sense"] is None and u["nu_sense"] == ("+z" if sense > 0 else "-z")
+    assert u["nu_end_deg"] < 90.0
