@@ -236,7 +236,7 @@ def _range(q: dict, digits: int = 3, kind: str = "g") -> str:
 def _time(q: dict) -> str:
     if q["min"] is None:
         return f"none within {fmt(q['within_h'], 3)} h"
-    return _range(q, 2, "f")
+    return _range(q, 3)
 
 
 def _sense(q: dict) -> str:
@@ -325,8 +325,8 @@ def discussion(res: dict) -> list[str]:
         ["t_sep_h"])
     if w is not None:
         q = w["q"]["t_sep_h"]
-        line += (f" (widest: case {w['case']}, {w['model']}, {fmt(q['min'], 2, 'f')} to "
-                 f"{fmt(q['max'], 2, 'f')} h)")
+        line += (f" (widest: case {w['case']}, {w['model']}, {fmt(q['min'], 3)} to "
+                 f"{fmt(q['max'], 3)} h)")
     line += ("; the final sense in " + per_model(["final_sense"])
              + "; the end state (nu, energy lost) at "
              + f"{fmt(res['settings']['spread_check_h'][1], 3)} h in "
