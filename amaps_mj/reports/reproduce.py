@@ -1017,7 +1017,9 @@ def write_report(res: dict, out_dir: Path) -> dict:
 def key_results(res: dict) -> dict:
     """The ``--json`` summary's results: per case (analytic full at the default tilt) the
     30-min drop, first crossing and final sense; how many paper figures each energy
-    measure reaches inside the tilt range; the largest energy balance of any run used."""
+    measure reaches inside the tilt range; the largest energy balance of any run used; the
+    quantities the integration does not determine per model/case (spreads) and the stall
+    exponents per case."""
     d = res.get("derived") or derive(res)
     cases = {}
     for c in res["settings"]["cases"]:
@@ -1035,4 +1037,10 @@ def key_results(res: dict) -> dict:
             "table2_one_set": [a for a in d.get("assumption_sets", [])
                                if a["common_tilt_deg"] is not None],
             "energy_balance_max_rel": max(bal) if bal else None,
-            "energy_balance_accepted": res["settings"]["energy_balance_max"]}
+            "energy_balance_accepted": res["settings"]["energy_balance_max"],
+            "not_determined": {f"{r['model']}/{r['case']}": r["not_determined"]
+                               for r in d.get("spreads", []) if r["not_determined"]},
+            "stall": {r["case"]: {k: r["fit"][k]["exponent"]
+                                  for k in ("adot_rms", "power", "dnu_dt")}
+                      | {"t_to_10deg_h": r["fit"].get("t_to_target_h")}
+                      for r in d.get("stall", []) if r["fit"].get("fitted")}}
