@@ -182,6 +182,7 @@ def _sense_spread(vals: list) -> dict:
     kinds = sorted(set(decided))
     return {"n": len(decided), "of": len(vals), "senses": kinds,
             "n_plus": decided.count("+z"), "n_minus": decided.count("-z"),
+            "n_undecided": len(vals) - len(decided),
             "determined": (len(kinds) == 1) if decided else None}
 
 
@@ -215,11 +216,12 @@ def group_runs(res: dict) -> dict:
     """Per model: per engine, its option labels and run length, h (for the table's key)."""
     out: dict = {}
     for model, cases in res["settings"].get("spreads", {}).items():
-        first = next(iter(cases.values()), [])
         eng: dict = {}
-        for r in first:
-            e = eng.setdefault(r["engine"], {"options": [], "t_end_h": r["t_end_h"]})
-            e["options"].append(r["options"])
+        for rows in cases.values():
+            for r in rows:
+                e = eng.setdefault(r["engine"], {"options": [], "t_end_h": r["t_end_h"]})
+                if r["options"] not in e["options"]:
+                    e["options"].append(r["options"])
         out[model] = eng
     return out
 
@@ -245,7 +247,7 @@ def _sense(q: dict) -> str:
     parts = [f"+z {q['n_plus']}" if q["n_plus"] else "",
              f"-z {q['n_minus']}" if q["n_minus"] else ""]
     txt = ", ".join(p for p in parts if p)
-    return txt if q["n"] == q["of"] else f"{txt}, undecided {q['of'] - q['n']}"
+    return txt if q["n"] == q["of"] else f"{txt}, undecided {q['n_undecided']}"
 
 
 def label(res: dict, key: str) -> str:
