@@ -25,7 +25,10 @@ MODULES = {"reproduce": rp, "validate": va}
 
 
 def _committed(name: str) -> dict:
-    return json.loads((COMMITTED[name] / "results.json").read_text(encoding="utf-8"))
+    res = json.loads((COMMITTED[name] / "results.json").read_text(encoding="utf-8"))
+    if name == "validate":  # derived anew (a result from before engines were named too)
+        res["derived"] = va.derive(res)
+    return res
 
 
 @pytest.fixture
@@ -35,7 +38,7 @@ def stub_compute(monkeypatch):
     calls = []
 
     def make(name):
-        def compute(quick=False, workers=None, progress=True, console=None):
+        def compute(quick=False, workers=None, progress=True, console=None, engines=None):
             calls.append((name, quick))
             res = copy.deepcopy(_committed(name))
             res["mode"] = "quick" if quick else "full"

@@ -2,8 +2,12 @@
 
 reproduce: the paper's Table 2, Fig. 7, Fig. 8 and the full transition (default
 ``reports/paper``; ``--quick``: cases A, B, K, 2 h analytic, 82 min MuJoCo).
-validate: the MuJoCo integrator matrix against exact and analytic references
-(default ``reports/validation``; ``--quick``: fewer steps, shorter windows).
+validate: every available engine's integrators against exact and analytic references
+(default ``reports/validation``; ``--quick``: the finest steps of the full grid, the same
+windows and thresholds); ``--engine NAME`` (repeatable) restricts it; ``--baseline FILE``
+compares every metric with a committed result. Exit status 1 (one line naming them) when a
+check fails or a metric regressed against the baseline; 2 for bad input (an unreadable
+baseline, an unknown engine).
 Each writes ``README.md`` (the report), PNG figures and ``results.json`` into
 ``--out``; ``--quick`` runs in well under 2 minutes (default folder
 ``out/reports-quick/<folder>``; a committed full-report folder is refused), the full sets
@@ -13,6 +17,7 @@ use both cores. ``--json`` prints one summary object on stdout (human lines to s
 from __future__ import annotations
 
 import importlib
+import sys
 from pathlib import Path
 from typing import Annotated
 
@@ -27,7 +32,8 @@ REPORTS = {
     "reproduce": ("reproduce", "reports/paper",
                   "Reproduce the paper's results with every engine and write the report."),
     "validate": ("validate", "reports/validation",
-                 "Validate MuJoCo's integrators against exact and analytic references."),
+                 "Validate every engine's integrators against exact and analytic references "
+                 "(exit 1 when a check fails or a metric regressed)."),
 }
 COMMITTED = tuple(folder for _, folder, _ in REPORTS.values())
 """The committed full reports: a --quick run never writes into them."""
@@ -65,6 +71,70 @@ def _register_report(app: typer.Typer, name: str, module: str, default_out: str,
     app.command(name, help=help_text)(report_command)
 
 
+def _register_validate(app: typer.Typer, default_out: str, help_text: str) -> None:
+    quick_out = QUICK_ROOT / Path(default_out).name
+    out_option = typer.Option(
+        None, help=f"Folder for README.md, PNGs and JSON (default {default_out}; with --quick "
+             f"{quick_out}: a committed report folder is refused).", show_default=False)
+
+    def validate_command(
+        out: Path | None = out_option,
+        quick: Annotated[bool, typer.Option(
+            "--quick", help="The finest steps of the full grid (same windows and "
+                            "thresholds).")] = False,
+        engine: Annotated[list[str] | None, typer.Option(
+            "--engine", help="An engine to validate (repeatable; default: every available "
+                             "engine with a validation plan).", show_default=False)] = None,
+        baseline: Annotated[Path | None, typer.Option(
+            "--baseline", help="A validate results.json to compare every metric with "
+                               "(e.g. reports/validation/results.json); exit 1 on a "
+                               "regression.", show_default=False)] = None,
+        workers: Annotated[int | None, typer.Option(
+            help="Worker processes (default: 2, both cores).")] = None,
+        progress: Annotated[bool, typer.Option(help="Show progress bars.")] = True,
+        as_json: JsonOption = False,
+    ):
+        from amaps_mj.reports import baseline as bl
+        from amaps_mj.reports import validate as va
+
+        if workers is not None and workers < 1:
+            raise AmapsError(f"--workers must be at least 1, got {workers}")
+        base = bl.load(baseline) if baseline is not None else None  # before any run
+        va.engines_under_test(engine)  # an unknown or unavailable engine: one line
+        out_dir = report_out_dir(out, quick, default_out, COMMITTED)
+        con = out_console(as_json)
+        res = va.compute(quick=quick, workers=workers, progress=progress, console=con,
+                         engines=engine)
+        files = va.write_report(res, out_dir)
+        con.print(f"validate ({res['mode']}): {res['wall_s']:.1f} s; report "
+                  f"{files['markdown']}, data {files['json']}, "
+                  f"{len(files['figures'])} figures in {out_dir}/", markup=False)
+        key = va.key_results(res)
+        cmp = None
+        if base is not None:
+            cmp = bl.compare(res, base)
+            for line in bl.lines(cmp, baseline):
+                con.print(line, markup=False)
+            key["baseline"] = {"file": str(baseline), **cmp}
+        if as_json:
+            emit_json(json_summary("validate", res, files, key))
+        failed = va.failed_checks(res)
+        problems = []
+        if failed:
+            problems.append(f"{len(failed)} check(s) failed: {', '.join(failed)}")
+        if cmp is not None and cmp["regressions"]:
+            problems.append(f"{len(cmp['regressions'])} regression(s) against {baseline}: "
+                            f"{', '.join(cmp['regressions'])}")
+        if problems:
+            print(f"amaps-mj: validate: {'; '.join(problems)}", file=sys.stderr)
+            raise typer.Exit(1)
+
+    app.command("validate", help=help_text)(validate_command)
+
+
 def register(app: typer.Typer) -> None:
     for name, (module, default_out, help_text) in REPORTS.items():
-        _register_report(app, name, module, default_out, help_text)
+        if name == "validate":
+            _register_validate(app, default_out, help_text)
+        else:
+            _register_report(app, name, module, default_out, help_text)

@@ -41,6 +41,8 @@ class AnalyticEngine:
         "full": "rigid slug (Pxy kept in h and T)",
         "paper": "the paper's equations (Pxy neglected in h and T)"})
     options = AnalyticOptions
+    validation = None
+    """The reference of validate's damped check, not an engine under test."""
     install_hint = "pip install 'numba>=0.60' 'CyRK>=0.20,<0.21'"
 
     def available(self) -> bool:

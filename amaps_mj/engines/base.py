@@ -3,7 +3,9 @@
 An engine is one object (one module) with a name, the models it offers, a frozen
 dataclass of its options (each with a default and a command-line flag), an availability
 check with an install hint, the optional column groups it adds (:mod:`analytic.run`) and
-``run(cfg, model, *, t_end_s, sample_dt_s, on_chunk, keep=True, **options) -> Run``.
+``run(cfg, model, *, t_end_s, sample_dt_s, on_chunk, keep=True, **options) -> Run``,
+and ``validation``: what ``amaps-mj validate`` may run on it (:class:`ValidationPlan`, None
+for an engine that is a reference rather than an engine under test).
 """
 
 from __future__ import annotations
@@ -39,6 +41,50 @@ def option(default, flag: str | None, help: str):
     return dataclasses.field(default=default, metadata={"flag": flag, "help": help})
 
 
+@dataclasses.dataclass(frozen=True)
+class ValidationPlan:
+    """What ``amaps-mj validate`` (:mod:`amaps_mj.reports.validate`) may run on an engine.
+
+    validate runs the engine through :meth:`Engine.run` only, with
+    ``{integrator_option: integrator, step_option: dt}`` for each declared integrator and
+    each step of its order's grid, and applies these checks (the references: docs/model.md §12):
+
+    * ``rigid_model``: the engine's model of the bus alone on a ball joint, no slug
+      (torque-free rigid body), held against the exact solution (w, attitude, T and |h|
+      drift, measured orders, RK4's a-priori phase bound, first-order energy-drift signs);
+    * ``damped_model``: the engine's model of the analytic ``full`` model (ball-jointed bus,
+      hinged slug, slug friction), held against the analytic engine's ``full`` run
+      (T, theta, alpha, w, attitude, measured orders);
+    * ``energy_balance``: the damped run's |T + E - T0| / T0 (E the dissipated energy the
+      engine integrates) and its order, and the cost per accuracy read from it.
+
+    None for a check the engine cannot run.
+    """
+
+    integrators: tuple[tuple[str, int], ...]
+    """(integrator value, its nominal order) pairs, e.g. (("RK4", 4), ("Euler", 1))."""
+    integrator_option: str = "integrator"
+    """The name of the options field that takes the integrator."""
+    step_option: str = "dt_s"
+    """The name of the options field that takes the step, s."""
+    rigid_model: str | None = "rigid"
+    damped_model: str | None = "full"
+    energy_balance: bool = True
+    short_grid: bool = False
+    """True for an engine slow per step (or one that compiles per step size): validate
+    uses the quick step grid in full mode too."""
+    note: str = ""
+    """One line for the report: what the engine's validation leaves out and why."""
+
+    @property
+    def integrator_names(self) -> tuple[str, ...]:
+        return tuple(i for i, _ in self.integrators)
+
+    def order(self, integrator: str) -> int:
+        """The nominal order of an integrator."""
+        return dict(self.integrators)[integrator]
+
+
 @runtime_checkable
 class Engine(Protocol):
     """What the registry holds (one object per engine module)."""
@@ -53,6 +99,8 @@ class Engine(Protocol):
     """A frozen dataclass of the engine's options, each made with :func:`option`."""
     install_hint: str
     """What to install when :meth:`available` is False."""
+    validation: ValidationPlan | None
+    """What ``amaps-mj validate`` may run on the engine; None: validate skips it."""
 
     def available(self) -> bool:
         """True when the engine's dependencies import (checked without importing them)."""

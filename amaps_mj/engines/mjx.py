@@ -1,8 +1,8 @@
 """The MJX engine: the MuJoCo engine's model (:class:`amaps_mj.physics.AmapsPhysics`),
 stepped by MJX (MuJoCo in JAX) in float64, on the CPU or on JAX's default device.
 
-Same models (``full``: ball joint, ``free``: free joint), inertias (paper, geometry), step
-rule (:mod:`amaps_mj.step_size`, same default) and columns as the C engine
+Same models (``full``: ball joint, ``free``: free joint, ``rigid``: no slug), inertias
+(paper, geometry), step rule (:mod:`amaps_mj.step_size`, same default) and columns as the C engine
 (:mod:`amaps_mj.engines.mujoco_c`): the MJX states become the C engine's state rows
 (time, qpos, qvel, act) and :meth:`AmapsPhysics.columns` computes the columns from them
 (its ``mj_*`` diagnostics are then the C library's, evaluated on MJX's states).
@@ -70,12 +70,14 @@ import numpy as np
 
 from amaps_mj.engines.base import (
     EngineError,
+    ValidationPlan,
     modules_available,
     package_versions,
 )
 from amaps_mj.engines.base import option as _option
 from amaps_mj.engines.mujoco_c import (
     MODEL_JOINTS,
+    MODEL_SLUG,
     MujocoEngine,
     MujocoOptions,
     SampleBlocks,
@@ -118,6 +120,11 @@ class MjxEngine(MujocoEngine):
     description = ("the MuJoCo engine's model stepped by MJX (MuJoCo in JAX), float64, "
                    "the slug friction at every integrator stage")
     options = MjxOptions
+    validation = ValidationPlan(
+        integrators=(("RK4", 4), ("Euler", 1)), short_grid=True,
+        note="RK4 and Euler only (mjx.put_model refuses implicit; implicitfast is Euler on "
+             "this model); the quick step grid in every mode (MJX is slower per step on a "
+             "CPU and compiles per model)")
     install_hint = "pip install 'amaps-mj[mjx]' (mujoco-mjx and jax)"
 
     def available(self) -> bool:
@@ -215,12 +222,16 @@ def _rk4(m, d0, stage):
 
 @functools.cache
 def _block_fn(integrator: str, dof: int, ctrl: int, law_name: str):
-    """The jitted block (module docstring): (m, d, K, counts) -> (d, rows)."""
+    """The jitted block (module docstring): (m, d, K, counts) -> (d, rows); ``dof`` -1:
+    a model without the slug (no friction stage)."""
     jax, jnp, mjx = _jax()
     law = _JAX_LAWS[law_name]
 
     def step(m, d, k):
-        stage = functools.partial(_stage_forward, k=k, dof=dof, ctrl=ctrl, law=law)
+        if dof < 0:  # no slug (the rigid model): MuJoCo's forward, no friction
+            stage = lambda m, d: mjx.forward(m, d)  # noqa: E731
+        else:
+            stage = functools.partial(_stage_forward, k=k, dof=dof, ctrl=ctrl, law=law)
         d = stage(m, d)
         return _rk4(m, d, stage) if integrator == "RK4" else mjx.euler(m, d)
 
@@ -276,8 +287,8 @@ def prepare(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     if dt_s is not None and omega_dt_rad is not None:
         raise MjxEngineError("give the step as --dt or as --omega-dt, not both")
     physics = AmapsPhysics(cfg, joint=MODEL_JOINTS[model], inertia=inertia,
-                           integrator=integrator, dt_s=dt_s, sample_dt_s=sample_dt_s,
-                           omega_dt_rad=omega_dt_rad)
+                           slug=MODEL_SLUG[model], integrator=integrator, dt_s=dt_s,
+                           sample_dt_s=sample_dt_s, omega_dt_rad=omega_dt_rad)
     if physics.has_rotor:
         raise MjxEngineError("the mjx engine does not run the gyrostat rotor; use "
                              "--engine mujoco")
@@ -288,8 +299,11 @@ def prepare(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     mx = mjx.put_model(m2)
     dx = mjx.put_data(m2, physics.data)
     lay = physics.layout
-    ctrl = int(m.actuator(damping.ENERGY_ACTUATOR).id)
-    block = _block_fn(integrator, int(lay.alpha_dot), ctrl, cfg.friction_law)
+    if physics.has_slug:
+        ctrl = int(m.actuator(damping.ENERGY_ACTUATOR).id)
+        block = _block_fn(integrator, int(lay.alpha_dot), ctrl, cfg.friction_law)
+    else:
+        block = _block_fn(integrator, -1, -1, cfg.friction_law)
     k = float(physics.cfg.blasius_K) if damped else 0.0
     return MjxModel(physics=physics, mx=mx, dx=dx, block=block, k=k)
 

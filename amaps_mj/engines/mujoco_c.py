@@ -4,7 +4,9 @@ library (:class:`amaps_mj.physics.AmapsPhysics` wraps the model; the step-size r
 
 Models: ``full``, the bus on a ball joint at the ring centre (obeys the analytic ``full``
 model exactly); ``free``, the bus on a free joint (the momentum about the system mass
-centre is the conserved one).
+centre is the conserved one); ``rigid``, the bus alone on a ball joint (no slug, no
+damping, no energy state: a torque-free rigid body, which ``amaps-mj validate`` holds
+against the exact solution, docs/model.md §12).
 
 Run loop
 --------
@@ -38,6 +40,7 @@ import numpy as np
 from amaps_mj import step_size
 from amaps_mj.engines.base import (
     OnChunk,
+    ValidationPlan,
     check_model,
     make_options,
     modules_available,
@@ -51,8 +54,10 @@ from analytic.streaming import StreamingSummary
 if TYPE_CHECKING:
     from amaps_mj.physics import AmapsPhysics
 
-MODEL_JOINTS = {"full": "ball", "free": "free"}
+MODEL_JOINTS = {"full": "ball", "free": "free", "rigid": "ball"}
 """The engine's model name -> the builder's joint."""
+MODEL_SLUG = {"full": True, "free": True, "rigid": False}
+"""The engine's model name -> whether the model has the slug (the builder's ``slug``)."""
 
 MAX_STEPS = 10**9
 """The most MuJoCo steps one run may take: about 2 h of wall time at 7 us a step (RK4,
@@ -90,8 +95,11 @@ class MujocoEngine:
     description = "the model built as MJCF, stepped by MuJoCo's C library (mj_step)"
     models = MappingProxyType({
         "full": "bus on a ball joint at the ring centre (the analytic full model)",
-        "free": "bus on a free joint (free flight about the system mass centre)"})
+        "free": "bus on a free joint (free flight about the system mass centre)",
+        "rigid": "bus alone on a ball joint, no slug (torque-free rigid body)"})
     options = MujocoOptions
+    validation = ValidationPlan(
+        integrators=(("RK4", 4), ("Euler", 1), ("implicit", 1), ("implicitfast", 1)))
     install_hint = "pip install 'mujoco>=4.0.1,<5'"
 
     def available(self) -> bool:
@@ -347,8 +355,9 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     if not sample_dt > 0.0:
         raise MujocoEngineError(f"sample interval must be positive, got {sample_dt!r} s")
     physics = AmapsPhysics(cfg, joint=MODEL_JOINTS[model], inertia=inertia,
-                           integrator=integrator, dt_s=dt_s, sample_dt_s=sample_dt,
-                           free_initial=free_initial, omega_dt_rad=omega_dt_rad)
+                           slug=MODEL_SLUG[model], integrator=integrator, dt_s=dt_s,
+                           sample_dt_s=sample_dt, free_initial=free_initial,
+                           omega_dt_rad=omega_dt_rad)
     n_steps = t_end_s / physics.dt
     if n_steps > MAX_STEPS:
         raise MujocoEngineError(

@@ -1,11 +1,15 @@
-"""``amaps-mj validate``: the MuJoCo engine held against exact and analytic references.
+"""``amaps-mj validate``: every engine under test held against exact and analytic references.
 
-Two matrices of MuJoCo integrators (Euler, implicit, implicitfast, RK4) times steps:
+Each registered engine declares what validate may run on it
+(:class:`amaps_mj.engines.base.ValidationPlan`: its integrators and their nominal orders,
+the option names of the integrator and of the step, which checks apply); validate runs
+it only through :meth:`Engine.run`, on the same two matrices of integrators times steps:
 
-* **rigid**: the bus without the slug (``slug=False``) on a ball joint against the exact
-  torque-free solution (:mod:`analytic.rigid_exact`, Jacobi elliptic functions; exact to
-  ~1e-13): AMAPS inertia, w0 = 1 rad/s, theta0 = 89 deg (minor-axis polhode family);
-* **damped**: the full model (ball-jointed bus, hinged slug, native Blasius callback)
+* **rigid**: the engine's ``rigid`` model (the bus alone on a ball joint, no slug) against
+  the exact torque-free solution (:mod:`analytic.rigid_exact`, Jacobi elliptic functions;
+  exact to ~1e-13): AMAPS inertia, w0 = 1 rad/s, theta0 = 89 deg (minor-axis polhode
+  family);
+* **damped**: the engine's ``full`` model (ball-jointed bus, hinged slug, Blasius friction)
   against the analytic ``full`` model (DOP853 at rtol 1e-14, its own error measured against
   rtol 1e-13), case K, in a window ending well before the first separatrix crossing
   (after it two correct integrations part in phase).
@@ -13,18 +17,24 @@ Two matrices of MuJoCo integrators (Euler, implicit, implicitfast, RK4) times st
 Errors (maxima over samples): angular velocity |w - w_ref| / |w(0)|; attitude, the angle
 of the rotation between the two quaternions (rad); T, |T - T_ref| / T0 (damped) or the
 drift |T/T0 - 1| (rigid); |h| drift |(|h|/|h0| - 1)|; energy balance |T + E - T0| / T0
-(damped; E the dissipated energy, MuJoCo's activation state); theta and alpha (rad).
+(damped; E the dissipated energy the engine integrates); theta and alpha (rad).
 Measured convergence orders from step halving, pass/fail against the thresholds below
-(each with its reason), cost per accuracy, and findings about the engine with evidence.
+(each with its reason), cost per simulated second and per accuracy, and findings about
+the C engine with evidence.
+
+Quick and full mode share the windows (20 nutation periods, 300 s) and the thresholds;
+the quick grid is the finest part of the full grid (each quick step pair is a full step
+pair), so a quick run's metrics are a subset of a full run's, comparable with a full
+baseline (:mod:`amaps_mj.reports.baseline`).
 """
 
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import datetime as _dt
 import itertools
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -44,23 +54,25 @@ from amaps_mj.reports.common import (
     write_report_files,
 )
 
-INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
 FULL = {
     "rigid_periods": 20,
-    "rigid_steps": {"RK4": (0.2, 0.1, 0.05, 0.025),
-                    "first": (2e-3, 1e-3, 5e-4, 2.5e-4)},
+    "rigid_steps": {4: (0.2, 0.1, 0.05, 0.025), 1: (2e-3, 1e-3, 5e-4, 2.5e-4)},
     "damped_case": "K",
     "damped_window_s": 300.0,
-    "damped_steps": {"RK4": (0.4, 0.2, 0.1, 0.05, 0.025),
-                     "first": (4e-3, 2e-3, 1e-3, 5e-4)},
+    "damped_steps": {4: (0.4, 0.2, 0.1, 0.05, 0.025), 1: (4e-3, 2e-3, 1e-3, 5e-4)},
 }
+"""Steps, s, by nominal order of the integrator (4: RK4; 1: Euler, implicit, ...)."""
 QUICK = {
-    "rigid_periods": 3,
-    "rigid_steps": {"RK4": (0.1, 0.05, 0.025), "first": (2e-3, 1e-3)},
+    "rigid_periods": 20,
+    "rigid_steps": {4: (0.2, 0.1, 0.05), 1: (1e-3, 5e-4)},
     "damped_case": "K",
     "damped_window_s": 300.0,
-    "damped_steps": {"RK4": (0.2, 0.1, 0.05), "first": (4e-3, 2e-3)},
+    "damped_steps": {4: (0.1, 0.05, 0.025), 1: (1e-3, 5e-4)},
 }
+"""The quick grid: the full windows, the finest steps of the full grid (in the
+asymptotic range: the coarse first-order pair 4 ms / 2 ms of the damped model gives
+implicit an apparent order 0.84 in |h| drift, pre-asymptotic; the quick pairs are the
+full run's finest assessed pairs, so quick and full checks agree)."""
 SAMPLE_DT_S = 0.4
 """Damped-matrix sampling, s: a multiple of every step, so all runs share the grid."""
 THETA0_DEG = 89.0
@@ -117,44 +129,86 @@ THRESHOLDS = {
 
 REFERENCE_ENGINE = "analytic"
 """The registry's engine the damped runs are held against (DOP853 far below their error)."""
-ENGINE_UNDER_TEST = "mujoco"
-"""The registry's engine validated here (its integrators and steps are the sweep)."""
+FINDINGS_ENGINE = "mujoco"
+"""The engine whose build the findings section probes (MuJoCo's C library)."""
 
 
 # =============================================================== workers (picklable)
-def rigid_task(integrator: str, dt: float, n_periods: int) -> dict:
-    """MuJoCo rigid bus (ball joint) against the exact torque-free solution."""
-    from amaps_mj import physics
-    from amaps_mj.engines.mujoco_c import run_loop
-    from analytic import rigid_exact as rx
+def _engine_run(engine: str, model: str, cfg, integrator: str, dt: float, t_end_s: float,
+                sample_dt_s: float):
+    """One run of a registered engine with its plan's integrator and step options."""
+    from amaps_mj.engines import get_engine
+
+    e = get_engine(engine)
+    p = e.validation
+    return e.run(cfg, model, t_end_s=t_end_s, sample_dt_s=sample_dt_s,
+                 **{p.integrator_option: integrator, p.step_option: dt})
+
+
+def rigid_config():
+    """Case K's bus at w0 = 1 rad/s, theta0 = THETA0_DEG (the rigid matrix)."""
     from analytic.config import case_config
 
-    cfg = case_config("K", theta0_rad=math.radians(THETA0_DEG), spin_rate_rad_s=1.0)
-    ph = physics.AmapsPhysics(cfg, joint="ball", slug=False, integrator=integrator, dt_s=dt)
-    sol = rx.RigidSolution([ph.cfg.B_kg_m2, ph.cfg.C_kg_m2, ph.cfg.A_kg_m2], ph.bus_omega,
-                           ph.bus_quat)
-    every = max(1, round(sol.period / 20.0 / dt))
-    t0 = time.perf_counter()
-    run = run_loop(ph, n_periods * sol.period, every, diagnostics_columns=False)
-    wall = time.perf_counter() - t0
-    c = run.columns
-    t = c["t_s"]
-    w = np.column_stack([c["wx_rad_s"], c["wy_rad_s"], c["wz_rad_s"]])
-    q = np.column_stack([c["qw"], c["qx"], c["qy"], c["qz"]])
-    hm, en = c["h_mag_kg_m2_s"], c["T_J"]
-    return {
-        "integrator": integrator, "dt_s": dt, "omega_dt_rad": dt * ph.rate_bound,
-        "rate_bound_rad_s": ph.rate_bound, "period_s": sol.period, "family": sol.family,
-        "t_end_s": float(t[-1]), "steps": run.steps, "wall_s": wall,
-        "w": float(np.max(np.linalg.norm(w - sol.omega(t), axis=1)) / np.linalg.norm(w[0])),
-        "attitude": float(np.max(rx.rotation_angle(q, sol.quat(t)))),
-        "h_drift": float(np.max(np.abs(hm / hm[0] - 1.0))),
-        "T_drift": float(np.max(np.abs(en / en[0] - 1.0))),
-        "T_signed_end": float(en[-1] / en[0] - 1.0),
-        "h_signed_end": float(hm[-1] / hm[0] - 1.0),
-        "phase_bound": (dt * ph.rate_bound) ** 4 * ph.rate_bound * float(t[-1]) / 120.0,
-        "state_digest": _digest(np.column_stack([w, q])),
-    }
+    return case_config("K", theta0_rad=math.radians(THETA0_DEG), spin_rate_rad_s=1.0)
+
+
+def rigid_period_s(cfg) -> float:
+    """The exact solution's nutation period, s, of the configuration's bus moments and
+    initial state (h from :func:`analytic.discrete_model.initial_state`, w = h / diag(B,
+    C, A)): it sets the rigid runs' length and sampling before any run."""
+    from analytic import discrete_model as dm
+    from analytic import rigid_exact as rx
+
+    y = dm.initial_state(cfg, "full")
+    moments = np.array([cfg.B_kg_m2, cfg.C_kg_m2, cfg.A_kg_m2])
+    q = y[dm.IDX_Q] / np.linalg.norm(y[dm.IDX_Q])
+    return rx.RigidSolution(list(moments), y[dm.IDX_H] / moments, q).period
+
+
+def rigid_task(engine: str, integrator: str, steps: tuple, n_periods: int) -> list[dict]:
+    """The engine's rigid model (bus on a ball joint, no slug) against the exact
+    torque-free solution, one row per step dt (s). The solution starts from the run's own
+    t = 0 sample and the run's compiled bus moments (``run.cfg``)."""
+    from analytic import rigid_exact as rx
+
+    cfg = rigid_config()
+    model = _engine_plan(engine).rigid_model
+    period = rigid_period_s(cfg)
+    out = []
+    for dt in steps:
+        every = max(1, round(period / 20.0 / dt))
+        run = _engine_run(engine, model, cfg, integrator, dt, n_periods * period, every * dt)
+        c = run.columns
+        t = c["t_s"]
+        w = np.column_stack([c["wx_rad_s"], c["wy_rad_s"], c["wz_rad_s"]])
+        q = np.column_stack([c["qw"], c["qx"], c["qy"], c["qz"]])
+        sol = rx.RigidSolution([run.cfg.B_kg_m2, run.cfg.C_kg_m2, run.cfg.A_kg_m2], w[0],
+                               q[0])
+        hm, en = c["h_mag_kg_m2_s"], c["T_J"]
+        rate = run.extra_summary.get("dt_rate_bound_rad_s")
+        out.append({
+            "engine": engine, "integrator": integrator, "dt_s": dt,
+            "omega_dt_rad": None if rate is None else dt * rate,
+            "rate_bound_rad_s": rate, "period_s": sol.period, "family": sol.family,
+            "t_end_s": float(t[-1]), "steps": run.steps, "wall_s": run.wall_s,
+            "w": float(np.max(np.linalg.norm(w - sol.omega(t), axis=1))
+                       / np.linalg.norm(w[0])),
+            "attitude": float(np.max(rx.rotation_angle(q, sol.quat(t)))),
+            "h_drift": float(np.max(np.abs(hm / hm[0] - 1.0))),
+            "T_drift": float(np.max(np.abs(en / en[0] - 1.0))),
+            "T_signed_end": float(en[-1] / en[0] - 1.0),
+            "h_signed_end": float(hm[-1] / hm[0] - 1.0),
+            "phase_bound": (None if rate is None else
+                            (dt * rate) ** 4 * rate * float(t[-1]) / 120.0),
+            "state_digest": _digest(np.column_stack([w, q])),
+        })
+    return out
+
+
+def _engine_plan(engine: str):
+    from amaps_mj.engines import get_engine
+
+    return get_engine(engine).validation
 
 
 def _digest(a: np.ndarray) -> str:
@@ -209,34 +263,39 @@ def reference_floor_task(case: str, window: float) -> dict:
                                                       if long["separatrix_time_s"] else None)}
 
 
-def damped_task(case: str, integrator: str, dt: float, window: float) -> dict:
-    """MuJoCo full model (ball joint, Blasius callback) against analytic full."""
-    from amaps_mj.engines import get_engine
+def damped_task(engine: str, case: str, integrator: str, steps: tuple,
+                window: float) -> list[dict]:
+    """The engine's damped model (ball joint, slug friction) against analytic full, one
+    row per step dt (s)."""
     from analytic.config import case_config
 
     cfg = case_config(case, theta0_rad=math.radians(THETA0_DEG))
-    run = get_engine(ENGINE_UNDER_TEST).run(cfg, "full", t_end_s=window,
-                                            sample_dt_s=SAMPLE_DT_S, integrator=integrator,
-                                            dt_s=dt)
+    model = _engine_plan(engine).damped_model
     ref = _reference(case, window, 1e-14)
-    c = run.columns
-    errs = _compare(c, ref)
-    t0 = float(c["T_J"][0])
-    hm = c["h_mag_kg_m2_s"]
-    x = run.extra_summary
-    errs.update({
-        "h_drift": float(np.max(np.abs(hm / hm[0] - 1.0))),
-        "energy_balance": float(np.max(np.abs(c["T_J"] + c["e_diss_J"] - t0)) / t0),
-        "energy_balance_signed_end": float((c["T_J"][-1] + c["e_diss_J"][-1] - t0) / t0),
-        "mj_h_vs_formula": x.get("mj_h_vs_formula_max_rel"),
-        "mj_T_vs_formula": x.get("mj_T_vs_formula_max_rel"),
-    })
-    st = np.column_stack([c[k] for k in ("wx_rad_s", "wy_rad_s", "wz_rad_s", "alpha_rad",
-                                         "alpha_dot_rad_s", "e_diss_J", "qw", "qx", "qy",
-                                         "qz")])
-    return {"integrator": integrator, "dt_s": dt, "omega_dt_rad": x["dt_times_rate_bound_rad"],
-            "steps": run.steps, "wall_s": run.wall_s, "t_end_s": float(c["t_s"][-1]),
-            "errors": errs, "state_digest": _digest(st)}
+    out = []
+    for dt in steps:
+        run = _engine_run(engine, model, cfg, integrator, dt, window, SAMPLE_DT_S)
+        c = run.columns
+        errs = _compare(c, ref)
+        t0 = float(c["T_J"][0])
+        hm = c["h_mag_kg_m2_s"]
+        x = run.extra_summary
+        errs.update({
+            "h_drift": float(np.max(np.abs(hm / hm[0] - 1.0))),
+            "energy_balance": float(np.max(np.abs(c["T_J"] + c["e_diss_J"] - t0)) / t0),
+            "energy_balance_signed_end": float((c["T_J"][-1] + c["e_diss_J"][-1] - t0) / t0),
+            "mj_h_vs_formula": x.get("mj_h_vs_formula_max_rel"),
+            "mj_T_vs_formula": x.get("mj_T_vs_formula_max_rel"),
+        })
+        st = np.column_stack([c[k] for k in ("wx_rad_s", "wy_rad_s", "wz_rad_s", "alpha_rad",
+                                             "alpha_dot_rad_s", "e_diss_J", "qw", "qx", "qy",
+                                             "qz")])
+        out.append({"engine": engine, "integrator": integrator, "dt_s": dt,
+                    "omega_dt_rad": x.get("dt_times_rate_bound_rad"),
+                    "steps": run.steps, "wall_s": run.wall_s,
+                    "t_end_s": float(c["t_s"][-1]), "errors": errs,
+                    "state_digest": _digest(st)})
+    return out
 
 
 def findings_task() -> dict:
@@ -313,32 +372,77 @@ def findings_task() -> dict:
 
 
 # ================================================================================ compute
-def plan(quick: bool) -> tuple[dict, list[Task]]:
+def engines_under_test(names: list[str] | None = None) -> list[str]:
+    """The engines validate runs: ``names`` (each checked: registered, available, with a
+    validation plan), or every available engine that has a plan."""
+    from amaps_mj.engines import available_engines, get_engine, registry
+    from analytic.errors import AmapsError
+
+    if not names:
+        return [n for n in available_engines() if registry[n].validation is not None]
+    out = []
+    for n in names:
+        e = get_engine(n)  # unknown or unavailable: one error line
+        if e.validation is None:
+            raise AmapsError(f"the {n} engine is a reference, not an engine under test "
+                             f"(validate holds the others against it); choose among "
+                             f"{', '.join(engines_under_test())}")
+        if n not in out:
+            out.append(n)
+    return out
+
+
+def grid(quick: bool, engine: str) -> dict:
+    """The step grid and windows for an engine (the quick grid for a short-grid engine)."""
+    return QUICK if quick or _engine_plan(engine).short_grid else FULL
+
+
+def plan(quick: bool, engines: list[str] | None = None) -> tuple[dict, list[Task]]:
     s = QUICK if quick else FULL
     tasks = []
-    for integ in INTEGRATORS:
-        steps = s["rigid_steps"]["RK4" if integ == "RK4" else "first"]
-        for dt in steps:
-            tasks.append(Task(f"rigid/{integ}/{dt:g}", rigid_task,
-                              dict(integrator=integ, dt=dt, n_periods=s["rigid_periods"]),
-                              0.2 + s["rigid_periods"] * 9.0 / dt * 2e-6))
-        steps = s["damped_steps"]["RK4" if integ == "RK4" else "first"]
-        for dt in steps:
-            cost = s["damped_window_s"] / dt * (30e-6 if integ == "RK4" else 8e-6) + 0.3
-            tasks.append(Task(f"damped/{integ}/{dt:g}", damped_task,
-                              dict(case=s["damped_case"], integrator=integ, dt=dt,
-                                   window=s["damped_window_s"]), cost))
+    names = engines_under_test(engines)
+    for eng in names:
+        p = _engine_plan(eng)
+        g = grid(quick, eng)
+        slow = 10.0 if p.short_grid else 1.0  # scheduling weight only
+        for integ, order in p.integrators:
+            if p.rigid_model:
+                steps = g["rigid_steps"][4 if order >= 4 else 1]
+                tasks.append(Task(f"{eng}/rigid/{integ}", rigid_task,
+                                  dict(engine=eng, integrator=integ, steps=steps,
+                                       n_periods=g["rigid_periods"]),
+                                  slow * sum(0.2 + g["rigid_periods"] * 9.0 / dt * 2e-6
+                                             for dt in steps)))
+            if p.damped_model:
+                steps = g["damped_steps"][4 if order >= 4 else 1]
+                unit = 30e-6 if order >= 4 else 8e-6
+                tasks.append(Task(f"{eng}/damped/{integ}", damped_task,
+                                  dict(engine=eng, case=g["damped_case"], integrator=integ,
+                                       steps=steps, window=g["damped_window_s"]),
+                                  slow * sum(g["damped_window_s"] / dt * unit + 0.3
+                                             for dt in steps)))
     tasks.append(Task("reference_floor", reference_floor_task,
                       dict(case=s["damped_case"], window=s["damped_window_s"]), 1.0))
-    tasks.append(Task("findings", findings_task, {}, 1.0))
+    if FINDINGS_ENGINE in names:
+        tasks.append(Task("findings", findings_task, {}, 1.0))
     return dict(s), tasks
 
 
 def compute(quick: bool = False, workers: int | None = None, progress: bool = True,
-            console=None) -> dict:
-    settings, tasks = plan(quick)
+            console=None, engines: list[str] | None = None) -> dict:
+    from amaps_mj.engines import get_engine
+
+    settings, tasks = plan(quick, engines)
+    names = engines_under_test(engines)
     with Timer() as tm:
-        runs = run_tasks(tasks, workers, progress, "validate", console)
+        raw = run_tasks(tasks, workers, progress, "validate", console)
+    runs = {}
+    for key, val in raw.items():
+        if isinstance(val, list):  # one row per step
+            for row in val:
+                runs[f"{key}/{row['dt_s']:g}"] = row
+        else:
+            runs[key] = val
     res = {
         "report": "validate", "mode": "quick" if quick else "full",
         "command": command_line(),
@@ -348,6 +452,10 @@ def compute(quick: bool = False, workers: int | None = None, progress: bool = Tr
         "settings": {**settings, "sample_dt_s": SAMPLE_DT_S, "theta0_deg": THETA0_DEG,
                      "rigid_w0_rad_s": 1.0, "reference_rtol": 1e-14,
                      "reference_check_rtol": 1e-13},
+        "engines": {n: {"plan": dataclasses.asdict(get_engine(n).validation),
+                        "versions": get_engine(n).versions(),
+                        "grid": "quick" if grid(quick, n) is QUICK else "full"}
+                    for n in names},
         "thresholds": THRESHOLDS,
         "runs": runs,
     }
@@ -361,8 +469,26 @@ DAMPED_KEYS = ("T", "theta", "alpha", "w", "attitude", "h_drift", "energy_balanc
 INVARIANTS = ("T_drift", "h_drift", "energy_balance")
 
 
-def _rows(res, kind, integ):
-    rows = [v for k, v in res["runs"].items() if k.startswith(f"{kind}/{integ}/")]
+def engine_names(res) -> list[str]:
+    """The engines of a result (a result from before engines were named: mujoco)."""
+    return list(res.get("engines", {FINDINGS_ENGINE: None}))
+
+
+def integrators(res, engine) -> list[tuple[str, int]]:
+    """(integrator, nominal order) pairs validated on an engine."""
+    if "engines" not in res:
+        return [("RK4", 4), ("Euler", 1), ("implicit", 1), ("implicitfast", 1)]
+    return [tuple(x) for x in res["engines"][engine]["plan"]["integrators"]]
+
+
+def run_key(key: str) -> str:
+    """A run's key with its engine (results from before engines were named: mujoco)."""
+    return key if key.split("/")[0] not in ("rigid", "damped") else f"{FINDINGS_ENGINE}/{key}"
+
+
+def _rows(res, engine, kind, integ):
+    pre = f"{engine}/{kind}/{integ}/"
+    rows = [v for k, v in res["runs"].items() if run_key(k).startswith(pre)]
     return sorted(rows, key=lambda r: -r["dt_s"])
 
 
@@ -370,9 +496,18 @@ def _err(r, key):
     return r["errors"][key] if "errors" in r else r[key]
 
 
-def orders(res, kind, integ, key, floor) -> dict:
+def error_floor(res, kind, key) -> float:
+    """The floor under an error: rounding, or the analytic reference's own error."""
+    floor = res["thresholds"]["rounding_floor"]["value"]
+    ref = res["runs"]["reference_floor"]["errors"]
+    if kind == "damped" and key in ref:
+        floor = max(floor, ref[key])
+    return floor
+
+
+def orders(res, engine, kind, integ, key, floor) -> dict:
     """Pairwise orders log(e1/e2)/log(dt1/dt2) and the finest assessed one."""
-    rows = _rows(res, kind, integ)
+    rows = _rows(res, engine, kind, integ)
     fac = res["thresholds"]["floor_factor"]["value"]
     pairs = []
     for a, b in itertools.pairwise(rows):
@@ -384,79 +519,110 @@ def orders(res, kind, integ, key, floor) -> dict:
     return {"pairs": pairs, "order": assessed[-1] if assessed else None}
 
 
-def derive(res: dict) -> dict:
+def _check(engine, cid, what, value, band, threshold, ok) -> dict:
+    result = "n/a (at floor)" if ok is None else "pass" if ok else "FAIL"
+    return {"engine": engine, "id": f"{engine}/{cid}", "what": f"{engine}: {what}",
+            "value": value, "band": band, "threshold": threshold, "result": result}
+
+
+def derive_engine(res: dict, engine: str) -> dict:
+    """Orders, checks, cost and same-state findings of one engine's runs."""
     th = res["thresholds"]
-    rfloor = th["rounding_floor"]["value"]
-    ref = res["runs"]["reference_floor"]
-    d = {"orders": {}, "checks": [], "cost": {}, "same": {}}
-    for kind, keys in (("rigid", RIGID_KEYS), ("damped", DAMPED_KEYS)):
-        for integ in INTEGRATORS:
+    d = {"orders": {}, "checks": [], "cost": {}, "same": {}, "speed": {}}
+    integs = integrators(res, engine)
+    names = [i for i, _ in integs]
+    kinds = [(k, keys) for k, keys in (("rigid", RIGID_KEYS), ("damped", DAMPED_KEYS))
+             if any(_rows(res, engine, k, i) for i in names)]
+    for kind, keys in kinds:
+        for integ, nominal in integs:
             for key in keys:
-                floor = rfloor
-                if kind == "damped" and key in ref["errors"]:
-                    floor = max(rfloor, ref["errors"][key])
-                o = orders(res, kind, integ, key, floor)
+                o = orders(res, engine, kind, integ, key, error_floor(res, kind, key))
                 d["orders"][f"{kind}/{integ}/{key}"] = o
-                if integ == "RK4":
+                if nominal >= 4:
                     tname = ("rk4_order_invariant" if key in INVARIANTS
                              else "rk4_order_damped_T" if (kind, key) == ("damped", "T")
                              else "rk4_order_state")
-                    band = th[tname]["band"]
                 else:
-                    band, tname = th["first_order"]["band"], "first_order"
+                    tname = "first_order"
+                band = th[tname]["band"]
                 p = o["order"]
-                d["checks"].append({
-                    "what": f"{kind} {integ} order of {key}", "value": p, "band": band,
-                    "threshold": tname,
-                    "result": ("n/a (at floor)" if p is None else
-                               "pass" if band[0] <= p <= band[1] else "FAIL")})
+                d["checks"].append(_check(
+                    engine, f"{kind}/{integ}/order/{key}", f"{kind} {integ} order of {key}",
+                    p, band, tname, None if p is None else band[0] <= p <= band[1]))
     # A-priori phase bound, rigid RK4.
-    for r in _rows(res, "rigid", "RK4"):
-        worst = max(r["w"], r["attitude"])
-        d["checks"].append({"what": f"rigid RK4 dt {fmt(r['dt_s'], 3)} s: max(w, attitude) "
-                                    "error under the phase bound",
-                            "value": worst, "band": [0.0, r["phase_bound"]],
-                            "threshold": "rigid_rk4_phase_bound",
-                            "result": "pass" if worst <= r["phase_bound"] else "FAIL"})
+    for integ, nominal in integs:
+        if nominal < 4:
+            continue
+        for r in _rows(res, engine, "rigid", integ):
+            if r["phase_bound"] is None:
+                continue
+            worst = max(r["w"], r["attitude"])
+            d["checks"].append(_check(
+                engine, f"rigid/{integ}/phase_bound/{r['dt_s']:g}",
+                f"rigid {integ} dt {fmt(r['dt_s'], 3)} s: max(w, attitude) error under the "
+                "phase bound", worst, [0.0, r["phase_bound"]], "rigid_rk4_phase_bound",
+                worst <= r["phase_bound"]))
     # Documented signs of the first-order energy drift: Euler (and implicitfast, equal to
     # it on this model, MuJoCo issue 3553) is explicit in the gyroscopic terms, so the
     # energy grows; implicit includes the Coriolis derivatives and dissipates (pinned on
     # the rigid bus by tests/test_mujoco_rigid.py, on the damped model by
     # test_energy_drifts_as_documented_on_the_damped_model).
     for integ, sign in (("Euler", 1), ("implicitfast", 1), ("implicit", -1)):
-        for r in _rows(res, "rigid", integ):
+        for r in _rows(res, engine, "rigid", integ):
             ok = (r["T_signed_end"] > 0) if sign > 0 else (r["T_signed_end"] < 0)
-            d["checks"].append({
-                "what": f"rigid {integ} dt {fmt(r['dt_s'], 3)} s: energy "
-                        + ("grows (explicit gyroscopic terms)" if sign > 0
-                           else "falls (implicit Coriolis derivatives)"),
-                "value": r["T_signed_end"], "band": None, "threshold": None,
-                "result": "pass" if ok else "FAIL"})
-    # MuJoCo vs analytic agreement at the finest RK4 step.
-    fin = _rows(res, "damped", "RK4")[-1]
-    lim = th["damped_T_agreement"]["value"]
-    d["checks"].append({"what": f"damped RK4 dt {fmt(fin['dt_s'], 3)} s: |T - T_analytic|/T0",
-                        "value": fin["errors"]["T"], "band": [0.0, lim],
-                        "threshold": "damped_T_agreement",
-                        "result": "pass" if fin["errors"]["T"] <= lim else "FAIL"})
-    # Cost per accuracy at the target energy-balance error.
+            d["checks"].append(_check(
+                engine, f"rigid/{integ}/energy_sign/{r['dt_s']:g}",
+                f"rigid {integ} dt {fmt(r['dt_s'], 3)} s: energy "
+                + ("grows (explicit gyroscopic terms)" if sign > 0
+                   else "falls (implicit Coriolis derivatives)"),
+                r["T_signed_end"], None, None, ok))
+    # Agreement with the analytic model at the finest step of the highest-order method.
+    hi = max(integs, key=lambda x: x[1])[0]
+    dm = _rows(res, engine, "damped", hi)
+    if dm:
+        fin = dm[-1]
+        lim = th["damped_T_agreement"]["value"]
+        d["checks"].append(_check(
+            engine, f"damped/{hi}/T_agreement",
+            f"damped {hi} dt {fmt(fin['dt_s'], 3)} s: |T - T_analytic|/T0",
+            fin["errors"]["T"], [0.0, lim], "damped_T_agreement", fin["errors"]["T"] <= lim))
+    # Cost per accuracy at the target energy-balance error; cost per simulated second.
     target = th["energy_balance_target"]["value"]
-    for integ in INTEGRATORS:
-        rows = _rows(res, "damped", integ)
+    for integ in names:
+        rows = _rows(res, engine, "damped", integ)
+        if not rows:
+            continue
         pts = [(r["wall_s"], r["errors"]["energy_balance"], r["dt_s"]) for r in rows]
         o = d["orders"][f"damped/{integ}/energy_balance"]["order"]
         d["cost"][integ] = _cost_at(pts, target, o)
+        fin = rows[-1]
+        d["speed"][integ] = {
+            "dt_s": fin["dt_s"], "wall_per_sim_s": fin["wall_s"] / fin["t_end_s"],
+            "us_per_step": 1e6 * fin["wall_s"] / fin["steps"] if fin["steps"] else None,
+            "energy_balance": fin["errors"]["energy_balance"], "T": fin["errors"]["T"]}
     # implicitfast == Euler: same bytes of the sampled state.
-    for kind in ("rigid", "damped"):
-        eu = {r["dt_s"]: r["state_digest"] for r in _rows(res, kind, "Euler")}
-        fa = {r["dt_s"]: r["state_digest"] for r in _rows(res, kind, "implicitfast")}
-        im = {r["dt_s"]: r["state_digest"] for r in _rows(res, kind, "implicit")}
+    for kind, _ in kinds:
+        eu = {r["dt_s"]: r["state_digest"] for r in _rows(res, engine, kind, "Euler")}
+        fa = {r["dt_s"]: r["state_digest"] for r in _rows(res, engine, kind, "implicitfast")}
+        im = {r["dt_s"]: r["state_digest"] for r in _rows(res, engine, kind, "implicit")}
         d["same"][kind] = {"implicitfast_eq_euler": [eu[k] == fa[k] for k in eu if k in fa],
                            "implicit_eq_euler": [eu[k] == im[k] for k in eu if k in im],
                            "n_steps": len(eu)}
+    _counts(d)
+    return d
+
+
+def _counts(d: dict) -> None:
     d["n_pass"] = sum(c["result"] == "pass" for c in d["checks"])
     d["n_fail"] = sum(c["result"] == "FAIL" for c in d["checks"])
     d["n_na"] = sum(c["result"].startswith("n/a") for c in d["checks"])
+
+
+def derive(res: dict) -> dict:
+    """Per engine (:func:`derive_engine`) and every check together."""
+    per = {e: derive_engine(res, e) for e in engine_names(res)}
+    d = {"engines": per, "checks": [c for e in per.values() for c in e["checks"]]}
+    _counts(d)
     return d
 
 
@@ -487,89 +653,147 @@ def _cost_at(pts, target, order) -> dict:
 
 
 # ================================================================================ render
+def _regen(res) -> str:
+    return "amaps-mj validate " + ("--quick" if res["mode"] == "quick"
+                                   else "--out reports/validation")
+
+
 def render(res: dict) -> str:
-    s = res["settings"]
     d = res["derived"]
     th = res["thresholds"]
-    ref = res["runs"]["reference_floor"]
-    L = [f"# Validating MuJoCo against exact and analytic references ({res['mode']} run)", ""]
-    L += provenance_lines(res, "amaps-mj validate " + (
-        "--quick" if res["mode"] == "quick" else "--out reports/validation"))
-    L += ["", f"Checks: **{d['n_pass']} pass, {d['n_fail']} fail**, {d['n_na']} not assessed "
-          "(error at the floor).", ""]
-    # Rigid
-    r0 = _rows(res, "rigid", "RK4")[0]
-    L += ["## Rigid bus against the exact torque-free solution", "",
-          f"AMAPS inertia (paper A, B, C), w0 = {fmt(s['rigid_w0_rad_s'], 2)} rad/s, theta0 = "
-          f"{fmt(s['theta0_deg'], 3)} deg ({r0['family']} polhode family, nutation period "
-          f"{fmt(r0['period_s'], 4)} s), {fmt(s['rigid_periods'], 3)} periods "
-          f"({fmt(r0['t_end_s'], 4)} s); Omega = {fmt(r0['rate_bound_rad_s'], 4)} rad/s.", ""]
-    rows = []
-    for integ in INTEGRATORS:
-        for r in _rows(res, "rigid", integ):
-            rows.append([integ, fmt(r["dt_s"], 3), fmt(r["omega_dt_rad"], 3),
-                         *(fmt(r[k], 2, "e") for k in RIGID_KEYS),
-                         fmt(r["T_signed_end"], 2, "e"), fmt(r["wall_s"], 3)])
-    L += [md_table(["integrator", "dt s", "Omega dt rad", "w err", "attitude rad",
-                    "T drift", "|h| drift", "T end - T0 (rel)", "wall s"], rows), ""]
-    L += _order_table(res, "rigid", RIGID_KEYS)
-    L += ["![rigid errors against step](rigid_errors.png)", ""]
-    # Damped
-    L += ["## Damped model against the analytic full model", "",
-          f"Case {s['damped_case']}, theta0 = {fmt(s['theta0_deg'], 3)} deg, ball joint, "
-          f"native Blasius callback; window {fmt(s['damped_window_s'], 4)} s, ending at "
-          f"{fmt(ref['window_over_t_sep'], 3)} of the first separatrix crossing "
-          f"({fmt(ref['t_sep_s'], 5)} s): past it two correct integrations part in phase. "
-          f"Reference: analytic full at rtol {fmt(s['reference_rtol'], 1, 'e')}; its own error "
-          f"(against rtol {fmt(s['reference_check_rtol'], 1, 'e')}): T "
-          f"{fmt(ref['errors']['T'], 2, 'e')}, theta {fmt(ref['errors']['theta'], 2, 'e')} rad, "
-          f"attitude {fmt(ref['errors']['attitude'], 2, 'e')} rad.", ""]
-    rows = []
-    for integ in INTEGRATORS:
-        for r in _rows(res, "damped", integ):
-            e = r["errors"]
-            rows.append([integ, fmt(r["dt_s"], 3), fmt(r["omega_dt_rad"], 3),
-                         *(fmt(e[k], 2, "e") for k in DAMPED_KEYS),
-                         fmt(e["mj_h_vs_formula"], 2, "e"), fmt(r["wall_s"], 3)])
-    L += [md_table(["integrator", "dt s", "Omega dt rad", "T err", "theta rad", "alpha rad",
-                    "w err", "attitude rad", "|h| drift", "energy balance",
-                    "MuJoCo h vs formula", "wall s"], rows), ""]
-    L += _order_table(res, "damped", DAMPED_KEYS)
-    L += ["![damped errors against step](damped_errors.png)", ""]
-    # Checks
-    L += ["## Pass / fail", ""]
-    rows = [[c["what"], fmt(c["value"], 3),
-             "-" if c["band"] is None else f"{fmt(c['band'][0], 3)} .. {fmt(c['band'][1], 3)}",
-             c["threshold"] or "documented sign", c["result"]] for c in d["checks"]]
-    L += [md_table(["check", "value", "accepted", "threshold", "result"], rows), "",
-          "Thresholds and their reasons:", ""]
+    names = engine_names(res)
+    L = [f"# Validating the engines against exact and analytic references ({res['mode']} "
+         "run)", ""]
+    L += provenance_lines(res, _regen(res))
+    L += ["", f"Engines: {', '.join(names)}. Checks: **{d['n_pass']} pass, {d['n_fail']} "
+          f"fail**, {d['n_na']} not assessed (error at the floor).", ""]
+    L += summary_lines(res)
+    for eng in names:
+        L += engine_section(res, eng)
+    # Thresholds
+    L += ["## Thresholds and their reasons", "",
+          "The same thresholds hold for every engine and in quick and full mode.", ""]
     for k, v in th.items():
         val = (f"{fmt(v['band'][0], 2)} .. {fmt(v['band'][1], 2)}" if "band" in v
                else fmt(v["value"], 2, "e") if "value" in v else "per run")
         L.append(f"- `{k}` ({val}): {v['reason']}")
     L.append("")
-    # Cost
-    L += ["## Cost per accuracy", "",
-          f"Wall time of the damped window for an energy-balance error of "
-          f"{fmt(th['energy_balance_target']['value'], 2, 'e')} (log-log interpolation "
-          "between measured steps, or extrapolation with the measured order).", ""]
-    rows = []
-    for integ in INTEGRATORS:
-        c = d["cost"][integ]
-        rows.append([integ, fmt(c.get("wall_s"), 3), c["how"],
-                     fmt(d["orders"][f"damped/{integ}/energy_balance"]["order"], 3)])
-    L += [md_table(["integrator", "wall s", "how", "energy-balance order"], rows), "",
-          "![cost per accuracy](cost.png)", ""]
-    # Findings
-    L += ["## Findings about the engine (with the evidence from this run)", ""]
-    L += findings_text(res)
+    if "findings" in res["runs"]:
+        L += ["## Findings about the C engine (with the evidence from this run)", ""]
+        L += findings_text(res)
     return "\n".join(L) + "\n"
 
 
-def _order_table(res, kind, keys) -> list[str]:
-    d = res["derived"]["orders"]
+def summary_lines(res) -> list[str]:
+    """The per-engine summary table: checks, and cost per simulated second beside
+    accuracy at each integrator's finest damped step."""
+    d = res["derived"]["engines"]
     rows = []
-    for integ in INTEGRATORS:
+    for eng in engine_names(res):
+        e = d[eng]
+        for integ, _ in integrators(res, eng):
+            sp = e["speed"].get(integ, {})
+            cost = e["cost"].get(integ, {})
+            ch = [c for c in e["checks"] if f"/{integ}/" in c["id"]]
+            npass = sum(c["result"] == "pass" for c in ch)
+            nfail = sum(c["result"] == "FAIL" for c in ch)
+            rows.append([eng, integ, f"{npass} pass, {nfail} fail", fmt(sp.get("dt_s"), 3),
+                         fmt(sp.get("us_per_step"), 3), fmt(sp.get("wall_per_sim_s"), 3, "e"),
+                         fmt(sp.get("energy_balance"), 2, "e"), fmt(sp.get("T"), 2, "e"),
+                         fmt(cost.get("wall_s"), 3)])
+    target = fmt(res["thresholds"]["energy_balance_target"]["value"], 2, "e")
+    return ["## Summary per engine", "",
+            "Cost and accuracy at each integrator's finest damped step (case "
+            f"{res['settings']['damped_case']}, {fmt(res['settings']['damped_window_s'], 4)} "
+            "s window, one core); the last column the wall time of the window for an "
+            f"energy-balance error of {target} (section 'Cost per accuracy').", "",
+            md_table(["engine", "integrator", "checks", "finest dt s", "us per step",
+                      "wall s per simulated s", "energy balance", "T err",
+                      f"wall s at {target}"], rows), ""]
+
+
+def engine_section(res, eng) -> list[str]:
+    s = res["settings"]
+    de = res["derived"]["engines"][eng]
+    th = res["thresholds"]
+    ref = res["runs"]["reference_floor"]
+    integs = [i for i, _ in integrators(res, eng)]
+    info = res.get("engines", {}).get(eng) or {}
+    ver = ", ".join(f"{k} {v}" for k, v in (info.get("versions") or {}).items())
+    L = [f"## Engine `{eng}`", ""]
+    if info:
+        L += [f"Integrators {', '.join(integs)}; {info['grid']} step grid; {ver}."
+              + (f" {info['plan']['note']}." if info["plan"].get("note") else ""), ""]
+    L += [f"Checks: **{de['n_pass']} pass, {de['n_fail']} fail**, {de['n_na']} not "
+          "assessed.", ""]
+    rig = [i for i in integs if _rows(res, eng, "rigid", i)]
+    if rig:
+        r0 = _rows(res, eng, "rigid", rig[0])[0]
+        L += [f"### `{eng}`: rigid bus against the exact torque-free solution", "",
+              f"AMAPS inertia (paper A, B, C), w0 = {fmt(s['rigid_w0_rad_s'], 2)} rad/s, "
+              f"theta0 = {fmt(s['theta0_deg'], 3)} deg ({r0['family']} polhode family, "
+              f"nutation period {fmt(r0['period_s'], 4)} s), "
+              f"{fmt(round(r0['t_end_s'] / r0['period_s']), 3)} periods "
+              f"({fmt(r0['t_end_s'], 4)} s); Omega = {fmt(r0['rate_bound_rad_s'], 4)} rad/s.",
+              ""]
+        rows = []
+        for integ in rig:
+            for r in _rows(res, eng, "rigid", integ):
+                rows.append([integ, fmt(r["dt_s"], 3), fmt(r["omega_dt_rad"], 3),
+                             *(fmt(r[k], 2, "e") for k in RIGID_KEYS),
+                             fmt(r["T_signed_end"], 2, "e"), fmt(r["wall_s"], 3)])
+        L += [md_table(["integrator", "dt s", "Omega dt rad", "w err", "attitude rad",
+                        "T drift", "|h| drift", "T end - T0 (rel)", "wall s"], rows), ""]
+        L += _order_table(res, eng, "rigid", RIGID_KEYS, rig)
+        L += [f"![rigid errors against step]({_figure_name(eng, 'rigid_errors.png')})", ""]
+    dam = [i for i in integs if _rows(res, eng, "damped", i)]
+    if dam:
+        L += [f"### `{eng}`: damped model against the analytic full model", "",
+              f"Case {s['damped_case']}, theta0 = {fmt(s['theta0_deg'], 3)} deg, ball joint, "
+              f"slug friction; window {fmt(s['damped_window_s'], 4)} s, ending at "
+              f"{fmt(ref['window_over_t_sep'], 3)} of the first separatrix crossing "
+              f"({fmt(ref['t_sep_s'], 5)} s): past it two correct integrations part in "
+              f"phase. Reference: analytic full at rtol {fmt(s['reference_rtol'], 1, 'e')}; "
+              f"its own error (against rtol {fmt(s['reference_check_rtol'], 1, 'e')}): T "
+              f"{fmt(ref['errors']['T'], 2, 'e')}, theta {fmt(ref['errors']['theta'], 2, 'e')}"
+              f" rad, attitude {fmt(ref['errors']['attitude'], 2, 'e')} rad.", ""]
+        rows = []
+        for integ in dam:
+            for r in _rows(res, eng, "damped", integ):
+                e = r["errors"]
+                rows.append([integ, fmt(r["dt_s"], 3), fmt(r["omega_dt_rad"], 3),
+                             *(fmt(e[k], 2, "e") for k in DAMPED_KEYS),
+                             fmt(e["mj_h_vs_formula"], 2, "e"), fmt(r["wall_s"], 3)])
+        L += [md_table(["integrator", "dt s", "Omega dt rad", "T err", "theta rad",
+                        "alpha rad", "w err", "attitude rad", "|h| drift", "energy balance",
+                        "MuJoCo h vs formula", "wall s"], rows), ""]
+        L += _order_table(res, eng, "damped", DAMPED_KEYS, dam)
+        L += [f"![damped errors against step]({_figure_name(eng, 'damped_errors.png')})", ""]
+    L += [f"### `{eng}`: pass / fail", ""]
+    rows = [[c["what"].split(": ", 1)[1], fmt(c["value"], 3),
+             "-" if c["band"] is None else f"{fmt(c['band'][0], 3)} .. {fmt(c['band'][1], 3)}",
+             c["threshold"] or "documented sign", c["result"]] for c in de["checks"]]
+    L += [md_table(["check", "value", "accepted", "threshold", "result"], rows), ""]
+    if de["cost"]:
+        L += [f"### `{eng}`: cost per accuracy", "",
+              f"Wall time of the damped window for an energy-balance error of "
+              f"{fmt(th['energy_balance_target']['value'], 2, 'e')} (log-log interpolation "
+              "between measured steps, or extrapolation with the measured order).", ""]
+        rows = []
+        for integ in dam:
+            c = de["cost"][integ]
+            rows.append([integ, fmt(c.get("wall_s"), 3), c["how"],
+                         fmt(de["orders"][f"damped/{integ}/energy_balance"]["order"], 3)])
+        L += [md_table(["integrator", "wall s", "how", "energy-balance order"], rows), ""]
+        if eng == engine_names(res)[0]:
+            L += ["![cost per accuracy, every engine](cost.png)", ""]
+    return L
+
+
+def _order_table(res, eng, kind, keys, integs) -> list[str]:
+    d = res["derived"]["engines"][eng]["orders"]
+    rows = []
+    for integ in integs:
         row = [integ]
         for k in keys:
             o = d[f"{kind}/{integ}/{k}"]
@@ -581,8 +805,9 @@ def _order_table(res, kind, keys) -> list[str]:
 
 
 def findings_text(res) -> list[str]:
+    """The C engine's findings (needs its full integrator set and the findings task)."""
     f = res["runs"]["findings"]
-    d = res["derived"]
+    d = res["derived"]["engines"][FINDINGS_ENGINE]
     out = []
     for kind in ("rigid", "damped"):
         sm = d["same"][kind]
@@ -614,8 +839,8 @@ def findings_text(res) -> list[str]:
         f"{'yes' if f['compile_callback_same_model_RK4'] else 'no'}. A callback must check "
         "the model it is given (amaps_mj.damping does); a Python callable makes the compile "
         "fail.")
-    eu = _rows(res, "rigid", "Euler")
-    im = _rows(res, "rigid", "implicit")
+    eu = _rows(res, FINDINGS_ENGINE, "rigid", "Euler")
+    im = _rows(res, FINDINGS_ENGINE, "rigid", "implicit")
     out.append(
         "- **First-order energy drift has a sign**: on the rigid bus Euler's energy grows "
         f"({fmt(eu[0]['T_signed_end'], 2, 'e')} at dt {fmt(eu[0]['dt_s'], 3)} s) and "
@@ -638,7 +863,6 @@ def findings_text(res) -> list[str]:
     return out
 
 
-# ================================================================================ figures
 ERROR_AXES = {
     # key: (panel title, y-axis label: the error's definition and unit)
     "w": ("angular velocity", "max |w - w_ref| / |w(0)|  (-)"),
@@ -655,13 +879,24 @@ ERROR_CLIP = 1e-17
 """Errors of exactly 0 are drawn at this value (log axes)."""
 
 
-def _integrator_labels(res) -> dict:
+def _figure_name(engine: str, name: str) -> str:
+    """The C engine's figures keep their names; another engine's get its name in front."""
+    return name if engine == FINDINGS_ENGINE else f"{engine}_{name}"
+
+
+def _integrator_labels(res, eng) -> dict:
     """Legend names; implicitfast says so when its states equal Euler's bit for bit."""
-    same = res["derived"]["same"]
-    eq = all(all(same[k]["implicitfast_eq_euler"]) and same[k]["implicitfast_eq_euler"]
-             for k in ("rigid", "damped"))
+    same = res["derived"]["engines"][eng]["same"]
+    eq = bool(same) and all(same[k]["implicitfast_eq_euler"]
+                            and all(same[k]["implicitfast_eq_euler"]) for k in same)
     return {i: i + (" (bitwise = Euler here)" if i == "implicitfast" and eq else "")
-            for i in INTEGRATORS}
+            for i, _ in integrators(res, eng)}
+
+
+def style_for(integ: str) -> dict:
+    from amaps_mj.reports import style
+
+    return style.INTEGRATOR_STYLE.get(integ, {"marker": "d", "ls": ":"})
 
 
 def figures(res: dict, out_dir: Path) -> list[str]:
@@ -672,79 +907,93 @@ def figures(res: dict, out_dir: Path) -> list[str]:
     s = res["settings"]
     th = res["thresholds"]
     ref = res["runs"]["reference_floor"]
-    labels = _integrator_labels(res)
-    r0 = _rows(res, "rigid", "RK4")[0]
-    titles = {
-        "rigid": (f"MuJoCo rigid bus (ball joint, no slug) against the exact torque-free "
-                  f"solution: max error over {fmt(s['rigid_periods'], 3)} nutation periods "
-                  f"({fmt(r0['t_end_s'], 3)} s), w0 = {fmt(s['rigid_w0_rad_s'], 2)} rad/s"),
-        "damped": (f"MuJoCo full model (ball joint, Blasius callback) against analytic "
-                   f"full (rtol {fmt(s['reference_rtol'], 1, 'e')}): max error over "
-                   f"{fmt(s['damped_window_s'], 3)} s, case {s['damped_case']}"),
-    }
     rounding = fmt(th["rounding_floor"]["value"], 1, "e")
     floor_label = {"rigid": f"error floor (rounding, {rounding})",
                    "damped": f"error floor (reference's own error, at least {rounding})"}
-    for kind, keys, name in (("rigid", RIGID_KEYS, "rigid_errors.png"),
-                             ("damped", DAMPED_KEYS, "damped_errors.png")):
-        n = len(keys)
-        cols = 4
-        rows_ = math.ceil(n / cols)
-        fig, axes = plt.subplots(rows_, cols, figsize=(style.SIZE_CELL[0] * cols,
-                                                       style.SIZE_CELL[1] * rows_ + 0.9))
-        axes = np.atleast_1d(axes).ravel()
-        for ax, k in zip(axes, keys, strict=False):
-            for integ in INTEGRATORS:
-                rr = _rows(res, kind, integ)
-                ax.loglog([r["dt_s"] for r in rr], [max(_err(r, k), ERROR_CLIP) for r in rr],
-                          label=labels[integ], **style.INTEGRATOR_STYLE[integ])
-            floor = th["rounding_floor"]["value"]
-            if kind == "damped" and k in ref["errors"]:
-                floor = max(floor, ref["errors"][k])
-            style.reference_line(ax, floor_label[kind], y=floor)
-            if kind == "rigid" and k in ("w", "attitude"):
-                rk = _rows(res, kind, "RK4")
-                ax.loglog([r["dt_s"] for r in rk], [r["phase_bound"] for r in rk],
-                          color="0.45", ls="--", lw=1.0, zorder=1.6,
-                          label="RK4 a-priori phase bound")
-            title, ylabel = ERROR_AXES[k]
-            ax.set_title(title), ax.set_xlabel("step dt (s)"), ax.set_ylabel(ylabel)
-            ax.grid(alpha=0.3, which="both")
-        for ax in axes[n:]:
-            ax.axis("off")
-        handles, names_ = {}, []
-        for ax in axes[:n]:
-            for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
-                handles.setdefault(lab, h)
-        names_ = list(handles)
-        if n < len(axes):  # a free cell: the legend goes there
-            axes[n].legend([handles[x] for x in names_], names_, loc="center",
-                           fontsize=8, title="MuJoCo integrator / reference")
-            fig.suptitle(titles[kind], fontsize=10)
-            savefig(fig, out_dir / name)
-        else:
-            fig.suptitle(titles[kind], fontsize=10)
-            fig.legend([handles[x] for x in names_], names_, loc="lower center",
-                       ncol=len(names_), fontsize=8, frameon=False)
-            fig.tight_layout(rect=(0, 0.07, 1, 1))
-            savefig(fig, out_dir / name, tight=False)
-        names.append(name)
+    for eng in engine_names(res):
+        labels = _integrator_labels(res, eng)
+        integs = [i for i, _ in integrators(res, eng)]
+        for kind, keys, base in (("rigid", RIGID_KEYS, "rigid_errors.png"),
+                                 ("damped", DAMPED_KEYS, "damped_errors.png")):
+            have = [i for i in integs if _rows(res, eng, kind, i)]
+            if not have:
+                continue
+            r0 = _rows(res, eng, kind, have[0])[0]
+            title = (f"{eng}: rigid bus (ball joint, no slug) against the exact torque-free "
+                     f"solution: max error over {fmt(s['rigid_periods'], 3)} nutation "
+                     f"periods ({fmt(r0['t_end_s'], 3)} s), w0 = "
+                     f"{fmt(s['rigid_w0_rad_s'], 2)} rad/s" if kind == "rigid" else
+                     f"{eng}: full model (ball joint, slug friction) against analytic full "
+                     f"(rtol {fmt(s['reference_rtol'], 1, 'e')}): max error over "
+                     f"{fmt(s['damped_window_s'], 3)} s, case {s['damped_case']}")
+            n = len(keys)
+            cols = 4
+            rows_ = math.ceil(n / cols)
+            fig, axes = plt.subplots(rows_, cols, figsize=(style.SIZE_CELL[0] * cols,
+                                                           style.SIZE_CELL[1] * rows_ + 0.9))
+            axes = np.atleast_1d(axes).ravel()
+            for ax, k in zip(axes, keys, strict=False):
+                for integ in have:
+                    rr = _rows(res, eng, kind, integ)
+                    ax.loglog([r["dt_s"] for r in rr],
+                              [max(_err(r, k), ERROR_CLIP) for r in rr],
+                              label=labels[integ], **style_for(integ))
+                floor = th["rounding_floor"]["value"]
+                if kind == "damped" and k in ref["errors"]:
+                    floor = max(floor, ref["errors"][k])
+                style.reference_line(ax, floor_label[kind], y=floor)
+                if kind == "rigid" and k in ("w", "attitude"):
+                    rk = [r for i in have for r in _rows(res, eng, kind, i)
+                          if i == "RK4" and r["phase_bound"] is not None]
+                    if rk:
+                        ax.loglog([r["dt_s"] for r in rk], [r["phase_bound"] for r in rk],
+                                  color="0.45", ls="--", lw=1.0, zorder=1.6,
+                                  label="RK4 a-priori phase bound")
+                title_k, ylabel = ERROR_AXES[k]
+                ax.set_title(title_k), ax.set_xlabel("step dt (s)"), ax.set_ylabel(ylabel)
+                ax.grid(alpha=0.3, which="both")
+            for ax in axes[n:]:
+                ax.axis("off")
+            handles = {}
+            for ax in axes[:n]:
+                for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+                    handles.setdefault(lab, h)
+            names_ = list(handles)
+            name = _figure_name(eng, base)
+            fig.suptitle(title, fontsize=10)
+            if n < len(axes):  # a free cell: the legend goes there
+                axes[n].legend([handles[x] for x in names_], names_, loc="center",
+                               fontsize=8, title=f"{eng} integrator / reference")
+                savefig(fig, out_dir / name)
+            else:
+                fig.legend([handles[x] for x in names_], names_, loc="lower center",
+                           ncol=len(names_), fontsize=8, frameon=False)
+                fig.tight_layout(rect=(0, 0.07, 1, 1))
+                savefig(fig, out_dir / name, tight=False)
+            names.append(name)
     fig, ax = plt.subplots(figsize=(style.SIZE_ONE[0] + 2.5, style.SIZE_ONE[1]))
-    for integ in INTEGRATORS:
-        rr = _rows(res, "damped", integ)
-        ax.loglog([r["wall_s"] for r in rr], [r["errors"]["energy_balance"] for r in rr],
-                  label=labels[integ], **style.INTEGRATOR_STYLE[integ])
+    for k, eng in enumerate(engine_names(res)):
+        labels = _integrator_labels(res, eng)
+        for integ, _ in integrators(res, eng):
+            rr = _rows(res, eng, "damped", integ)
+            if not rr:
+                continue
+            st = dict(style_for(integ))
+            if k:  # another engine: the same colour and marker, dotted, filled smaller
+                st.update(ls=":", ms=4, mfc=st.get("color"), lw=1.2)
+            ax.loglog([r["wall_s"] for r in rr], [r["errors"]["energy_balance"] for r in rr],
+                      label=f"{eng} {labels[integ]}", **st)
     target = th["energy_balance_target"]["value"]
     style.reference_line(ax, f"target {fmt(target, 2, 'e')}: the largest balance\nerror "
                          "the reproduce report accepts", y=target)
     ax.set_xlabel(f"wall time of the {fmt(s['damped_window_s'], 3)} s damped window, "
                   "one core (s)")
     ax.set_ylabel("energy balance error max |T + E - T0| / T0  (-)")
-    ax.set_title(f"Cost per accuracy, MuJoCo full model, case {s['damped_case']} "
+    ax.set_title(f"Cost per accuracy, full model, case {s['damped_case']} "
                  "(one point per step dt)")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(title="MuJoCo integrator / reference", loc="upper left",
-              bbox_to_anchor=(1.01, 1.0))
+    ax.legend(title="engine, integrator / reference", loc="upper left",
+              bbox_to_anchor=(1.01, 1.0), fontsize=8)
     savefig(fig, out_dir / "cost.png")
     names.append("cost.png")
     return names
@@ -755,12 +1004,30 @@ def write_report(res: dict, out_dir: Path) -> dict:
     return write_report_files(res, out_dir, figures, render)
 
 
+def summary(res: dict) -> dict:
+    """Per engine, per check: value, threshold (accepted band), pass (None: not assessed)."""
+    out = {}
+    for eng, e in res["derived"]["engines"].items():
+        out[eng] = {"pass": e["n_pass"], "fail": e["n_fail"], "not_assessed": e["n_na"],
+                    "checks": {c["id"].split("/", 1)[1]: {
+                        "value": c["value"], "threshold": c["threshold"], "band": c["band"],
+                        "pass": (None if c["result"].startswith("n/a")
+                                 else c["result"] == "pass")} for c in e["checks"]},
+                    "speed": e["speed"],
+                    "cost_wall_s_at_target": {i: c.get("wall_s") for i, c in e["cost"].items()}}
+    return out
+
+
+def failed_checks(res: dict) -> list[str]:
+    """The ids of the checks that failed (engine/kind/integrator/check)."""
+    return [c["id"] for c in res["derived"]["checks"] if c["result"] == "FAIL"]
+
+
 def key_results(res: dict) -> dict:
-    """The ``--json`` summary's results: pass/fail counts, the failed checks, the finest
-    assessed order of each error per integrator, and the cost at the target accuracy."""
+    """The ``--json`` summary's results: pass/fail counts, the failed checks, per engine
+    every check (value, threshold, pass), cost at the target accuracy."""
     d = res["derived"]
     return {"checks": {"pass": d["n_pass"], "fail": d["n_fail"], "not_assessed": d["n_na"],
-                       "failed": [c["what"] for c in d["checks"] if c["result"] == "FAIL"]},
-            "orders": {k: v["order"] for k, v in d["orders"].items()},
-            "cost_wall_s_at_target": {i: c.get("wall_s") for i, c in d["cost"].items()},
+                       "failed": failed_checks(res)},
+            "engines": summary(res),
             "energy_balance_target": res["thresholds"]["energy_balance_target"]["value"]}
