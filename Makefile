@@ -50,5 +50,11 @@ reports: $(STAMP)
 	$(BIN)/amaps-mj reproduce --out reports/paper
 	$(BIN)/amaps-mj validate --out reports/validation
 
+# The validation against each MuJoCo release (noxfile.py: one virtualenv per release,
+# reused), then reports/validation/releases.md from the records in out/releases/.
+releases: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[releases]"
+	$(BIN)/nox -s validate_release releases_table
+
 clean:
 	rm -rf $(VENV) out .pytest_cache

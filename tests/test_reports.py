@@ -114,7 +114,7 @@ def reproduce_out(tmp_path_factory):
 @pytest.fixture(scope="module")
 def validate_out(tmp_path_factory):
     out = tmp_path_factory.mktemp("validation")
-    res = va.compute(quick=True, progress=False)
+    res = va.compute(quick=True, progress=False, engines=["mujoco"])
     return out, va.write_report(res, out)
 
 
@@ -176,10 +176,14 @@ def test_reproduce_quick_known_facts(reproduce_out):
 def test_validate_quick_report(validate_out):
     out, files = validate_out
     md, res = _check_provenance(out, "validation", va.render)
-    for section in ("## Rigid bus against the exact torque-free solution",
-                    "## Damped model against the analytic full model", "## Pass / fail",
-                    "## Cost per accuracy", "## Findings about the engine"):
+    for section in ("## Summary per engine", "## Engine `mujoco`",
+                    "### `mujoco`: rigid bus against the exact torque-free solution",
+                    "### `mujoco`: damped model against the analytic full model",
+                    "### `mujoco`: pass / fail", "### `mujoco`: cost per accuracy",
+                    "## Thresholds and their reasons", "## Findings about the C engine"):
         assert section in md
+    # The quick run passes every check (the same thresholds as the full run).
+    assert res["derived"]["n_fail"] == 0 and res["derived"]["n_na"] == 0
     for f in files["figures"]:
         assert f.read_bytes()[:4] == b"\x89PNG" and f"]({f.name})" in md
     # Every threshold used by a check has a reason.
@@ -188,7 +192,7 @@ def test_validate_quick_report(validate_out):
             assert res["thresholds"][c["threshold"]]["reason"]
     f = res["runs"]["findings"]
     assert f["mjdata_has_M"] and not f["mjdata_has_qM"]
-    assert all(res["derived"]["same"]["damped"]["implicitfast_eq_euler"])
+    assert all(res["derived"]["engines"]["mujoco"]["same"]["damped"]["implicitfast_eq_euler"])
 
 
 def test_tilts_giving_interpolates_between_the_tilts_run():

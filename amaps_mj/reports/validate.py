@@ -609,6 +609,11 @@ def derive_engine(res: dict, engine: str) -> dict:
                            "implicit_eq_euler": [eu[k] == im[k] for k in eu if k in im],
                            "n_steps": len(eu)}
     _counts(d)
+    d["by_integrator"] = {}
+    for integ in names:
+        ch = [c for c in d["checks"] if f"/{integ}/" in c["id"]]
+        d["by_integrator"][integ] = {"pass": sum(c["result"] == "pass" for c in ch),
+                                     "fail": sum(c["result"] == "FAIL" for c in ch)}
     return d
 
 
@@ -694,10 +699,9 @@ def summary_lines(res) -> list[str]:
         for integ, _ in integrators(res, eng):
             sp = e["speed"].get(integ, {})
             cost = e["cost"].get(integ, {})
-            ch = [c for c in e["checks"] if f"/{integ}/" in c["id"]]
-            npass = sum(c["result"] == "pass" for c in ch)
-            nfail = sum(c["result"] == "FAIL" for c in ch)
-            rows.append([eng, integ, f"{npass} pass, {nfail} fail", fmt(sp.get("dt_s"), 3),
+            n = e["by_integrator"][integ]
+            rows.append([eng, integ, f"{n['pass']} pass, {n['fail']} fail",
+                         fmt(sp.get("dt_s"), 3),
                          fmt(sp.get("us_per_step"), 3), fmt(sp.get("wall_per_sim_s"), 3, "e"),
                          fmt(sp.get("energy_balance"), 2, "e"), fmt(sp.get("T"), 2, "e"),
                          fmt(cost.get("wall_s"), 3)])
@@ -733,7 +737,7 @@ def engine_section(res, eng) -> list[str]:
               f"AMAPS inertia (paper A, B, C), w0 = {fmt(s['rigid_w0_rad_s'], 2)} rad/s, "
               f"theta0 = {fmt(s['theta0_deg'], 3)} deg ({r0['family']} polhode family, "
               f"nutation period {fmt(r0['period_s'], 4)} s), "
-              f"{fmt(round(r0['t_end_s'] / r0['period_s']), 3)} periods "
+              f"{fmt(s['rigid_periods'], 3)} periods "
               f"({fmt(r0['t_end_s'], 4)} s); Omega = {fmt(r0['rate_bound_rad_s'], 4)} rad/s.",
               ""]
         rows = []

@@ -1,0 +1,245 @@
+"""``amaps-mj validate``: engine plans, exit status, ``--json``, ``--engine`` and
+``--baseline``.
+
+No simulation runs here: ``compute`` is replaced by the committed full results
+(re-derived), doctored where a test needs a check to fail or a metric to move, so these
+tests check the command and the comparison, not the engines (tests/test_reports.py runs
+a quick validation).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import itertools
+import json
+from pathlib import Path
+from typing import ClassVar
+
+import pytest
+
+from amaps_mj.cli import main
+from amaps_mj.engines import registry
+from amaps_mj.reports import baseline as bl
+from amaps_mj.reports import validate as va
+
+REPO = Path(__file__).resolve().parents[1]
+COMMITTED = REPO / "reports/validation/results.json"
+
+
+def committed() -> dict:
+    res = json.loads(COMMITTED.read_text(encoding="utf-8"))
+    res["derived"] = va.derive(res)
+    return res
+
+
+def _key(res, suffix: str) -> str:
+    """The run key ending in suffix (with or without the engine in front)."""
+    (k,) = [k for k in res["runs"] if va.run_key(k) == f"mujoco/{suffix}"]
+    return k
+
+
+@pytest.fixture
+def stub(monkeypatch):
+    """compute() returns ``stub.res`` (default: the committed results); figures are a
+    placeholder; ``stub.calls`` records each compute call."""
+
+    class S:
+        res = committed()
+        calls: ClassVar[list] = []
+
+    def compute(quick=False, workers=None, progress=True, console=None, engines=None):
+        S.calls.append((quick, engines))
+        r = copy.deepcopy(S.res)
+        r["mode"] = "quick" if quick else "full"
+        r["derived"] = va.derive(r)
+        return r
+
+    def figures(res, out_dir):
+        (out_dir / "stub.png").write_bytes(b"")
+        return ["stub.png"]
+
+    monkeypatch.setattr(va, "compute", compute)
+    monkeypatch.setattr(va, "figures", figures)
+    return S
+
+
+def _validate(tmp_path, *extra):
+    return main(["validate", "--quick", "--out", str(tmp_path / "v"), "--no-progress",
+                 *extra])
+
+
+# ------------------------------------------------------------------------ the plans
+def test_every_engine_declares_what_validate_may_run():
+    from amaps_mj import physics
+    from amaps_mj.engines import mjx
+
+    assert registry["analytic"].validation is None  # the reference
+    assert registry["mujoco"].validation.integrator_names == physics.INTEGRATORS
+    assert registry["mjx"].validation.integrator_names == mjx.INTEGRATORS
+    for e in registry.values():
+        p = e.validation
+        if p is None:
+            continue
+        fields = {f.name for f in dataclasses.fields(e.options)}
+        assert {p.integrator_option, p.step_option} <= fields, e.name
+        for m in (p.rigid_model, p.damped_model):
+            assert m is None or m in e.models, (e.name, m)
+        assert p.order("RK4") == 4 and p.order("Euler") == 1
+
+
+def test_the_quick_grid_is_the_finest_part_of_the_full_grid():
+    """Same windows; every quick step pair is a full step pair (so a quick run's orders
+    and errors are a subset of a full baseline's, measured the same way)."""
+    for k in ("rigid_periods", "damped_case", "damped_window_s"):
+        assert va.QUICK[k] == va.FULL[k]
+    for kind in ("rigid_steps", "damped_steps"):
+        for order, steps in va.QUICK[kind].items():
+            full = va.FULL[kind][order]
+            assert set(itertools.pairwise(steps)) <= set(itertools.pairwise(full))
+    for order, steps in va.QUICK["damped_steps"].items():  # where agreement is checked
+        assert steps[-1] == va.FULL["damped_steps"][order][-1]
+
+
+def test_the_committed_results_pass_in_quick_mode_on_the_quick_grid():
+    """The quick grid's checks, evaluated on the committed full runs restricted to it,
+    all pass: the coarse damped first-order pair that failed before is not in it."""
+    res = committed()
+    keep = {}
+    for k, r in res["runs"].items():
+        parts = va.run_key(k).split("/")
+        if len(parts) == 4:
+            order = 4 if parts[2] == "RK4" else 1
+            if r["dt_s"] not in va.QUICK[f"{parts[1]}_steps"][order]:
+                continue
+        keep[k] = r
+    res["runs"] = keep
+    d = va.derive(res)
+    assert d["n_fail"] == 0 and d["n_na"] == 0 and d["n_pass"] > 40
+    # The coarse pair of the damped first-order grid does fail (so the test can fail).
+    coarse = va.orders(committed(), "mujoco", "damped", "implicit", "h_drift", 1e-13)
+    assert coarse["pairs"][0]["dt"] == [4e-3, 2e-3] and coarse["pairs"][0]["order"] < 0.9
+
+
+# ------------------------------------------------------------------------ exit status
+def test_validate_passes_with_exit_0_and_json_per_engine_per_check(tmp_path, stub, capsys):
+    assert _validate(tmp_path, "--json") == 0
+    out = json.loads(capsys.readouterr().out)
+    eng = out["results"]["engines"]["mujoco"]
+    assert eng["fail"] == 0 and eng["pass"] == out["results"]["checks"]["pass"]
+    c = eng["checks"]["damped/implicit/order/h_drift"]
+    assert c["pass"] is True and c["threshold"] == "first_order"
+    assert c["band"][0] <= c["value"] <= c["band"][1]
+
+
+def test_a_failed_check_exits_1_naming_it(tmp_path, stub, capsys):
+    # Halving the finest implicit |h| drift error raises the measured order by 1 (to
+    # about 2): outside the first-order band.
+    k = _key(stub.res, "damped/implicit/0.0005")
+    stub.res["runs"][k]["errors"]["h_drift"] *= 0.5
+    assert _validate(tmp_path, "--json") == 1
+    cap = capsys.readouterr()
+    lines = [ln for ln in cap.err.splitlines() if ln.startswith("amaps-mj: validate:")]
+    assert len(lines) == 1 and "mujoco/damped/implicit/order/h_drift" in lines[0]
+    summary = json.loads(cap.out)  # the JSON summary is still printed
+    assert summary["results"]["checks"]["failed"] == ["mujoco/damped/implicit/order/h_drift"]
+    assert summary["results"]["engines"]["mujoco"]["checks"][
+        "damped/implicit/order/h_drift"]["pass"] is False
+
+
+@pytest.mark.parametrize(("args", "text"), [
+    (["--engine", "analytic"], "is a reference, not an engine under test"),
+    (["--engine", "nosuch"], "unknown engine 'nosuch'"),
+])
+def test_an_engine_validate_cannot_run_is_one_error_line(tmp_path, stub, capsys, args, text):
+    assert _validate(tmp_path, *args) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and text in err
+    assert stub.calls == [] and not (tmp_path / "v").exists()
+
+
+def test_engine_restricts_the_run(tmp_path, stub):
+    assert _validate(tmp_path, "--engine", "mujoco", "--engine", "mujoco") == 0
+    assert stub.calls == [(True, ["mujoco", "mujoco"])]
+    assert va.engines_under_test(["mujoco", "mujoco"]) == ["mujoco"]
+
+
+# ------------------------------------------------------------------------- baseline
+def _write(tmp_path, res, name="base.json") -> Path:
+    p = tmp_path / name
+    p.write_text(json.dumps(res), encoding="utf-8")
+    return p
+
+
+def test_the_baseline_against_itself_moves_nothing(tmp_path, stub, capsys):
+    assert _validate(tmp_path, "--json", "--baseline", str(COMMITTED)) == 0
+    b = json.loads(capsys.readouterr().out)["results"]["baseline"]
+    assert b["moved"] == [] and b["regressions"] == [] and b["compared"] > 100
+    assert b["digests"]["changed"] == 0 and b["engines_compared"] == ["mujoco"]
+
+
+def test_a_doctored_baseline_is_a_regression_named_in_one_line(tmp_path, stub, capsys):
+    """The baseline's rigid RK4 w error at 0.1 s made 30 % smaller: now is 43 % larger,
+    beyond the 10 % tolerance (a regression); the order of that pair moves by
+    log2(1/0.7) = 0.51 and of the next by -0.51, beyond 0.2 (regressions too). The
+    Euler T error of the baseline made 12 % larger: now is 10.7 % smaller (moved, no
+    regression), its orders move by log2(1.12) = 0.16, within 0.2."""
+    base = committed()
+    k = _key(base, "rigid/RK4/0.1")
+    base["runs"][k]["w"] *= 0.7
+    e = _key(base, "damped/Euler/0.001")
+    base["runs"][e]["errors"]["T"] *= 1.12
+    path = _write(tmp_path, base)
+    assert _validate(tmp_path, "--json", "--baseline", str(path)) == 1
+    cap = capsys.readouterr()
+    b = json.loads(cap.out)["results"]["baseline"]
+    moved = {m["metric"]: m for m in b["moved"]}
+    assert moved["mujoco/rigid/RK4/0.1/w"]["regression"]
+    assert moved["mujoco/rigid/RK4/0.1/w"]["change"] == f"{100 * (1 / 0.7 - 1):+.1f} %"
+    assert moved["mujoco/rigid/RK4/order/w/0.2-0.1"]["regression"]
+    assert moved["mujoco/rigid/RK4/order/w/0.1-0.05"]["regression"]
+    assert not moved["mujoco/damped/Euler/0.001/T"]["regression"]
+    assert "mujoco/damped/Euler/0.001/T" not in b["regressions"]
+    assert set(b["regressions"]) == {"mujoco/rigid/RK4/0.1/w",
+                                     "mujoco/rigid/RK4/order/w/0.2-0.1",
+                                     "mujoco/rigid/RK4/order/w/0.1-0.05"}
+    verdict = [ln for ln in cap.err.splitlines() if ln.startswith("amaps-mj: validate:")]
+    assert len(verdict) == 1 and "3 regression(s)" in verdict[0]
+    assert "REGRESSION mujoco/rigid/RK4/0.1/w" in cap.err  # the human lines
+
+
+def test_a_wall_time_or_digest_change_is_not_a_regression(tmp_path, stub, capsys):
+    base = committed()
+    for r in base["runs"].values():
+        if "wall_s" in r:
+            r["wall_s"] *= 0.1
+            r["state_digest"] = "0" * 16
+    assert _validate(tmp_path, "--json", "--baseline", str(_write(tmp_path, base))) == 0
+    b = json.loads(capsys.readouterr().out)["results"]["baseline"]
+    assert b["regressions"] == [] and b["digests"]["same"] == 0
+    assert b["wall_ratio_median"] == pytest.approx(10.0)
+
+
+def test_errors_at_the_floor_are_not_compared():
+    res = committed()
+    base = copy.deepcopy(res)
+    k = _key(base, "rigid/RK4/0.025")  # T drift at 0.025 s lies at the rounding floor
+    floor = res["thresholds"]["floor_factor"]["value"] * res["thresholds"][
+        "rounding_floor"]["value"]
+    assert 2.0 * res["runs"][k]["T_drift"] < floor
+    base["runs"][k]["T_drift"] *= 2.0  # still under the floor
+    assert bl.compare(res, base)["moved"] == []
+
+
+@pytest.mark.parametrize("content", [None, "{not json", '{"report": "reproduce"}',
+                                     '{"report": "validate", "runs": {"reference_floor": '
+                                     '{}}, "thresholds": {}}'])
+def test_an_unreadable_or_malformed_baseline_is_one_line_exit_2(tmp_path, stub, capsys,
+                                                                 content):
+    path = tmp_path / "b.json"
+    if content is not None:
+        path.write_text(content, encoding="utf-8")
+    assert _validate(tmp_path, "--baseline", str(path)) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith(f"amaps-mj: error: --baseline {path}")
+    assert stub.calls == []  # checked before any run
