@@ -243,3 +243,20 @@ def test_an_unreadable_or_malformed_baseline_is_one_line_exit_2(tmp_path, stub, 
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith(f"amaps-mj: error: --baseline {path}")
     assert stub.calls == []  # checked before any run
+
+
+# ------------------------------------------------------------------------------ MJX
+def test_the_mjx_rigid_model_matches_the_c_engine_through_the_seam():
+    """validate's rigid task on MJX (Euler at 2 ms, one period: 4500 steps; Euler compiles
+    in a few seconds, RK4 in half a minute) against the C engine's: the same method in
+    float64, so the errors against the exact solution (about 1e-3) agree to rounding
+    (1e-16 per step over 4500 steps: 1e-9 relative is 1e3 times that), far under the
+    10 % baseline tolerance."""
+    if not registry["mjx"].available():
+        pytest.skip(f"the mjx engine is not installed ({registry['mjx'].install_hint})")
+    c = va.rigid_task("mujoco", "Euler", (2e-3,), 1)[0]
+    j = va.rigid_task("mjx", "Euler", (2e-3,), 1)[0]
+    assert j["steps"] == c["steps"] and j["t_end_s"] == c["t_end_s"]
+    for k in ("w", "attitude", "T_drift", "h_drift"):
+        assert j[k] == pytest.approx(c[k], rel=1e-9), k
+    assert c["w"] > 1e-5  # above the floor: a real error is compared

@@ -299,7 +299,18 @@ def damped_task(engine: str, case: str, integrator: str, steps: tuple,
 
 
 def findings_task() -> dict:
-    """Engine facts checked on this MuJoCo build (evidence for the findings section)."""
+    """Engine facts checked on this MuJoCo build (evidence for the findings section); on a
+    build whose API differs (an older release), the error instead, in one line."""
+    import mujoco
+
+    try:
+        return _findings()
+    except Exception as exc:  # an API of another release: reported, not fatal
+        return {"mujoco_version": mujoco.__version__,
+                "error": f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"}
+
+
+def _findings() -> dict:
     import mujoco
 
     from amaps_mj import damping
@@ -823,7 +834,13 @@ def findings_text(res) -> list[str]:
             "implicitfast drops the Coriolis derivatives except for a free body without "
             "jointed descendants (MuJoCo issue 3553, PR 3554); a user reading 'implicitfast' "
             "would expect the implicit integrator's stability without its cost.")
+    if "error" in f:
+        out.append(f"- The build's probes (callback forces in the implicit integrators, "
+                   f"MjData.M, the compiler's callback calls) did not run on MuJoCo "
+                   f"{f['mujoco_version']}: `{f['error']}`.")
     for integ in ("implicit", "implicitfast"):
+        if "error" in f:
+            break
         c = f[f"callback_{integ}"]
         out.append(
             f"- **Callback forces are explicit in {integ}** (MuJoCo issue 2433): qDeriv with "
@@ -832,17 +849,20 @@ def findings_text(res) -> list[str]:
             f"velocity change after one step differs from the explicit update by "
             f"{fmt(c['dv_vs_explicit_rel'], 2, 'e')} (relative) and from an implicit "
             f"treatment by {fmt(c['dv_vs_implicit_rel'], 2, 'e')}.")
-    out.append(f"- **MjData.qM is gone in MuJoCo {f['mujoco_version']}** (the joint-space "
-               f"inertia is `MjData.M`): hasattr qM = {f['mjdata_has_qM']}, hasattr M = "
-               f"{f['mjdata_has_M']}.")
-    out.append(
-        "- **The compiler calls the passive callback on the model it compiles**: "
-        f"mjcb_passive ran {fmt(f['compile_callback_calls_Euler'], 2)} time(s) while compiling "
-        f"an Euler model and {fmt(f['compile_callback_calls_RK4'], 2)} with RK4, each time "
-        "with the returned model's pointer: "
-        f"{'yes' if f['compile_callback_same_model_RK4'] else 'no'}. A callback must check "
-        "the model it is given (amaps_mj.damping does); a Python callable makes the compile "
-        "fail.")
+    if "error" not in f:
+        out.append(
+            f"- **MjData.qM is gone in MuJoCo {f['mujoco_version']}** (the joint-space "
+            f"inertia is `MjData.M`): hasattr qM = {f['mjdata_has_qM']}, hasattr M = "
+            f"{f['mjdata_has_M']}.")
+    if "error" not in f:
+        out.append(
+            "- **The compiler calls the passive callback on the model it compiles**: "
+            f"mjcb_passive ran {fmt(f['compile_callback_calls_Euler'], 2)} time(s) while "
+            f"compiling an Euler model and {fmt(f['compile_callback_calls_RK4'], 2)} with "
+            "RK4, each time with the returned model's pointer: "
+            f"{'yes' if f['compile_callback_same_model_RK4'] else 'no'}. A callback must "
+            "check the model it is given (amaps_mj.damping does); a Python callable makes "
+            "the compile fail.")
     eu = _rows(res, FINDINGS_ENGINE, "rigid", "Euler")
     im = _rows(res, FINDINGS_ENGINE, "rigid", "implicit")
     out.append(
