@@ -532,7 +532,7 @@ def orders(res, engine, kind, integ, key, floor) -> dict:
 
 def _check(engine, cid, what, value, band, threshold, ok) -> dict:
     result = "n/a (at floor)" if ok is None else "pass" if ok else "FAIL"
-    return {"engine": engine, "id": f"{engine}/{cid}", "what": f"{engine}: {what}",
+    return {"engine": engine, "id": f"{engine}/{cid}", "what": what,
             "value": value, "band": band, "threshold": threshold, "result": result}
 
 
@@ -785,7 +785,7 @@ def engine_section(res, eng) -> list[str]:
         L += _order_table(res, eng, "damped", DAMPED_KEYS, dam)
         L += [f"![damped errors against step]({_figure_name(eng, 'damped_errors.png')})", ""]
     L += [f"### `{eng}`: pass / fail", ""]
-    rows = [[c["what"].split(": ", 1)[1], fmt(c["value"], 3),
+    rows = [[c["what"], fmt(c["value"], 3),
              "-" if c["band"] is None else f"{fmt(c['band'][0], 3)} .. {fmt(c['band'][1], 3)}",
              c["threshold"] or "documented sign", c["result"]] for c in de["checks"]]
     L += [md_table(["check", "value", "accepted", "threshold", "result"], rows), ""]
