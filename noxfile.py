@@ -20,7 +20,9 @@ nox.options.sessions = ["validate_release", "releases_table"]
 
 RELEASES = ("4.1.0", "4.0.1", "4.0.0", "3.17.0", "3.3.7")
 """The current release, the one the reports were first written with, the oldest that
-passes (4.0.0) and the newest ones that do not (reports/validation/releases.md)."""
+passes (4.0.0: bitwise the states of 4.1.0), the last 3.x and an older one, which fail:
+their RK4 is second order in the attitude of a ball joint (the 4.0 release brought RK4
+for ball and free orientations; reports/validation/releases.md)."""
 OUT = "out/releases"
 BASELINE = "reports/validation/results.json"
 

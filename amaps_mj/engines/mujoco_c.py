@@ -100,7 +100,7 @@ class MujocoEngine:
     options = MujocoOptions
     validation = ValidationPlan(
         integrators=(("RK4", 4), ("Euler", 1), ("implicit", 1), ("implicitfast", 1)))
-    install_hint = "pip install 'mujoco>=4.0.1,<5'"
+    install_hint = "pip install 'mujoco>=4.0.0,<5'"
 
     def available(self) -> bool:
         return modules_available("mujoco")

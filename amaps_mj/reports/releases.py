@@ -68,7 +68,8 @@ def table(folder: Path) -> str:
          "that mujoco wheel, then `amaps-mj validate --quick --json --baseline "
          "reports/validation/results.json`), then `nox -s releases_table`. Quick mode: the "
          "finest steps of the full grid, the same windows and thresholds; the baseline is "
-         "the committed full report (its tolerances: `amaps_mj/reports/baseline.py`).", "",
+         "the committed full report (its tolerances: `amaps_mj/reports/baseline.py`). Wall "
+         "times are of 2 cores shared with other jobs (informational).", "",
          "| MuJoCo | exit | engines | checks | beyond tolerance (regressions) | wall s | "
          "outcome |", "|---|---|---|---|---|---|---|"]
     for r in recs:
@@ -102,6 +103,9 @@ def table(folder: Path) -> str:
             fails = [k for k, c in e["checks"].items() if c["pass"] is False]
             L.append(f"- `{eng}`: {e['pass']} pass, {e['fail']} fail, {e['not_assessed']} "
                      "not assessed" + (f"; failed: {', '.join(fails)}" if fails else ""))
+        if s["results"].get("findings_error"):
+            L.append(f"- the C engine's build probes did not run: "
+                     f"`{s['results']['findings_error']}`")
         b = s["results"].get("baseline")
         if b:
             L.append(f"- baseline: {b['compared']} metrics compared, {len(b['moved'])} beyond "

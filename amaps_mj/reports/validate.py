@@ -1054,4 +1054,5 @@ def key_results(res: dict) -> dict:
     return {"checks": {"pass": d["n_pass"], "fail": d["n_fail"], "not_assessed": d["n_na"],
                        "failed": failed_checks(res)},
             "engines": summary(res),
+            "findings_error": (res["runs"].get("findings") or {}).get("error"),
             "energy_balance_target": res["thresholds"]["energy_balance_target"]["value"]}
