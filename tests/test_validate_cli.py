@@ -260,3 +260,29 @@ def test_the_mjx_rigid_model_matches_the_c_engine_through_the_seam():
     for k in ("w", "attitude", "T_drift", "h_drift"):
         assert j[k] == pytest.approx(c[k], rel=1e-9), k
     assert c["w"] > 1e-5  # above the floor: a real error is compared
+
+
+# -------------------------------------------------------------------------- releases
+def test_the_releases_table_has_a_row_per_release_and_each_moved_metric(tmp_path, stub,
+                                                                         capsys):
+    """Records as releases.py writes them: one from a real (stubbed) validate summary
+    with a doctored baseline, one of a release that does not import."""
+    from amaps_mj.reports import releases
+
+    base = committed()
+    base["runs"][_key(base, "rigid/RK4/0.1")]["attitude"] *= 0.5
+    assert _validate(tmp_path, "--json", "--baseline", str(_write(tmp_path, base))) == 1
+    summary = json.loads(capsys.readouterr().out)
+    recs = tmp_path / "rec"
+    recs.mkdir()
+    for v, code, s, err in (("9.1.0", 1, summary, None),
+                            ("9.0.0", 1, None, "ImportError: no mj_fancy")):
+        (recs / f"mujoco-{v}.json").write_text(json.dumps(
+            {"mujoco": v, "command": "x", "exit_status": code, "wall_s": 1.0, "summary": s,
+             "error": err, "verdict_line": "amaps-mj: validate: 3 regression(s)"}))
+    md = releases.table(recs)
+    rows = [ln for ln in md.splitlines() if ln.startswith("| 9.")]
+    assert [r.split(" | ")[0] for r in rows] == ["| 9.1.0", "| 9.0.0"]  # newest first
+    assert "does not run: `ImportError: no mj_fancy`" in rows[1]
+    assert "| `mujoco/rigid/RK4/0.1/attitude` |" in md and "| yes |" in md
+    assert releases.main(["table", str(tmp_path / "none"), str(tmp_path / "r.md")]) == 2
