@@ -83,7 +83,10 @@ def table(folder: Path) -> str:
         b = s["results"].get("baseline") or {}
         moved = b.get("moved", [])
         nreg = len(b.get("regressions", []))
-        outcome = "pass" if r["exit_status"] == 0 else (r["verdict_line"] or "fail")
+        failed = checks.get("failed") or []
+        outcome = ("pass" if r["exit_status"] == 0 else
+                   f"fail: {', '.join(failed)}" if failed else
+                   "fail: regressions (below)" if nreg else (r["verdict_line"] or "fail"))
         L.append(f"| {r['mujoco']} | {r['exit_status']} | {', '.join(eng)} | "
                  f"{checks['pass']} pass, {checks['fail']} fail | {len(moved)} ({nreg}) | "
                  f"{r['wall_s']:.0f} | {outcome} |")
