@@ -125,8 +125,10 @@ def test_the_committed_results_pass_in_quick_mode_on_the_quick_grid():
 def test_validate_passes_with_exit_0_and_json_per_engine_per_check(tmp_path, stub, capsys):
     assert _validate(tmp_path, "--json") == 0
     out = json.loads(capsys.readouterr().out)
-    eng = out["results"]["engines"]["mujoco"]
-    assert eng["fail"] == 0 and eng["pass"] == out["results"]["checks"]["pass"]
+    engines = out["results"]["engines"]
+    assert sum(e["pass"] for e in engines.values()) == out["results"]["checks"]["pass"]
+    eng = engines["mujoco"]
+    assert eng["fail"] == 0 and eng["pass"] == len(eng["checks"])
     c = eng["checks"]["damped/implicit/order/h_drift"]
     assert c["pass"] is True and c["threshold"] == "first_order"
     assert c["band"][0] <= c["value"] <= c["band"][1]
@@ -175,7 +177,8 @@ def test_the_baseline_against_itself_moves_nothing(tmp_path, stub, capsys):
     assert _validate(tmp_path, "--json", "--baseline", str(COMMITTED)) == 0
     b = json.loads(capsys.readouterr().out)["results"]["baseline"]
     assert b["moved"] == [] and b["regressions"] == [] and b["compared"] > 100
-    assert b["digests"]["changed"] == 0 and b["engines_compared"] == ["mujoco"]
+    assert b["digests"]["changed"] == 0
+    assert b["engines_compared"] == sorted(va.engine_names(stub.res))
 
 
 def test_a_doctored_baseline_is_a_regression_named_in_one_line(tmp_path, stub, capsys):
