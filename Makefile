@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-mjx test-browser install lint bench reports clean
+.PHONY: demo test test-mjx test-warp test-browser install lint bench reports friction-law clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -23,11 +23,33 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -n 2 -q
 
 # The MJX engine's tests (amaps_mj/engines/mjx.py): the mjx extra (mujoco-mjx, jax; CPU),
-# then the tests that need it. One compile of the MJX step per model, about 10 s each.
+# then the tests that need it. One compile of the MJX step per model, about 10 s each,
+# and one of the batched step (tests/test_mjx_batch.py: width 2).
 test-mjx: $(STAMP)
 	$(BIN)/pip install --quiet -e ".[test,mjx]"
-	$(BIN)/python -m pytest -p no:xdist -q tests/test_mjx_engine.py \
+	$(BIN)/python -m pytest -p no:xdist -q tests/test_mjx_engine.py tests/test_mjx_batch.py \
 	  tests/test_engines.py -k "mjx or contract"
+
+# The Basilisk engine's tests (amaps_mj/engines/basilisk.py): the basilisk extra (bsk, a
+# 73 MB wheel, about 1 min to install), then the tests that need it (about 30 s).
+.PHONY: test-basilisk report-basilisk
+test-basilisk: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[test,basilisk]"
+	$(BIN)/python -m pytest -p no:xdist -q tests/test_basilisk_engine.py \
+	  tests/test_engines.py -k "basilisk or contract"
+
+# Basilisk beside MuJoCo (reports/validation/basilisk.md; one process, 6-9 min on 2 shared cores).
+report-basilisk: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[basilisk]"
+	$(BIN)/python -m amaps_mj.reports.basilisk
+
+# The Warp engine's tests (amaps_mj/engines/warp.py): the warp extra (mujoco-warp,
+# warp-lang; CPU here), then the tests that need it. The first kernel compile takes 30 s to
+# minutes and is cached (~/.cache/warp); later runs load it in seconds.
+test-warp: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[test,warp]"
+	$(BIN)/python -m pytest -p no:xdist -q tests/test_warp_engine.py \
+	  tests/test_engines.py -k "warp or contract"
 
 # The browser test of the web replay: Debian's Chromium (Playwright's own browser download
 # is not needed), a Vulkan driver for headless screenshots, websockets to drive Chromium.
@@ -45,10 +67,15 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_analytic.py
 	$(BIN)/python benchmarks/bench_mujoco.py
 	$(BIN)/python benchmarks/bench_callback.py
+	$(BIN)/python benchmarks/bench_sweeps.py
 
 reports: $(STAMP)
 	$(BIN)/amaps-mj reproduce --out reports/paper
 	$(BIN)/amaps-mj validate --out reports/validation
+	$(BIN)/amaps-mj dampers --out reports/dampers
+
+friction-law: $(STAMP)
+	$(BIN)/amaps-mj friction-law --out reports/paper
 
 # The validation against each MuJoCo release (noxfile.py: one virtualenv per release,
 # reused), then reports/validation/releases.md from the records in out/releases/.

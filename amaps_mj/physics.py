@@ -61,9 +61,9 @@ from amaps_mj import damping, step_size
 from amaps_mj import model_builder as mb
 from amaps_mj.free_flight import (
     MassProperties,
+    free_initial_state,
     free_momentum_energy,
     rotate_to_body,
-    rotate_to_world,
 )
 from amaps_mj.step_size import INTEGRATORS
 from analytic import diagnostics, discrete_model
@@ -71,7 +71,8 @@ from analytic.config import AmapsConfig
 from analytic.discrete_model import P_A, P_B, P_BETA, P_C, P_SCALE, pivot_momentum_energy
 from analytic.errors import AmapsError
 
-__all__ = ["FREE_INITIAL", "INTEGRATORS", "STATE_SIG", "AmapsPhysics", "MujocoEngineError"]
+__all__ = ["FREE_INITIAL", "INTEGRATORS", "STATE_SIG", "AmapsPhysics", "MujocoEngineError",
+           "make_physics"]
 
 FREE_INITIAL = ("momentum", "rates")
 
@@ -193,7 +194,9 @@ class AmapsPhysics:
                    sample_dt_s=sample_dt_s, free_initial=free_initial, spec=spec)
 
     # ----------------------------------------------------------------- construction
-    def _mass_properties(self, cfg: AmapsConfig) -> MassProperties:
+    def _bus_inertia(self):
+        """(inertia about the ring centre (3, 3), mass centre, mass, largest off-diagonal
+        over A) of the compiled bus body, SI."""
         m = self.model
         b = self._bus
         rot = np.empty(9)
@@ -204,6 +207,12 @@ class AmapsPhysics:
         i_p = rot @ np.diag(m.body_inertia[b]) @ rot.T + mass * (c @ c * np.eye(3)
                                                                   - np.outer(c, c))
         off = max(abs(i_p[0, 1]), abs(i_p[0, 2]), abs(i_p[1, 2])) / i_p[2, 2]
+        return i_p, c, mass, off
+
+    def _mass_properties(self, cfg: AmapsConfig) -> MassProperties:
+        m = self.model
+        b = self._bus
+        i_p, c, mass, off = self._bus_inertia()
         p = discrete_model.params_vector(cfg, "full").copy()
         p[P_A], p[P_B], p[P_C] = i_p[2, 2], i_p[0, 0], i_p[1, 1]
         if self.has_rotor:  # the rotor's transverse moments belong to B and C (builder)
@@ -248,7 +257,9 @@ class AmapsPhysics:
         with damping.blasius_damping(self.model, self.cfg.friction_coefficient,
                                      dof=mb.SLUG_JOINT, energy_act=damping.ENERGY_ACTUATOR,
                                      native=native,
-                                     friction_law=self.cfg.friction_law) as handle:
+                                     friction_law=self.cfg.friction_law,
+                                     crossover_rate=self.cfg.friction_crossover_rate_rad_s
+                                     ) as handle:
             yield handle
 
     # ---------------------------------------------------------------- initial state
@@ -268,19 +279,9 @@ class AmapsPhysics:
         q = y[discrete_model.IDX_Q] / np.linalg.norm(y[discrete_model.IDX_Q])
         alpha = float(y[discrete_model.IDX_ALPHA]) if self.has_slug else 0.0
         if self.joint == "free":
-            mp = self.mass
-            rho = mp.rho(alpha)[0]
-            rdot = mp.rho_dot(alpha, adot)[0]
-            if self.free_initial == "momentum":
-                h0 = y[discrete_model.IDX_H]
-                h_p0, _ = pivot_momentum_energy(p, np.zeros(3), alpha, adot)
-                b = h_p0[0] - mp.total_mass_kg * np.cross(rho, rdot)
-                j_p = discrete_model.inertia_matrix(alpha, p)
-                j_g = j_p - mp.total_mass_kg * (rho @ rho * np.eye(3) - np.outer(rho, rho))
-                w = np.linalg.solve(j_g, h0 - b)
-            u = np.cross(w, rho) + rdot
-            self.bus_pos = -rotate_to_world(q[None], rho[None])[0]
-            self.bus_vel = -rotate_to_world(q[None], u[None])[0]
+            h0 = (y[discrete_model.IDX_H] if self.free_initial == "momentum" else None)
+            w, self.bus_pos, self.bus_vel = free_initial_state(self.mass, q, w, alpha, adot,
+                                                               h0)
         self.bus_quat = q
         self.bus_omega = w
         if self.has_rotor:  # rotor axial momentum J_r (wz + Omega) = h_r
@@ -505,3 +506,13 @@ class AmapsPhysics:
         q = rows[:, 1:1 + m.nq][:, self.layout.bus_quat]
         return rotate_to_body(q, angmom), mj_t, com
 
+
+def make_physics(cfg: AmapsConfig, **kwargs) -> AmapsPhysics:
+    """:class:`AmapsPhysics` for the paper's ring, or for a damper list
+    (docs/model.md §15) :class:`amaps_mj.rings_physics.RingsPhysics` (one hinge body per
+    damper); the keyword arguments of AmapsPhysics."""
+    if cfg.original_geometry:
+        return AmapsPhysics(cfg, **kwargs)
+    from amaps_mj.rings_physics import RingsPhysics
+
+    return RingsPhysics(cfg, **kwargs)

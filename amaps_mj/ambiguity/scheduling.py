@@ -1,4 +1,7 @@
-"""Where the runs of a sweep execute: this process, a local process pool, or Dask.
+"""Where the runs of a sweep execute: this process, a local process pool, MuJoCo's rollout
+threads in this process (:mod:`amaps_mj.ambiguity.threads`), Dask, or the engine's batch
+path (:mod:`amaps_mj.ambiguity.batch`: the MJX engine steps ``batch_width`` runs together
+in this process; asked of the engine, not chosen by its name).
 
 :func:`run_sweep` checks everything first (N, workers, the spec and its engine options,
 the output folder, the scheduler), then runs the missing indices in blocks and appends
@@ -23,6 +26,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from amaps_mj.ambiguity.batch import has_batch_path, run_as_batches
 from amaps_mj.ambiguity.runner import prepare_workers, run_block
 from amaps_mj.ambiguity.spec import SweepSpec
 from amaps_mj.ambiguity.stats import summarize
@@ -197,10 +201,15 @@ def _run_dask(client, spec: SweepSpec, todo: list[int], take) -> None:
 def run_sweep(spec: SweepSpec, n: int, workers: int | None = None,
               scheduler: str | None = None, out_dir: Path | None = None,
               on_record: Callable[[dict, int, int], None] | None = None,
-              stop_after: int | None = None) -> dict:
+              stop_after: int | None = None, threads: bool = False,
+              batch_width: int | None = None) -> dict:
     """Run (or resume) runs 0..n-1 of ``spec``; returns the summary with wall time.
 
     ``workers``: local processes (default all cores; 1 runs in this process).
+    ``threads``: MuJoCo runs in this process on ``workers`` of MuJoCo's rollout threads
+    instead (:mod:`amaps_mj.ambiguity.threads`). An engine with a batch path runs in this
+    process instead, ``batch_width`` runs at a time (None: the engine's default;
+    ``workers`` does not apply).
     ``scheduler``: the address of a Dask distributed scheduler instead. ``stop_after``
     stops after that many new runs (to test resume). Raises :class:`SweepInterrupted`
     on SIGINT/SIGTERM (the finished runs kept).
@@ -212,7 +221,16 @@ def run_sweep(spec: SweepSpec, n: int, workers: int | None = None,
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                 or workers < 1):
         raise AmapsError(f"--workers must be at least 1, got {workers!r}")
+    if batch_width is not None and (isinstance(batch_width, bool)
+                                    or not isinstance(batch_width, int) or batch_width < 1):
+        raise AmapsError(f"--batch-width must be at least 1, got {batch_width!r}")
     spec.validate()
+    if threads:
+        from amaps_mj.ambiguity.threads import check_threads
+
+        check_threads(spec)
+        if scheduler:
+            raise AmapsError("give --threads or --scheduler, not both")
     if out_dir is not None:
         check_out_dir(out_dir)
     client = _connect(scheduler) if scheduler else None  # fail fast, before any run
@@ -246,6 +264,18 @@ def run_sweep(spec: SweepSpec, n: int, workers: int | None = None,
                 if client is not None:
                     used = f"dask:{scheduler}"
                     _run_dask(client, spec, todo, take)
+                elif threads:
+                    from amaps_mj.ambiguity.threads import run_threads
+
+                    nw = (os.cpu_count() or 1) if workers is None else workers
+                    used = f"threads:{nw}"
+                    run_threads(spec, todo, nw, take)
+                elif has_batch_path(spec):
+                    info: dict = {}
+                    used = f"{spec.engine} batches"
+                    run_as_batches(spec, todo, width=batch_width, take=take, info=info)
+                    if info:
+                        used = f"{spec.engine} batches of {info['width']}"
                 else:
                     nw = (os.cpu_count() or 1) if workers is None else workers
                     used = f"local:{nw}"

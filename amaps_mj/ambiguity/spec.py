@@ -32,9 +32,10 @@ the minor axis, 1.43 spin periods for these moments) still gets 11 samples, so n
 zero of hy or hz is missed; the analytic samples come from dense output and the
 MuJoCo ones every k steps, so the sampling does not change the trajectory."""
 
-ENGINES = ("analytic", "mujoco")
-MODELS = {"analytic": ("full", "paper"), "mujoco": ("full", "free")}
+ENGINES = ("analytic", "mujoco", "mjx")
+MODELS = {"analytic": ("full", "paper"), "mujoco": ("full", "free"), "mjx": ("full", "free")}
 INERTIAS = ("paper", "geometry")
+STEP_RULES = ("sweep", "default")
 
 
 def cap_s_from_minutes(cap_minutes: float) -> float:
@@ -118,6 +119,10 @@ class SweepSpec:
     rtol: float = 1e-10
     integrator: str = "RK4"
     dt_s: float | None = None
+    step_rule: str = "sweep"
+    """MuJoCo's step when ``dt_s`` is None: ``sweep`` (:func:`amaps_mj.step_size.sweep_dt_s`,
+    the largest step within the energy and |h| bounds over the cap) or ``default`` (the
+    engine's default, Omega dt 0.01 rad)."""
     inertia: str = "paper"
     grid: tuple[tuple[str, tuple[float, ...]], ...] | None = None
     """Instead of random draws: a product grid ((name, values), (name, values)), run i
@@ -129,7 +134,8 @@ class SweepSpec:
         The engine's own options (tolerance, integrator, step) are checked by
         :func:`amaps_mj.ambiguity.runner.check_engine_options`."""
         if self.engine not in ENGINES:
-            raise AmapsError(f"unknown engine {self.engine!r}; choose analytic or mujoco")
+            raise AmapsError(f"unknown engine {self.engine!r}; choose one of "
+                             f"{', '.join(ENGINES)}")
         if self.model not in MODELS[self.engine]:
             raise AmapsError(f"--model {self.model!r} is not a model of the {self.engine} "
                              f"engine; choose one of {', '.join(MODELS[self.engine])}")
@@ -141,13 +147,24 @@ class SweepSpec:
             raise AmapsError(f"--rotor-fraction must lie in [0, 1), got {self.rotor_fraction!r}")
         if self.rotor_fraction > 0.0 and self.engine == "mujoco" and self.inertia != "paper":
             raise AmapsError("the MuJoCo rotor is built with --inertia paper only")
+        if self.rotor_fraction > 0.0 and self.engine == "mjx":
+            raise AmapsError("the mjx engine does not run the gyrostat rotor; use "
+                             "--engine mujoco for --rotor-fraction")
         if not (math.isfinite(self.cap_s) and self.cap_s > 0.0):
             raise AmapsError(f"the time cap must be positive, got {self.cap_s!r} s")
         if (isinstance(self.decide_cycles, bool) or not isinstance(self.decide_cycles, int)
                 or self.decide_cycles < 1):
             raise AmapsError(f"--decide-cycles must be at least 1, got {self.decide_cycles}")
+        if self.step_rule not in STEP_RULES:
+            raise AmapsError(f"--step-rule must be one of {', '.join(STEP_RULES)}, got "
+                             f"{self.step_rule!r}")
         if not self.vary and not self.grid:
             raise AmapsError("nothing varies: give --vary")
+        varied = {v.name for v in self.vary} | {n for n, _ in (self.grid or ())}
+        if not self.cfg.original_geometry and varied & {"alpha0"}:
+            raise AmapsError("--vary alpha0 sets the one ring's alpha0: a configuration with "
+                             "a damper list keeps each damper's own starting angle "
+                             "(docs/model.md §15); vary tilt-direction, theta0 or alpha-dot0")
         if self.grid:
             if len(self.grid) != 2 or any(len(v) < 2 for _, v in self.grid):
                 raise AmapsError("a grid has two axes of at least 2 points each")
@@ -172,13 +189,14 @@ class SweepSpec:
             "rotor_fraction": self.rotor_fraction, "cap_s": self.cap_s,
             "decide_cycles": self.decide_cycles,
             "rtol": self.rtol if self.engine == "analytic" else None,
-            "integrator": self.integrator if self.engine == "mujoco" else None,
-            "dt_s": self.dt_s if self.engine == "mujoco" else None,
-            "inertia": self.inertia if self.engine == "mujoco" else None,
+            "integrator": self.integrator if self.engine != "analytic" else None,
+            "dt_s": self.dt_s if self.engine != "analytic" else None,
+            "inertia": self.inertia if self.engine != "analytic" else None,
             "grid": [[n, list(v)] for n, v in self.grid] if self.grid else None,
             "chunk_s": ANALYTIC_CHUNK_S if self.engine == "analytic" else None,
             "samples_per_spin": SAMPLES_PER_SPIN,
-        }
+        } | ({"step_rule": self.step_rule}  # keys of analytic sweeps unchanged
+             if self.engine != "analytic" and self.dt_s is None else {})
 
     # -------------------------------------------------------------- initial conditions
     def grid_size(self) -> int:

@@ -34,6 +34,11 @@ REPORTS = {
     "validate": ("validate", "reports/validation",
                  "Validate every engine's integrators against exact and analytic references "
                  "(exit 1 when a check fails or a metric regressed)."),
+    "dampers": ("dampers", "reports/dampers",
+                "Compare ring-damper configurations (configs/dampers/*.toml) and write the "
+                "report."),
+    "friction-law": ("friction_law", "reports/paper",
+                     "The laminar-turbulent friction law against Blasius: friction-law.md."),
 }
 COMMITTED = tuple(folder for _, folder, _ in REPORTS.values())
 """The committed full reports: a --quick run never writes into them."""

@@ -6,6 +6,12 @@ check with an install hint, the optional column groups it adds (:mod:`analytic.r
 ``run(cfg, model, *, t_end_s, sample_dt_s, on_chunk, keep=True, **options) -> Run``,
 and ``validation``: what ``amaps-mj validate`` may run on it (:class:`ValidationPlan`, None
 for an engine that is a reference rather than an engine under test).
+
+Batch path (optional): an engine that can step several initial states of one model
+together offers ``run_batch(cfgs, model, *, t_end_s, sample_dt_s, on_chunk, on_end,
+width, **options)``: ``on_chunk(i, columns)`` for run i (True ends that run),
+``on_end(i, result)`` as each run ends (result: i, steps, t_end_s, stopped, wall_s).
+Callers ask :func:`batch_path` and never an engine's name (the MJX engine has one).
 """
 
 from __future__ import annotations
@@ -126,6 +132,12 @@ class Engine(Protocol):
         An engine may ignore it and keep everything.
         """
         ...
+
+
+def batch_path(engine: Engine) -> Callable | None:
+    """The engine's ``run_batch`` (module docstring), None when it has none."""
+    fn = getattr(engine, "run_batch", None)
+    return fn if callable(fn) else None
 
 
 # --------------------------------------------------------------------------- helpers

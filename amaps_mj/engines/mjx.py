@@ -38,10 +38,12 @@ RKMK correction; MJX has no public form of them). pyproject pins the mujoco-mjx 
 they were checked for; tests/test_mjx_engine.py checks that undamped MJX equals the C
 engine, which fails if they change.
 
-The friction law in JAX: :func:`blasius_law_jax` is the arithmetic of the C callback's
+The friction laws in JAX: :func:`blasius_law_jax` is the arithmetic of the C callback's
 kernel :func:`analytic.slug.blasius_law_roots` (square roots only, correctly rounded, so
-the two agree bitwise: tested) in jax.numpy, which ``analytic`` may not import; it is the
-only law offered (a configuration with another friction law is refused).
+the two agree bitwise: tested) in jax.numpy, which ``analytic`` may not import;
+:func:`laminar_turbulent_law_jax` is :func:`analytic.slug.laminar_turbulent_law` (the
+same branch-free operations; its powers are XLA's, so agreement is to a few ulp). A
+configuration with a law not in :data:`_JAX_LAWS` is refused.
 
 Run loop
 --------
@@ -53,6 +55,10 @@ the state are arguments, so other steps and cases reuse it); the first call of a
 does no step and is timed as ``compile_s``. Every ``chunk_s`` of motion the rows become
 columns and go to ``on_chunk`` (True stops; Ctrl-C keeps the samples so far), as in the
 C engine. A non-finite value stops the run with one :class:`MjxEngineError`.
+
+Batches: :meth:`MjxEngine.run_batch` steps several initial states of one model together
+(``jax.vmap``, :mod:`amaps_mj.engines.mjx_batch`), each run stopping at its own
+``on_chunk``; the ambiguity sweeps use it.
 """
 
 from __future__ import annotations
@@ -71,6 +77,8 @@ import numpy as np
 from amaps_mj.engines.base import (
     EngineError,
     ValidationPlan,
+    check_model,
+    make_options,
     modules_available,
     package_versions,
 )
@@ -120,6 +128,7 @@ class MjxEngine(MujocoEngine):
     description = ("the MuJoCo engine's model stepped by MJX (MuJoCo in JAX), float64, "
                    "the slug friction at every integrator stage")
     options = MjxOptions
+    integrators = INTEGRATORS
     validation = ValidationPlan(
         integrators=(("RK4", 4), ("Euler", 1)), short_grid=True,
         note="RK4 and Euler only (mjx.put_model refuses implicit; implicitfast is Euler on "
@@ -135,6 +144,21 @@ class MjxEngine(MujocoEngine):
 
     def simulate_fn(self):
         return simulate
+
+    def run_batch(self, cfgs, model: str, *, t_end_s: float,
+                  sample_dt_s: float | None = None, on_chunk=None, on_end=None,
+                  width: int | None = None, **options):
+        """Runs of one model from several initial states, stepped together
+        (:func:`amaps_mj.engines.mjx_batch.run_batch`; the batch path of
+        :mod:`amaps_mj.engines.base`)."""
+        from amaps_mj.engines import mjx_batch
+
+        check_model(self, model)
+        o = make_options(self, **options)
+        return mjx_batch.run_batch(cfgs, model, o.integrator, o.dt_s, o.inertia,
+                                   t_end_s=t_end_s, sample_dt_s=sample_dt_s,
+                                   on_chunk=on_chunk, on_end=on_end, width=width,
+                                   omega_dt_rad=o.omega_dt_rad)
 
 
 ENGINE = MjxEngine()
@@ -167,10 +191,11 @@ def _mjx_private():
     return f._integrate_pos, f._rk_correct_vel
 
 
-def blasius_law_jax(alpha_dot_rad_s, k):
+def blasius_law_jax(alpha_dot_rad_s, k, crossover_rate_rad_s=0.0):
     """(Q, P) of the Blasius law, Q = -K sign(a')|a'|^(7/4) (N m), P = K|a'|^(11/4) (W),
     in jax.numpy with the arithmetic of :func:`analytic.slug.blasius_law_roots`:
-    |a'|^(3/4) = sqrt(|a'|) sqrt(sqrt(|a'|)), q = K (|a'| |a'|^(3/4)), P = q |a'|."""
+    |a'|^(3/4) = sqrt(|a'|) sqrt(sqrt(|a'|)), q = K (|a'| |a'|^(3/4)), P = q |a'|
+    (``crossover_rate_rad_s`` ignored, as in the analytic kernel)."""
     _, jnp, _ = _jax()
     a = jnp.abs(alpha_dot_rad_s)
     r = jnp.sqrt(a)
@@ -178,7 +203,18 @@ def blasius_law_jax(alpha_dot_rad_s, k):
     return jnp.where(alpha_dot_rad_s < 0.0, q, -q), q * a
 
 
-_JAX_LAWS = {"blasius": blasius_law_jax}
+def laminar_turbulent_law_jax(alpha_dot_rad_s, k, crossover_rate_rad_s):
+    """(Q N m, P W) of :func:`analytic.slug.laminar_turbulent_law` in jax.numpy, the same
+    operations: m = max(|a'|, a_c), r = |a'| / m, Q = -K sign(a') m^(7/4) r,
+    P = (K m^(11/4)) r^2 (Hagen-Poiseuille below a_c, Blasius above; docs/model.md §3.1)."""
+    _, jnp, _ = _jax()
+    mag = jnp.abs(alpha_dot_rad_s)
+    m = jnp.maximum(mag, crossover_rate_rad_s)
+    r = mag / m
+    return -k * jnp.copysign(m**1.75 * r, alpha_dot_rad_s), (k * m**2.75) * (r * r)
+
+
+_JAX_LAWS = {"blasius": blasius_law_jax, "laminar-turbulent": laminar_turbulent_law_jax}
 """Friction-law name (:data:`analytic.slug.FRICTION_LAWS`) -> its JAX kernel."""
 
 # Classic RK4 (MuJoCo's mj_RungeKutta and mjx.rungekutta4): stage nodes c, diagonal of
@@ -189,9 +225,9 @@ _RK4_B = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
 
 def _stage_forward(m, d, k, dof: int, ctrl: int, law):
     """``mjx.forward`` with the slug friction of the stage's state: Q into
-    qfrc_applied[dof], P into ctrl[ctrl] (module docstring)."""
+    qfrc_applied[dof], P into ctrl[ctrl] (module docstring); ``k`` = (K, a_c)."""
     _, _, mjx = _jax()
-    q, p = law(d.qvel[dof], k)
+    q, p = law(d.qvel[dof], k[0], k[1])
     d = d.replace(qfrc_applied=d.qfrc_applied.at[dof].set(q), ctrl=d.ctrl.at[ctrl].set(p))
     return mjx.forward(m, d)
 
@@ -220,11 +256,12 @@ def _rk4(m, d0, stage):
                      act=d0.act + act_dot * dt, time=d0.time + dt)
 
 
-@functools.cache
-def _block_fn(integrator: str, dof: int, ctrl: int, law_name: str):
-    """The jitted block (module docstring): (m, d, K, counts) -> (d, rows); ``dof`` -1:
-    a model without the slug (no friction stage)."""
-    jax, jnp, mjx = _jax()
+def step_fn(integrator: str, dof: int, ctrl: int, law_name: str) -> Callable:
+    """One step (m, d, k) -> d, ``k`` = (K, a_c): the friction of the step's start, then
+    RK4 (:func:`_rk4`, the friction at every stage) or ``mjx.euler``; traced by the jitted
+    blocks (here and in :mod:`amaps_mj.engines.mjx_batch`); ``dof`` -1: a model without
+    the slug (no friction stage)."""
+    _, _, mjx = _jax()
     law = _JAX_LAWS[law_name]
 
     def step(m, d, k):
@@ -235,14 +272,29 @@ def _block_fn(integrator: str, dof: int, ctrl: int, law_name: str):
         d = stage(m, d)
         return _rk4(m, d, stage) if integrator == "RK4" else mjx.euler(m, d)
 
+    return step
+
+
+@functools.cache
+def _block_fn(integrator: str, dof: int, ctrl: int, law_name: str):
+    """The jitted block (module docstring): (m, d, (K, a_c), counts) -> (d, rows)."""
+    jax, _, _ = _jax()
+    step = step_fn(integrator, dof, ctrl, law_name)
+
     def block(m, d, k, counts):
         def sample(d, n):
             d = jax.lax.fori_loop(0, n, lambda _, dd: step(m, dd, k), d)
-            return d, jnp.concatenate([d.time[None], d.qpos, d.qvel, d.act])
+            return d, state_row(d)
 
         return jax.lax.scan(sample, d, counts)
 
     return jax.jit(block)
+
+
+def state_row(d):
+    """The C engine's state row (time, qpos, qvel, act) of an mjx.Data."""
+    _, jnp, _ = _jax()
+    return jnp.concatenate([d.time[None], d.qpos, d.qvel, d.act])
 
 
 # -------------------------------------------------------------------------- simulate
@@ -259,6 +311,8 @@ class MjxModel:
     block: Callable
     k: float
     """The friction coefficient, 0 for an undamped run."""
+    crossover_rate: float = 0.0
+    """The friction law's crossover slug rate a_c, rad/s (0 for Blasius)."""
 
 
 def prepare(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
@@ -286,6 +340,9 @@ def prepare(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
                              f"{cfg.friction_law!r}; use --engine mujoco")
     if dt_s is not None and omega_dt_rad is not None:
         raise MjxEngineError("give the step as --dt or as --omega-dt, not both")
+    if not cfg.original_geometry:
+        raise MjxEngineError("the mjx engine runs the paper's one ring only (no damper "
+                             "list, docs/model.md §15); use --engine mujoco")
     physics = AmapsPhysics(cfg, joint=MODEL_JOINTS[model], inertia=inertia,
                            slug=MODEL_SLUG[model], integrator=integrator, dt_s=dt_s,
                            sample_dt_s=sample_dt_s, omega_dt_rad=omega_dt_rad)
@@ -304,8 +361,9 @@ def prepare(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
         block = _block_fn(integrator, int(lay.alpha_dot), ctrl, cfg.friction_law)
     else:
         block = _block_fn(integrator, -1, -1, cfg.friction_law)
-    k = float(physics.cfg.blasius_K) if damped else 0.0
-    return MjxModel(physics=physics, mx=mx, dx=dx, block=block, k=k)
+    k = float(physics.cfg.friction_coefficient) if damped else 0.0
+    return MjxModel(physics=physics, mx=mx, dx=dx, block=block, k=k,
+                    crossover_rate=float(physics.cfg.friction_crossover_rate_rad_s))
 
 
 def run_loop(p: MjxModel, t_end_s: float, sample_every: int,
@@ -330,7 +388,7 @@ def run_loop(p: MjxModel, t_end_s: float, sample_every: int,
     counts[-1] = n_steps_total - k_every * (n_samples - 1)
     ends = np.cumsum(counts)
 
-    kk = jnp.asarray(p.k, dtype=jnp.float64)
+    kk = jnp.asarray([p.k, p.crossover_rate], dtype=jnp.float64)
     wall0 = time.perf_counter()
     d, _ = p.block(p.mx, p.dx, kk, jnp.zeros(BLOCK_SAMPLES, dtype=jnp.int64))
     jax.block_until_ready(d)
