@@ -77,5 +77,11 @@ reports: $(STAMP)
 friction-law: $(STAMP)
 	$(BIN)/amaps-mj friction-law --out reports/paper
 
+# The validation against each MuJoCo release (noxfile.py: one virtualenv per release,
+# reused), then reports/validation/releases.md from the records in out/releases/.
+releases: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[releases]"
+	$(BIN)/nox -s validate_release releases_table
+
 clean:
 	rm -rf $(VENV) out .pytest_cache

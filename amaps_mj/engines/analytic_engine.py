@@ -41,6 +41,8 @@ class AnalyticEngine:
         "full": "rigid slug (Pxy kept in h and T)",
         "paper": "the paper's equations (Pxy neglected in h and T)"})
     options = AnalyticOptions
+    validation = None
+    """The reference of validate's damped check, not an engine under test."""
     install_hint = "pip install 'numba>=0.60' 'CyRK>=0.20,<0.21'"
     spread_options = ({"rtol": 1e-11}, {"rtol": 1e-12}, {"rtol": 1e-13})
     """Option sets whose runs bracket the integration error (amaps_mj/reports/spreads.py):

@@ -83,6 +83,7 @@ from amaps_mj.engines.base import (
 from amaps_mj.engines.base import option as _option
 from amaps_mj.engines.mujoco_c import (
     MODEL_JOINTS,
+    MODEL_SLUG,
     MujocoEngine,
     MujocoOptions,
     SampleBlocks,
@@ -130,6 +131,11 @@ class WarpEngine(MujocoEngine):
     description = ("the MuJoCo engine's model stepped by MuJoCo Warp, float32, on a CUDA "
                    "GPU or the CPU, the slug friction at every integrator stage")
     options = WarpOptions
+    validation = None
+    """Not yet validated by ``amaps-mj validate``: float32 puts the error floor near 1e-6,
+    so the float64 rounding floor (1e-13) of the order checks does not apply; the
+    candidate plan is ValidationPlan(integrators=(("RK4", 4), ("Euler", 1)),
+    short_grid=True) with a float32 floor measured first (reports/validation/warp.md)."""
     install_hint = "pip install 'amaps-mj[warp]' (mujoco-warp and warp-lang)"
 
     def available(self) -> bool:
@@ -280,8 +286,8 @@ def prepare(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     if dt_s is not None and omega_dt_rad is not None:
         raise WarpEngineError("give the step as --dt or as --omega-dt, not both")
     physics = AmapsPhysics(cfg, joint=MODEL_JOINTS[model], inertia=inertia,
-                           integrator=integrator, dt_s=dt_s, sample_dt_s=sample_dt_s,
-                           omega_dt_rad=omega_dt_rad)
+                           slug=MODEL_SLUG[model], integrator=integrator, dt_s=dt_s,
+                           sample_dt_s=sample_dt_s, omega_dt_rad=omega_dt_rad)
     if physics.has_rotor:
         raise WarpEngineError("the warp engine does not run the gyrostat rotor; use "
                               "--engine mujoco")
