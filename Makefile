@@ -28,7 +28,7 @@ test: $(STAMP)
 test-mjx: $(STAMP)
 	$(BIN)/pip install --quiet -e ".[test,mjx]"
 	$(BIN)/python -m pytest -p no:xdist -q tests/test_mjx_engine.py tests/test_mjx_batch.py \
-	  tests/test_engines.py -k "mjx or contract"
+	  tests/test_engines.py tests/test_validate_cli.py -k "mjx or contract"
 
 # The Basilisk engine's tests (amaps_mj/engines/basilisk.py): the basilisk extra (bsk, a
 # 73 MB wheel, about 1 min to install), then the tests that need it (about 30 s).

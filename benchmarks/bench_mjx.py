@@ -11,7 +11,10 @@ step rule gives each initial energy its own step; both engines use it).
    spin period), ``--seconds`` of motion each, no early stop (so the cost is per
    simulated second). MJX: :func:`amaps_mj.engines.mjx_batch.run_batch` with all N in
    one batch (width N; ``jax.vmap``); C: ``mujoco_c.simulate`` of the N runs one after
-   another in this process (the sweep's single-run path, one core). The cost is the wall
+   another in this process (the sweep's single-run path, one core); rollout: the same N
+   runs on ``mujoco.rollout``'s C threads in this process
+   (:func:`amaps_mj.engines.mujoco_rollout.run_batch`, ``--threads`` threads, the native
+   callback, the sweep's threads path). The cost is the wall
    time of all N runs divided by N x seconds (wall s per simulated s of one run), and
    the process CPU time the same way (XLA may use both cores; the C loop uses one).
 
@@ -37,7 +40,7 @@ from pathlib import Path
 
 from amaps_mj.ambiguity import SweepSpec, parse_vary
 from amaps_mj.ambiguity.spec import sample_dt_s
-from amaps_mj.engines import mjx, mjx_batch, mujoco_c
+from amaps_mj.engines import mjx, mjx_batch, mujoco_c, mujoco_rollout
 from analytic.config import case_config
 
 
@@ -66,14 +69,23 @@ def one_run(cfg, seconds: float, repeats: int) -> dict:
     return out
 
 
-def batches(seconds: float, repeats: int, sizes: list[int]) -> list[dict]:
+def _rollout(cfgs, seconds: float, sdt: float, nthread: int) -> int:
+    """The N runs on rollout threads; returns their total steps."""
+    steps = []
+    mujoco_rollout.run_batch(((i, c, lambda cols: None) for i, c in enumerate(cfgs)), "full",
+                             t_end_s=seconds, sample_dt_s=sdt, nthread=nthread,
+                             on_done=lambda key, n: steps.append(n))
+    return sum(steps)
+
+
+def batches(seconds: float, repeats: int, sizes: list[int], nthread: int = 2) -> list[dict]:
     spec = SweepSpec(cfg=case_config("K"), engine="mjx",
                      vary=parse_vary("tilt-direction,theta0"), seed=0)
     rows = []
     for n in sizes:
         cfgs = [spec.run_config(i) for i in range(n)]
         sdt = sample_dt_s(cfgs[0])
-        mjx_t, c_t, compile_s, steps = [], [], None, None
+        mjx_t, c_t, r_t, compile_s, steps = [], [], [], None, None
         for _ in range(repeats):
             res, wall, cpu = timed(lambda cfgs=cfgs, sdt=sdt, n=n: mjx_batch.run_batch(
                 cfgs, "full", t_end_s=seconds, sample_dt_s=sdt, width=n))
@@ -85,14 +97,23 @@ def batches(seconds: float, repeats: int, sizes: list[int]) -> list[dict]:
                 for c in cfgs])
             c_t.append((wall, cpu))
             assert sum(r.steps for r in c_runs) == steps  # the same steps, same schedule
+            r_steps, wall, cpu = timed(lambda cfgs=cfgs, sdt=sdt: _rollout(cfgs, seconds, sdt,
+                                                                          nthread))
+            r_t.append((wall, cpu))
+            assert r_steps == steps
         sim = n * seconds
         m_wall, m_cpu = min(mjx_t)
         c_wall, c_cpu = min(c_t)
+        r_wall, r_cpu = min(r_t)
         rows.append({
             "n": n, "simulated_s_per_run": seconds, "steps": steps,
             "mjx_compile_s": compile_s,
-            "wall_s_per_simulated_s": {"mjx": m_wall / sim, "mujoco": c_wall / sim},
-            "cpu_s_per_simulated_s": {"mjx": m_cpu / sim, "mujoco": c_cpu / sim},
+            "wall_s_per_simulated_s": {"mjx": m_wall / sim, "mujoco": c_wall / sim,
+                                       "rollout": r_wall / sim},
+            "cpu_s_per_simulated_s": {"mjx": m_cpu / sim, "mujoco": c_cpu / sim,
+                                      "rollout": r_cpu / sim},
+            "rollout_threads": nthread,
+            "rollout_over_c_wall": r_wall / c_wall, "rollout_over_c_cpu": r_cpu / c_cpu,
             "us_per_run_step": {"mjx": 1e6 * m_wall / steps, "mujoco": 1e6 * c_wall / steps},
             "mjx_over_c_wall": m_wall / c_wall, "mjx_over_c_cpu": m_cpu / c_cpu,
         })
@@ -116,6 +137,21 @@ def write_md(res: dict, path: Path) -> None:
         f"{one['wall_s_per_simulated_s']['mjx']:.2e} |", "",
         f"MJX / C = {one['mjx_over_c']:.2f}; dt = {one['dt_s'] * 1e3:.3f} ms, "
         f"{one['steps']} steps; first compile {one['first_compile_s']:.1f} s.", "",
+        "## Batches of N initial conditions, three paths (MJX: one vmapped batch of width "
+        "N; C: the N runs one after another, one process; rollout: the N runs on "
+        "mujoco.rollout's C threads in one process)", "",
+        "| N | C wall s/sim s | rollout wall s/sim s | MJX wall s/sim s | rollout/C wall | "
+        "MJX/C wall | C CPU s/sim s | rollout CPU s/sim s | MJX CPU s/sim s | rollout/C CPU "
+        "| MJX/C CPU |", "|---|---|---|---|---|---|---|---|---|---|---|",
+        *[f"| {r['n']} | {r['wall_s_per_simulated_s']['mujoco']:.2e} | "
+          f"{r['wall_s_per_simulated_s'].get('rollout', float('nan')):.2e} | "
+          f"{r['wall_s_per_simulated_s']['mjx']:.2e} | "
+          f"{r.get('rollout_over_c_wall', float('nan')):.2f} | {r['mjx_over_c_wall']:.2f} | "
+          f"{r['cpu_s_per_simulated_s']['mujoco']:.2e} | "
+          f"{r['cpu_s_per_simulated_s'].get('rollout', float('nan')):.2e} | "
+          f"{r['cpu_s_per_simulated_s']['mjx']:.2e} | "
+          f"{r.get('rollout_over_c_cpu', float('nan')):.2f} | {r['mjx_over_c_cpu']:.2f} |"
+          for r in res["batches"]], "",
         "## Batches of N initial conditions (MJX: one vmapped batch of width N; C: the N "
         "runs one after another, one process)", "",
         "Cost = wall (or process CPU) time of all N runs / (N x simulated s per run). "
@@ -144,17 +180,18 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--sizes", default="1,64,256")
+    ap.add_argument("--threads", type=int, default=2, help="rollout threads")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
     a = ap.parse_args()
     sizes = [int(x) for x in a.sizes.split(",")]
     out = {"case": "K", "model": "full", "integrator": "RK4", "repeats": a.repeats,
            "command": f"python benchmarks/bench_mjx.py --seconds {a.seconds:g} "
-                      f"--repeats {a.repeats} --sizes {a.sizes}",
+                      f"--repeats {a.repeats} --sizes {a.sizes} --threads {a.threads}",
            "machine": platform.machine(), "python": platform.python_version(),
            "versions": mjx.ENGINE.versions()}
     out["one_run"] = one_run(case_config("K"), a.seconds, a.repeats)
     print(json.dumps(out["one_run"]), flush=True)
-    out["batches"] = batches(a.seconds, a.repeats, sizes)
+    out["batches"] = batches(a.seconds, a.repeats, sizes, a.threads)
     print(json.dumps(out, indent=1))
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "mjx.json").write_text(json.dumps(out, indent=2), encoding="utf-8")
