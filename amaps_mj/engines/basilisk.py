@@ -71,6 +71,7 @@ from amaps_mj import step_size
 from amaps_mj.engines.base import (
     EngineError,
     OnChunk,
+    ValidationPlan,
     check_model,
     make_options,
     modules_available,
@@ -132,12 +133,17 @@ class BasiliskEngine:
     models = MODELS
     options = BasiliskOptions
     install_hint = "pip install 'amaps-mj[basilisk]' (the bsk package, 2.12.1 or later)"
-    validation = None
-    """What ``amaps-mj validate`` may run here (None: not yet declared). The candidates:
-    integrators RK4 (order 4) and Euler (1) through the ``integrator`` option, the step
-    ``dt_s``, the rigid bus ``rigid``; the damped check only on ``heavy-hub`` (the pinned
-    limit, 6.6e-10 rad/s off at the default mass) and at first order whatever the
-    integrator, the friction torque being held over each task step."""
+    validation = ValidationPlan(
+        integrators=(("RK4", 4), ("Euler", 1)), rigid_model="rigid", damped_model=None,
+        energy_balance=False, short_grid=True,
+        note="rigid bus only: with friction Basilisk holds the slug torque over each task "
+             "step (first order whatever the integrator); that convergence and the "
+             "heavy-hub limit are measured in reports/validation/basilisk.md")
+    """What ``amaps-mj validate`` runs here: the rigid bus ``rigid`` with RK4 (order 4) and
+    Euler (1) through the ``integrator`` option and the step ``dt_s``, on the quick grid
+    (Basilisk costs about 3 times MuJoCo C a step). The damped check is left out: the held
+    torque makes every integrator first order in the damped run, so the order thresholds
+    of the per-stage engines do not apply (its own report measures it)."""
 
     def available(self) -> bool:
         return modules_available("Basilisk")
