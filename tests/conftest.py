@@ -1,6 +1,8 @@
 """Shared fixtures. Numba compiles the analytic right-hand side once per process."""
 
 import os
+import signal
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -47,3 +49,21 @@ def writes_only_under_tmp_path():
     yield
     new = sorted(str(p) for p in _entries(dirs) - before)
     assert not new, f"the test wrote outside tmp_path: {', '.join(new)}"
+
+
+@pytest.fixture(autouse=True)
+def sigint_as_from_a_terminal():
+    """SIGINT with its default handling (KeyboardInterrupt) during each test, as when the
+    suite runs from a terminal. A shell's background job (``make test &``) inherits SIGINT
+    ignored, which the program keeps ignoring (amaps_mj/interrupts.py: an ignored signal
+    stays so); the Ctrl-C tests, in this process and in the processes they start (exec
+    resets a handled signal to its default), are about the default case."""
+    if threading.current_thread() is not threading.main_thread() or (
+            signal.getsignal(signal.SIGINT) is not signal.SIG_IGN):
+        yield
+        return
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
