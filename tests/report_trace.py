@@ -208,6 +208,21 @@ def check_trace(render, res: dict, modules) -> tuple[list[Token], list[Token], l
     return traced, untraced, problems
 
 
+def unexplained(untraced: list[Token], allowed, width: int = 160
+                ) -> tuple[list[str], list[int]]:
+    """The untraced numbers that no ``allowed`` entry covers (each as its text and the start
+    of its line, ``width`` characters) and the indices of the entries that covered none.
+    ``allowed``: (pattern over the printed line that must span the number, reason) pairs."""
+    used, loose = set(), []
+    for t in untraced:
+        hit = [i for i, (pat, _) in enumerate(allowed)
+               if any(m.start() <= t.col < m.end() for m in re.finditer(pat, t.line))]
+        used.update(hit)
+        if not hit:
+            loose.append(f"{t.text!r} in: {t.line[:width]}")
+    return loose, [i for i in range(len(allowed)) if i not in used]
+
+
 def perturbed(value, sign: int = 1):
     """A value that prints differently at any precision (ints stay ints), moved up
     (sign 1) or down (-1): a value printed as the largest (smallest) of several stays

@@ -8,7 +8,6 @@ today, and every number it prints must trace by key to the JSON value it renders
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 
 import report_trace as rt
@@ -44,15 +43,9 @@ def test_every_number_of_the_report_is_traced_to_the_json():
     traced, untraced, problems = rt.check_trace(br.render, res, MODULES)
     assert not problems, problems[:10]
     assert len(traced) > 60
-    used, loose = set(), []
-    for t in untraced:
-        hit = [i for i, (pat, _) in enumerate(UNTRACED)
-               if any(m.start() <= t.col < m.end() for m in re.finditer(pat, t.line))]
-        used.update(hit)
-        if not hit:
-            loose.append(f"{t.text!r} in: {t.line[:120]}")
+    loose, unused = rt.unexplained(untraced, UNTRACED, width=120)
     assert not loose, f"numbers not traced to a JSON value: {loose[:10]}"
-    assert [p for i, (p, _) in enumerate(UNTRACED) if i not in used] == []
+    assert [UNTRACED[i][0] for i in unused] == []
     _, calls = rt.traced_render(br.render, res, MODULES)
     paths = sorted({calls[t.call].path for t in traced}, key=str)
     confirmed, bad, _ = rt.check_causal(br.render, res, MODULES, paths[::3])

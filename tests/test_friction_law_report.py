@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from pathlib import Path
 
 import numpy as np
@@ -70,16 +69,10 @@ def _check(res: dict, stale_entries_fail: bool) -> None:
     traced, untraced, problems = rt.check_trace(fl.render, res, (common, fl))
     assert not problems, problems[:10]
     assert len(traced) > 100
-    used, loose = set(), []
-    for t in untraced:
-        hit = [i for i, (pat, _) in enumerate(UNTRACED)
-               if any(m.start() <= t.col < m.end() for m in re.finditer(pat, t.line))]
-        used.update(hit)
-        if not hit:
-            loose.append(f"{t.text!r} in: {t.line[:160]}")
+    loose, unused = rt.unexplained(untraced, UNTRACED)
     assert not loose, f"numbers not traced to a JSON value: {loose[:10]}"
     if stale_entries_fail:
-        stale = [UNTRACED[i][0] for i in range(len(UNTRACED)) if i not in used]
+        stale = [UNTRACED[i][0] for i in unused]
         assert not stale, f"UNTRACED entries that match nothing any more: {stale}"
 
 

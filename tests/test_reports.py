@@ -10,7 +10,6 @@ committed Markdown is what rendering the committed JSON gives today.
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 
 import pytest
@@ -55,17 +54,10 @@ def _check_numbers(name, render, res, stale_entries_fail):
     assert not problems, problems[:10]
     assert len(traced) > 300  # the tables: a report without them has lost its numbers
     allowed = UNTRACED[name]
-    used = set()
-    loose = []
-    for t in untraced:
-        hit = [i for i, (pat, _) in enumerate(allowed)
-               if any(m.start() <= t.col < m.end() for m in re.finditer(pat, t.line))]
-        used.update(hit)
-        if not hit:
-            loose.append(f"{t.text!r} in: {t.line[:160]}")
+    loose, unused = rt.unexplained(untraced, allowed)
     assert not loose, f"numbers not traced to a JSON value: {loose[:10]}"
     if stale_entries_fail:
-        stale = [allowed[i][0] for i in range(len(allowed)) if i not in used]
+        stale = [allowed[i][0] for i in unused]
         assert not stale, f"UNTRACED entries that match nothing any more: {stale}"
     # Causal check on a spread sample: that one JSON value perturbed, the report prints it.
     _, calls = rt.traced_render(render, res, MODULES)
