@@ -89,6 +89,7 @@ from amaps_mj.engines.mujoco_c import (
     MujocoEngine,
     MujocoOptions,
     SampleBlocks,
+    check_finite_rows,
     mujoco_side_summary,
     physics_entries,
 )
@@ -431,16 +432,9 @@ def run_loop(p: MjxModel, t_end_s: float, sample_every: int,
 
 
 def _check_finite(physics, t: np.ndarray, rows: np.ndarray, t_prev: float) -> None:
-    """One :class:`MjxEngineError` naming the sample interval of the first non-finite row."""
-    finite = np.isfinite(rows).all(axis=1)
-    if finite.all():
-        return
-    i = int(np.argmin(finite))
-    t_a = t_prev if i == 0 else float(t[i - 1])
-    raise MjxEngineError(
-        f"the MJX run failed between t = {t_a:.6g} s and {float(t[i]):.6g} s: the state "
-        f"became non-finite; {physics.integrator} at dt = {physics.dt:.4g} s (Omega dt = "
-        f"{physics.dt * physics.rate_bound:.3g} rad; a too large step is the usual cause)")
+    """One :class:`MjxEngineError` naming the sample interval of the first non-finite row
+    (:func:`amaps_mj.engines.mujoco_c.check_finite_rows`)."""
+    check_finite_rows(physics, t, rows, t_prev, MjxEngineError, "MJX")
 
 
 def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",

@@ -182,6 +182,24 @@ def check_chunk(physics, before: list[int], t: np.ndarray, rows: np.ndarray,
         f"{physics.dt * physics.rate_bound:.3g} rad; a too large step is the usual cause)")
 
 
+def check_finite_rows(physics, t: np.ndarray, rows: np.ndarray, t_prev: float,
+                      error: type[Exception], run_name: str) -> None:
+    """Raise one ``error`` naming the sample interval of the first non-finite state row
+    (``t`` their times, s; ``t_prev`` the time of the sample before them): the check of
+    the engines that step the C engine's model elsewhere (MJX, Warp), which have no
+    MuJoCo warnings to read."""
+    finite = np.isfinite(rows).all(axis=1)
+    if finite.all():
+        return
+    i = int(np.argmin(finite))
+    t_a = t_prev if i == 0 else float(t[i - 1])
+    raise error(
+        f"the {run_name} run failed between t = {t_a:.6g} s and {float(t[i]):.6g} s: the "
+        f"state became non-finite; {physics.integrator} at dt = {physics.dt:.4g} s (Omega "
+        f"dt = {physics.dt * physics.rate_bound:.3g} rad; a too large step is the usual "
+        "cause)")
+
+
 class SampleBlocks:
     """The sampled blocks of a run loop (this engine's and MJX's): each block is fed to the
     ``streams`` (the streaming summaries), then to ``on_chunk`` (True stops); all blocks
