@@ -44,12 +44,17 @@ COMMITTED = tuple(folder for _, folder, _ in REPORTS.values())
 """The committed full reports: a --quick run never writes into them."""
 
 
-def _register_report(app: typer.Typer, name: str, module: str, default_out: str,
-                     help_text: str) -> None:
+def _out_option(default_out: str):
+    """The --out option of a report command (its default and its --quick folder)."""
     quick_out = QUICK_ROOT / Path(default_out).name
-    out_option = typer.Option(
+    return typer.Option(
         None, help=f"Folder for README.md, PNGs and JSON (default {default_out}; with --quick "
              f"{quick_out}: a committed report folder is refused).", show_default=False)
+
+
+def _register_report(app: typer.Typer, name: str, module: str, default_out: str,
+                     help_text: str) -> None:
+    out_option = _out_option(default_out)
 
     def report_command(
         out: Path | None = out_option,
@@ -77,10 +82,7 @@ def _register_report(app: typer.Typer, name: str, module: str, default_out: str,
 
 
 def _register_validate(app: typer.Typer, default_out: str, help_text: str) -> None:
-    quick_out = QUICK_ROOT / Path(default_out).name
-    out_option = typer.Option(
-        None, help=f"Folder for README.md, PNGs and JSON (default {default_out}; with --quick "
-             f"{quick_out}: a committed report folder is refused).", show_default=False)
+    out_option = _out_option(default_out)
 
     def validate_command(
         out: Path | None = out_option,
