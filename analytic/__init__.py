@@ -1,6 +1,7 @@
 """MuJoCo-free reference physics for the AMAPS testbed.
 
-Everything here is numpy/scipy (plus numba for compiled right-hand sides and
+Everything here is numpy/scipy (plus numba for compiled right-hand sides, whose
+machine code a later process loads without numba, :mod:`analytic._native`, and
 sympy for the symbolic derivation). Nothing in this package imports MuJoCo:
 it is the independent reference the engine is checked against.
 

@@ -32,13 +32,16 @@ rotor's own axial energy h_r^2 / (2 J_r), a constant: T = ((h - h_r e_z).w +
 p_alpha alpha-dot) / 2. With h_r = 0 the equations are exactly the plain model.
 
 The right-hand side is written once, as scalar Python, and compiled with numba
-for the integrator; the un-compiled function is the readable reference. The slug's
+for the integrator (its machine code kept in a cache that later processes load
+without numba, :mod:`analytic._native`); the un-compiled function is the readable
+reference. The slug's
 thin-ring moments and its friction law are the scalar kernels of
 :mod:`analytic.slug`; the law is the configuration's (``AmapsConfig.friction_law``).
 """
 
 from __future__ import annotations
 
+import ctypes
 import functools
 import math
 import sys
@@ -46,7 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analytic import slug
+from analytic import _native, slug
 from analytic._jit import source_key, with_globals
 from analytic.config import AmapsConfig, ConfigError
 from analytic.quaternion import quat_313
@@ -199,13 +202,45 @@ def rates_batch_into(w_out, adot_out, energy_out, ys, p):
 
 @dataclass(frozen=True)
 class CompiledModel:
-    """numba-compiled pieces: the right-hand side as a C callback (the address CyRK's
-    C++ solver calls) and a batch evaluator of body rates and energy."""
+    """The compiled right-hand side as a C callback (the address CyRK's C++ solver
+    calls) and a batch evaluator of body rates and energy (:func:`rates_batch_into`'s
+    signature, run as a C callback too)."""
 
     address: int
-    rates_batch_into: object
-    rhs: object = None
-    """The numba cfunc behind ``address`` (its ``cache_hits`` tell a disk-cache hit)."""
+    batch_address: int
+    source: str
+    """Where the machine code came from: "native cache" (loaded without numba,
+    :mod:`analytic._native`) or "numba" (compiled in this process)."""
+
+    def rates_batch_into(self, w_out, adot_out, energy_out, ys, p) -> None:
+        """Body rates (rad/s), alpha-dot (rad/s) and T (J) of each row of ``ys``
+        (N, 10) written into ``w_out`` (N, 3), ``adot_out`` (N,) and ``energy_out``
+        (N,); every array float64 and C-contiguous, ``p`` of :data:`N_PARAMS`."""
+        n = _check_batch_arrays(w_out, adot_out, energy_out, ys, p)
+        _BATCH_SIGNATURE(self.batch_address)(
+            w_out.ctypes.data, adot_out.ctypes.data, energy_out.ctypes.data,
+            ys.ctypes.data, n, p.ctypes.data)
+
+
+_BATCH_SIGNATURE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                                    ctypes.c_void_p, ctypes.c_int64, ctypes.c_void_p)
+
+
+def _check_batch_arrays(w_out, adot_out, energy_out, ys, p) -> int:
+    """N rows, after checking the shapes, dtypes and layout the C callback assumes
+    (it reads and writes through raw pointers)."""
+    n = ys.shape[0] if isinstance(ys, np.ndarray) and ys.ndim == 2 else -1
+    shapes = ((w_out, (n, 3)), (adot_out, (n,)), (energy_out, (n,)), (ys, (n, N_STATE)),
+              (p, (N_PARAMS,)))
+    for a, shape in shapes:
+        if not (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.shape == shape
+                and a.flags.c_contiguous):
+            raise TypeError(f"rates_batch_into: float64 C-contiguous arrays of shapes "
+                            f"{[s for _, s in shapes]} expected")
+    for a in (w_out, adot_out, energy_out):
+        if not a.flags.writeable:
+            raise TypeError("rates_batch_into: the output arrays must be writeable")
+    return n
 
 
 _COMPILED: dict[str, CompiledModel] = {}
@@ -213,44 +248,57 @@ _KEEP_ALIVE: list = []
 
 
 def compiled(friction_law: str = DEFAULT_FRICTION_LAW) -> CompiledModel:
-    """Compile the right-hand side for CyRK with the named friction law (once per process
-    and law; cached on disk by numba, the cache reused by later processes).
+    """The right-hand side for CyRK and the batch evaluator with the named friction law
+    (once per process and law), from the native cache when it holds them, else
+    compiled with numba and stored there for the next process (:mod:`analytic._native`:
+    a fresh process then loads them without importing numba).
 
-    The kernels of :mod:`analytic.slug` and the functions above are compiled without a
-    disk cache of their own and linked into two cached entry points, the C callback and
-    the batch evaluator, which close over one integer (:mod:`analytic._jit`): a hash of
-    the law's name and of this module's and :mod:`analytic.slug`'s source. An edited
-    kernel or another law gets its own cache entry instead of a stale one, and nothing
-    in the key changes between processes, so a fresh process loads the entry points.
+    The kernels of :mod:`analytic.slug` and the functions above are compiled into two
+    C callbacks that close over one integer (:mod:`analytic._jit`): a hash of the law's
+    name and of this module's and :mod:`analytic.slug`'s source. An edited kernel or
+    another law gets its own cache entry instead of a stale one.
     """
     if friction_law not in _COMPILED:
-        import numba as nb
-
-        law = slug.friction_law(friction_law)
+        slug.friction_law(friction_law)  # an unknown law: the registry's error
         key = source_key(friction_law, sys.modules[__name__], slug)
-        jit = nb.njit  # linked into the cached entry points below
-        rates = jit(with_globals(_rates, {"ring_moments": jit(slug.ring_moments)}, key))
-        deriv = jit(with_globals(derivative_into, {"_rates": rates,
-                                                   "_friction": jit(law.law)}, key))
-        batch_impl = jit(with_globals(rates_batch_into, {"_rates": rates}, key))
-        rhs_py, batch_py = _entry_points(key)
-        sig = nb.types.void(nb.types.CPointer(nb.types.float64), nb.types.float64,
-                            nb.types.CPointer(nb.types.float64),
-                            nb.types.CPointer(nb.types.float64))
-        rhs = nb.cfunc(sig, cache=True)(with_globals(
-            rhs_py, {"carray": nb.carray, "derivative_into": deriv}, key))
-        batch = nb.njit(cache=True)(with_globals(
-            batch_py, {"rates_batch_into": batch_impl}, key))
-        _KEEP_ALIVE.append(rhs)
-        _COMPILED[friction_law] = CompiledModel(address=rhs.address, rates_batch_into=batch,
-                                                rhs=rhs)
+        names = (f"discrete_model-{friction_law}-rhs", f"discrete_model-{friction_law}-batch")
+        addresses = [_native.load(name, key) for name in names]
+        source = "native cache"
+        if None in addresses:
+            cfuncs = _compile_with_numba(friction_law, key)
+            _KEEP_ALIVE.extend(cfuncs)
+            for name, cfunc in zip(names, cfuncs, strict=True):
+                _native.store(name, key, cfunc)
+            addresses = [c.address for c in cfuncs]
+            source = "numba"
+        _COMPILED[friction_law] = CompiledModel(address=addresses[0],
+                                                batch_address=addresses[1], source=source)
     return _COMPILED[friction_law]
 
 
+def _compile_with_numba(friction_law: str, key: int):
+    """(right-hand side, batch evaluator) as numba cfuncs compiled in this process."""
+    import numba as nb
+
+    law = slug.friction_law(friction_law)
+    jit = nb.njit  # linked into the entry points below
+    rates = jit(with_globals(_rates, {"ring_moments": jit(slug.ring_moments)}, key))
+    deriv = jit(with_globals(derivative_into, {"_rates": rates,
+                                               "_friction": jit(law.law)}, key))
+    batch_impl = jit(with_globals(rates_batch_into, {"_rates": rates}, key))
+    rhs_py, batch_py = _entry_points(key)
+    f64p = nb.types.CPointer(nb.types.float64)
+    rhs = nb.cfunc(nb.types.void(f64p, nb.types.float64, f64p, f64p))(with_globals(
+        rhs_py, {"carray": nb.carray, "derivative_into": deriv}, key))
+    batch = nb.cfunc(nb.types.void(f64p, f64p, f64p, f64p, nb.types.int64, f64p))(
+        with_globals(batch_py, {"carray": nb.carray, "rates_batch_into": batch_impl}, key))
+    return rhs, batch
+
+
 def _entry_points(key: int):
-    """The C callback and the batch evaluator, closing over ``key`` alone (see
-    :func:`compiled`; ``carray``, ``derivative_into`` and ``rates_batch_into`` are
-    bound to their compiled versions through the globals)."""
+    """The two C callbacks, closing over ``key`` alone (see :func:`compiled`;
+    ``carray``, ``derivative_into`` and ``rates_batch_into`` are bound to their
+    compiled versions through the globals)."""
 
     def rhs(dy_ptr, t, y_ptr, p_ptr):  # pragma: no cover - runs in C
         if key < 0:  # never: ties the cache entry to the key
@@ -260,10 +308,12 @@ def _entry_points(key: int):
         p = carray(p_ptr, (N_PARAMS,))  # noqa: F821
         derivative_into(dy, t, y, p)
 
-    def batch(w_out, adot_out, energy_out, ys, p):  # pragma: no cover - compiled
+    def batch(w_ptr, adot_ptr, energy_ptr, ys_ptr, n, p_ptr):  # pragma: no cover - in C
         if key < 0:  # never: ties the cache entry to the key
             return
-        rates_batch_into(w_out, adot_out, energy_out, ys, p)
+        rates_batch_into(carray(w_ptr, (n, 3)), carray(adot_ptr, (n,)),  # noqa: F821
+                         carray(energy_ptr, (n,)), carray(ys_ptr, (n, N_STATE)),  # noqa: F821
+                         carray(p_ptr, (N_PARAMS,)))  # noqa: F821
 
     return rhs, batch
 

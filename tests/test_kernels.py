@@ -219,37 +219,41 @@ def test_source_key_depends_on_the_law_and_the_source():
 # ------------------------------------------------------------------ disk cache
 _PROBE = """
 import json, sys
+import numpy as np
 from analytic import discrete_model as dm
 from analytic.config import case_config
 from analytic.integrate import integrate
 c = dm.compiled()
 tr = integrate(case_config("K"), t_end_s=5.0)
-st = c.rates_batch_into.stats
-print(json.dumps({"rhs_hits": c.rhs.cache_hits, "batch_hits": sum(st.cache_hits.values()),
-                  "batch_misses": sum(st.cache_misses.values()), "y_end": tr.y[-1].tolist()}))
+p = dm.params_vector(case_config("K"), "full")
+w, a, e = np.zeros((len(tr.y), 3)), np.zeros(len(tr.y)), np.zeros(len(tr.y))
+c.rates_batch_into(w, a, e, np.ascontiguousarray(tr.y), p)
+print(json.dumps({"source": c.source, "numba": "numba" in sys.modules,
+                  "y_end": tr.y[-1].tolist(), "batch": [w.tolist(), a.tolist(), e.tolist()]}))
 """
 
 
-def test_a_fresh_process_reuses_the_compiled_right_hand_side(tmp_path):
-    """Two fresh processes sharing a NUMBA_CACHE_DIR: the first compiles and writes the
-    cache, the second loads everything from it (no compilation, no new file) and
-    integrates to the bitwise same state."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+def test_a_fresh_process_loads_the_compiled_right_hand_side_without_numba(tmp_path):
+    """Two fresh processes sharing an AMAPS_MJ_CACHE_DIR: the first compiles with numba
+    and writes the two native entries (right-hand side, batch evaluator), the second
+    loads both without importing numba (no new file) and integrates and evaluates to
+    the bitwise same numbers: the same machine code."""
+    env = dict(os.environ, AMAPS_MJ_CACHE_DIR=str(tmp_path / "native"))
 
     def run():
         out = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True,
                              text=True, check=True, cwd=tmp_path)
-        files = sorted(p.name for p in (tmp_path / "numba").rglob("*") if p.is_file())
+        files = sorted(p.name for p in (tmp_path / "native").rglob("*") if p.is_file())
         return json.loads(out.stdout.strip().splitlines()[-1]), files
 
     first, files_first = run()
-    assert first["rhs_hits"] == 0 and first["batch_misses"] == 1
+    assert first["source"] == "numba" and first["numba"]
+    assert len([f for f in files_first if f.endswith(".nbo")]) == 2  # rhs and batch
     second, files_second = run()
-    assert second["rhs_hits"] == 1
-    assert second["batch_hits"] == 1 and second["batch_misses"] == 0
+    assert second["source"] == "native cache" and not second["numba"]
     assert files_second == files_first
-    assert len([f for f in files_first if f.endswith(".nbc")]) == 2  # rhs and batch
     assert second["y_end"] == first["y_end"]
+    assert second["batch"] == first["batch"]
 
 
 _TWO_LAWS = """
@@ -280,12 +284,14 @@ print(json.dumps(out))
 
 
 def test_two_laws_in_one_process_each_run_their_own_compiled_code(tmp_path):
-    """Fresh processes sharing a NUMBA_CACHE_DIR compile or load the right-hand side and
-    the energy sink's cycle runner of both laws: each law's compiled power equals its
-    Python kernel's (laminar and Blasius differ by 2x at this rate).
+    """Fresh processes sharing a NUMBA_CACHE_DIR (the energy sink) and an
+    AMAPS_MJ_CACHE_DIR (the right-hand side's native entries) compile or load the
+    right-hand side and the energy sink's cycle runner of both laws: each law's compiled
+    power equals its Python kernel's (laminar and Blasius differ by 2x at this rate).
     Failed before the copies carried the key in their names (analytic._jit): the second
     law loaded from the cache ran the first law's code."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"),
+               AMAPS_MJ_CACHE_DIR=str(tmp_path / "native"))
     # Each law compiled first in a process of its own (the same numba counters), then
     # both loaded from the cache in one process, in both orders.
     for order in ([LAWS[0]], [LAWS[1]], LAWS, LAWS[::-1]):
