@@ -89,14 +89,18 @@ def test_the_command_line_help_loads_no_heavy_package():
 
 
 def test_an_analytic_run_loads_only_what_it_uses(tmp_path):
-    # The cold-start path: numba, CyRK and scipy (numba's BLAS check) for the right-hand
-    # side, pyarrow for the file; never pandas (pa.array imports it to look for a
-    # DataFrame) nor a heavy package of another engine or command.
+    # The cold-start path: CyRK's solver and the right-hand side from the native cache
+    # (analytic._native: no numba, and so no scipy, which numba's BLAS check imports),
+    # pyarrow for the file; never pandas (pa.array imports it to look for a DataFrame)
+    # nor a heavy package of another engine or command.
+    from analytic import discrete_model
+
+    discrete_model.compiled()  # the native entries exist, as after any earlier run
     out = tmp_path / "x.parquet"
     status, _, loaded = _cli_loads(["simulate", "--engine", "analytic", "--case", "K",
                                     "--minutes", "0.1", "--no-progress", "--out", str(out)])
     assert status == 0 and out.is_file()
-    assert sorted(loaded) == ["CyRK", "numba", "pyarrow", "scipy"]  # the detection works
+    assert sorted(loaded) == ["CyRK", "pyarrow"]  # the detection works
 
 
 @pytest.mark.parametrize("pkg", [analytic, amaps_mj], ids=lambda m: m.__name__)
