@@ -68,6 +68,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_mujoco.py
 	$(BIN)/python benchmarks/bench_callback.py
 	$(BIN)/python benchmarks/bench_sweeps.py
+	$(BIN)/python benchmarks/bench_cold_start.py --baseline-ref fcd5d74 --out benchmarks/results/cold_start.md
 
 reports: $(STAMP)
 	$(BIN)/amaps-mj reproduce --out reports/paper
