@@ -241,6 +241,15 @@ def _f(x, nd: int) -> str:
     return "" if x is None else f"{x:.{nd}f}"
 
 
+def _same(r) -> str:
+    """The records column: run-by-run equality with the pool's runs means something for
+    the C engine's paths only (another engine's decision times differ in the last digits
+    while its statistic agrees)."""
+    if r["engine"] != "mujoco":
+        return "n/a (another engine: compare P(+z))"
+    return f"{r['same_records_as_pool']}/{r['n']}"
+
+
 def _ms(r) -> str:
     return "" if r.get("cpu_s_per_run") is None else f"{r['cpu_s_per_run'] * 1e3:.0f}"
 
@@ -285,7 +294,7 @@ def render(res: dict) -> str:
                  f"{r['runs_per_s']:.2f} | {r['vs_baseline']:.1f} | "
                  f"{r['vs_pool_sweep_step']:.2f} | {_ms(r)} | "
                  f"{_f(r['projected_runs_per_s'], 2)} | {_ci(r)} | "
-                 f"{r['same_records_as_pool']}/{r['n']} |")
+                 f"{_same(r)} |")
     L += ["", "Runs per second are measured wall; CPU ms per run (this process's threads "
           "and the pool's joined workers) is what other jobs on the machine do not change, "
           "so runs/s on free cores = cores / CPU per run projects the wall time without "
