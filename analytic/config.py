@@ -127,14 +127,6 @@ class RingDamper:
         return slug.reynolds_number(alpha_dot_rad_s, self.ring_radius_m,
                                     self.tube_diameter_ratio, self.viscosity_m2_s)
 
-    @property
-    def mean_axial_moment_kg_m2(self) -> float:
-        """The slug's moment about body z averaged over alpha, kg m^2:
-        (Iz/2)(1 + nz^2) + m (cx^2 + cy^2) (= Iz for the paper's axial ring)."""
-        nz = self.axis[2]
-        cx, cy, _ = self.centre_m
-        return 0.5 * self.slug_Iz_kg_m2 * (1.0 + nz * nz) + self.slug_mass_kg * (cx * cx + cy * cy)
-
     def to_mapping(self) -> dict:
         """TOML-ready mapping of this damper's fields."""
         return {f.name: (list(getattr(self, f.name)) if isinstance(getattr(self, f.name), tuple)
@@ -383,7 +375,14 @@ class AmapsConfig:
 
     def energy_final_sense_J(self, sense: int) -> float:
         """Energy of pure spin about body z along sense * H (+1 or -1), slug riding along:
-        (|h| - sense h_r)^2 / (2 (A + Iz)), J (the rotor's own axial energy excluded)."""
+        (|h| - sense h_r)^2 / (2 (A + Iz)), J (the rotor's own axial energy excluded).
+        With a damper list, the least energy at the conserved |h| with every slug at
+        rest (:func:`analytic.multi_ring.final_energy_J`: the rings' slugs shift and tilt
+        the major axis, so the one-ring formula does not hold)."""
+        if self.dampers:
+            from analytic import multi_ring
+
+            return multi_ring.final_energy_J(self, sense)
         return ((self.h_mag - sense * self.rotor_momentum_kg_m2_s) ** 2
                 / (2.0 * (self.A_kg_m2 + self.slug_Iz_kg_m2)))
 

@@ -40,6 +40,7 @@ configuration without a damper list keeps the original code path (bitwise unchan
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 from dataclasses import dataclass
@@ -265,6 +266,50 @@ def locked_inertia(alpha, p: np.ndarray):
         g[:, k] = gx, gy, gz
         iz[k] = izk
     return j, g, iz
+
+
+FINAL_STARTS = 8
+"""Starting slug angles of the search for T_final: every slug at k 2 pi / 8, k = 0..7."""
+
+
+@functools.lru_cache(maxsize=64)
+def final_energy_J(cfg: AmapsConfig, sense: int = +1) -> float:
+    """T_final of N rings, J: the least kinetic energy at the conserved |h| with every
+    slug at rest in its ring (the state the dissipation ends in: spin about the major
+    axis of the locked assembly, each slug where that makes the energy least),
+
+        T_final = min over alpha, u of  b.J(alpha)^-1 b / 2,   b = |h| u - h_r e_z,
+
+    u a unit vector on the ``sense`` side (+1 or -1) of body z (J of
+    :func:`locked_inertia`). Without a rotor u is the major axis of J and the sense
+    does not matter: T_final = |h|^2 / (2 max_alpha lambda_max(J(alpha))). Searched by
+    Nelder-Mead from :data:`FINAL_STARTS` slug angles (converged to 1e-13 in the
+    energy); for one ring about z through the pivot it is the closed form
+    (|h| - sense h_r)^2 / (2 (A + Iz)) of ``AmapsConfig.energy_final_sense_J``."""
+    from scipy.optimize import minimize
+
+    p = params_vector(cfg)
+    n = int(p[P_N])
+    h_mag, h_r = cfg.h_mag, cfg.rotor_momentum_kg_m2_s
+
+    if h_r == 0.0:
+        def energy(x):
+            return 0.5 * h_mag**2 / np.linalg.eigvalsh(locked_inertia(x, p)[0])[-1]
+    else:
+        def energy(x):
+            u = np.array([x[n], x[n + 1], float(sense)])
+            b = h_mag * u / np.linalg.norm(u) - np.array([0.0, 0.0, h_r])
+            return 0.5 * float(b @ np.linalg.solve(locked_inertia(x[:n], p)[0], b))
+
+    extra = 0 if h_r == 0.0 else 2
+    best = math.inf
+    for a0 in 2.0 * math.pi * np.arange(FINAL_STARTS) / FINAL_STARTS:
+        x0 = np.concatenate([np.full(n, a0), np.zeros(extra)])
+        res = minimize(energy, x0, method="Nelder-Mead",
+                       options={"xatol": 1e-9, "fatol": 1e-13 * h_mag**2 / cfg.A_kg_m2,
+                                "maxiter": 4000 * (n + extra)})
+        best = min(best, float(res.fun))
+    return best
 
 
 def initial_state(cfg: AmapsConfig, fidelity: str = "full") -> np.ndarray:

@@ -1,6 +1,8 @@
 """The N-ring model (docs/model.md §15): identities, the symbolic derivation, the paper's
 ring as a special case, and the paper fidelity refused off the original geometry."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -186,3 +188,46 @@ def test_laminar_turbulent_law_per_ring_takes_each_rings_own_crossover_rate():
         blasius = mr.derivative_numpy(0.0, y, p, "blasius")
         if scale < 1.0:  # below a_c the laminar law differs from Blasius: the test can fail
             assert abs(dy[3 + 2 * n] - blasius[3 + 2 * n]) > 1e-3 * abs(blasius[3 + 2 * n])
+
+
+# ------------------------------------------------------------ T_final of ring lists
+def _paper_ring(cfg, **kw):
+    return RingDamper(ring_radius_m=cfg.ring_radius_m, tube_diameter_m=cfg.tube_diameter_m,
+                      slug_angle_rad=cfg.slug_angle_rad, density_kg_m3=cfg.density_kg_m3,
+                      viscosity_m2_s=cfg.viscosity_m2_s, **kw)
+
+
+@pytest.mark.parametrize("h_r", [0.0, 800.0])
+@pytest.mark.parametrize("sense", [+1, -1])
+def test_final_energy_of_the_paper_ring_as_a_list_is_the_closed_form(h_r, sense):
+    """One ring about z through the pivot, given as a damper list: the search finds the
+    one-ring closed form (|h| - sense h_r)^2 / (2 (A + Iz)); the energy is flat in the
+    slug angle and the search stops at 1e-13 relative (its fatol)."""
+    base = dataclasses.replace(case_config("K"), rotor_momentum_kg_m2_s=h_r)
+    listed = dataclasses.replace(base, dampers=(_paper_ring(base),))
+    assert listed.energy_final_sense_J(sense) == pytest.approx(
+        base.energy_final_sense_J(sense), rel=1e-12)
+
+
+@pytest.mark.parametrize("h_r", [0.0, 800.0])
+def test_final_energy_of_an_off_axis_ring_is_the_least_locked_energy(h_r):
+    """A transverse ring 2.2 m off the spin axis beside the paper's ring: T_final lies
+    below the locked energy of 20000 random slug angles and spin directions (sampled
+    independently of the search) and within 1e-3 of their least one, and differs from
+    the one-ring formula by percents (the slugs shift and tilt the major axis)."""
+    base = dataclasses.replace(case_config("K"), rotor_momentum_kg_m2_s=h_r)
+    cfg = dataclasses.replace(base, dampers=(
+        _paper_ring(base), _paper_ring(base, axis=(1.0, 0.0, 0.0), centre_m=(0.0, 2.2, 0.0))))
+    tf = cfg.energy_final_J
+    p = mr.params_vector(cfg)
+    rng = np.random.default_rng(3)
+    sampled = []
+    for _ in range(20000):
+        alpha = rng.uniform(0.0, 2.0 * np.pi, 2)
+        u = np.array([*rng.normal(0.0, 0.05, 2), 1.0])  # near +z: the +z sense
+        b = cfg.h_mag * u / np.linalg.norm(u) - np.array([0.0, 0.0, h_r])
+        sampled.append(0.5 * b @ np.linalg.solve(mr.locked_inertia(alpha, p)[0], b))
+    sampled = np.array(sampled)
+    assert sampled.min() >= tf * (1.0 - 1e-12)  # nothing sampled lies below the minimum
+    assert sampled.min() <= tf * (1.0 + 1e-3)  # and the samples come close to it
+    assert abs(tf / base.energy_final_J - 1.0) > 0.01
