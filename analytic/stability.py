@@ -19,6 +19,14 @@ Models (``model`` argument):
     a' = 0, so the linearization about a relative equilibrium carries **no
     damping** and equals the frictionless one: Blasius friction decides nothing
     at linear order (the energy-sink effect is nonlinear in the amplitude).
+``laminar-turbulent``
+    The Hagen-Poiseuille law below the crossover rate a_c (docs/model.md §3.1),
+    Q = -K a_c^(3/4) a' for |a'| < a_c: its slope at a' = 0 is -K a_c^(3/4), a
+    linear damper c = K a_c^(3/4) (K and a_c the configuration's, computed for this
+    law), so the linearization carries the damping that Blasius friction lacks and
+    shows the energy-sink signs of the ``viscous`` model at that c. Each law of
+    :data:`analytic.slug.FRICTION_LAWS` is a model by its name, its linear damper
+    -Q'(0) from the law's own slope kernel, whatever law the configuration names.
 ``viscous``
     An equivalent linear damper Q = -c a' (c in N m s, :func:`equivalent_viscous_coefficient`),
     which exposes the sign of the growth rates the energy-sink argument
@@ -78,7 +86,8 @@ from analytic.config import AmapsConfig
 
 AXES = ("x", "y", "z")
 AXIS_LABELS = {"x": "x (intermediate, B)", "y": "y (minor, C)", "z": "z (major, A)"}
-MODELS = ("rigid", "frictionless", "blasius", "viscous")
+MODELS = ("rigid", "frictionless", *slug.FRICTION_LAWS, "viscous")
+"""The models of the module docstring (one per friction law by its name)."""
 VERDICTS = ("linearly unstable", "marginally stable (pure imaginary)", "asymptotically stable")
 
 REAL_PART_RTOL = 1e-9
@@ -217,7 +226,7 @@ class AxisStability:
     label: str
     """E.g. ``"y (minor, C)"``."""
     model: str
-    """rigid, frictionless, blasius or viscous."""
+    """One of :data:`MODELS`: rigid, frictionless, a friction law's name, or viscous."""
     fidelity: str
     """paper or full (Pxy neglected / kept)."""
     alpha_rad: float
@@ -328,12 +337,20 @@ def spin_stability(cfg: AmapsConfig, axis: str, model: str = "frictionless",
     if model == "viscous":
         c = equivalent_viscous_coefficient(cfg) if damping is None else float(damping)
         note = f"linear damper c = {c:.6g} N m s"
-    elif model == "blasius":
-        note = ("Blasius torque has zero slope at a' = 0: no linear damping, "
-                "eigenvalues equal the frictionless ones")
+    elif model in slug.FRICTION_LAWS:
+        law_cfg = cfg.replace(friction_law=model)
+        # Blasius: Q'(0) = -(7/4) K |0|^(3/4) = 0 exactly at a relative equilibrium
+        # (a' = 0); evaluating it at the rounded a' ~ 1e-17 would only add a spurious
+        # ~1e-13 1/s, so the slope is taken at a' = 0 itself.
+        c = -float(law_cfg.friction.slope(0.0, law_cfg.friction_coefficient,
+                                          law_cfg.friction_crossover_rate_rad_s))
+        if c == 0.0:
+            note = (f"{model} torque has zero slope at a' = 0: no linear damping, "
+                    "eigenvalues equal the frictionless ones")
+        else:
+            note = (f"{model} torque has slope -{c:.6g} N m s at a' = 0 (a_c = "
+                    f"{law_cfg.friction_crossover_rate_rad_s:.6g} rad/s): a linear damper")
     z = equilibrium(cfg, axis, alpha, fidelity)
-    # Blasius: Q'(0) = -(7/4) K |0|^(3/4) = 0 exactly at a relative equilibrium (a' = 0);
-    # evaluating it at the rounded a' ~ 1e-17 would only add a spurious ~1e-13 1/s.
     jac = jacobian(z, p, damping=c)
     k = AXES.index(axis)
     keep = [m for m in range(5) if m != k]

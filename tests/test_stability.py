@@ -197,3 +197,27 @@ def test_equilibrium_alpha_check():
     # Pxy(alpha) = 0 at both roots (2 alpha + beta = n pi), to round-off of the sines.
     for alpha in a.values():
         assert abs(math.sin(2 * alpha + cfg.slug_angle_rad)) < 1e-14
+
+
+@pytest.mark.parametrize("configured", ["blasius", "laminar-turbulent"])
+def test_the_laminar_turbulent_law_is_a_linear_damper_whatever_the_configured_law(configured):
+    """Below a_c the law is Hagen-Poiseuille, Q = -K a_c^(3/4) a': at a' = 0 a linear
+    damper c = K a_c^(3/4), with a_c = Rn_c nu / (R D) and Rn_c = (64/0.316)^(4/3)
+    (the crossover where 64/Rn = 0.316 Rn^(-1/4)) computed here from the two friction
+    factors. Its eigenvalues are the viscous model's at that c (the same Jacobian:
+    equal to rounding, 1e-12 of the spin rate), the minor axis is linearly unstable
+    (the energy-sink sign), and the result does not depend on the law the
+    configuration names."""
+    cfg = case_config("K").replace(friction_law=configured)
+    rn_c = (64.0 / 0.316) ** (4.0 / 3.0)
+    a_c = rn_c * cfg.viscosity_m2_s / (cfg.ring_radius_m * cfg.tube_diameter_m)
+    c = case_config("K").friction_coefficient * a_c**0.75
+    for axis in st.AXES:
+        lt = st.spin_stability(cfg, axis, "laminar-turbulent", "full")
+        visc = st.spin_stability(cfg, axis, "viscous", "full", damping=c)
+        np.testing.assert_allclose(np.sort_complex(lt.eigenvalues),
+                                   np.sort_complex(visc.eigenvalues),
+                                   rtol=0.0, atol=1e-12 * visc.spin_rate_rad_s)
+        assert "linear damper" in lt.note
+    assert st.spin_stability(cfg, "y", "laminar-turbulent", "full").verdict == \
+        "linearly unstable"

@@ -2,8 +2,9 @@
 
 Eigenvalues of the linearized discrete-parameter model about steady spin about
 body x, y and z (analytic/stability.py), for the rigid body, the frictionless
-slug, the Blasius slug (no linear damping: Q'(0) = 0) and an equivalent linear
-viscous damper.
+slug, the slug under each friction law (Blasius: no linear damping, Q'(0) = 0;
+laminar-turbulent: the laminar slope -K a_c^(3/4) at a' = 0, a linear damper) and an
+equivalent linear viscous damper.
 """
 
 from __future__ import annotations
@@ -22,8 +23,6 @@ from amaps_mj.cli_common import (
 )
 from analytic.errors import AmapsError
 
-MODELS = ("rigid", "frictionless", "blasius", "viscous")
-
 
 def register(app: typer.Typer) -> None:
     @app.command("stability")
@@ -34,7 +33,7 @@ def register(app: typer.Typer) -> None:
         as_json: JsonOption = False,
     ):
         """Eigenvalues of steady spin about each principal axis, for each damper model."""
-        from analytic.stability import stability_report
+        from analytic.stability import MODELS, stability_report
 
         if fidelity not in ("paper", "full"):
             raise AmapsError(f"unknown fidelity {fidelity!r}; choose paper or full")
