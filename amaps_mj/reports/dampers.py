@@ -73,6 +73,14 @@ MUJOCO_WINDOW = 1.25
 """MuJoCo runs to this multiple of the analytic first-crossing time."""
 
 
+def _shown(path: str) -> str:
+    """A configuration's path as the report records it: relative to the repository when
+    inside it (the committed report names no machine's folders), else as given."""
+    p = Path(path).resolve()
+    root = CONFIG_DIR.parents[1]
+    return str(p.relative_to(root)) if p.is_relative_to(root) else str(p)
+
+
 def study_configs(directory: Path = CONFIG_DIR) -> list[tuple[str, str]]:
     """(name, path) of every ``*.toml`` in the study folder, sorted by name."""
     files = sorted(Path(directory).glob("*.toml"))
@@ -208,7 +216,7 @@ def analytic_task(name: str, path: str, t_end_h: float, rtol: float = 1e-12) -> 
     nu_deg = np.degrees(means)
     t_h = tmid / H
     floor = principal_offset_deg(_locked_inertia_end(cfg, run))
-    out = {"name": name, "config": path, "description": description(path), "rtol": rtol,
+    out = {"name": name, "config": _shown(path), "description": description(path), "rtol": rtol,
            "n_dampers": len(cfg.rings), "fluid_mass_kg": cfg.fluid_mass_kg,
            "w0_rad_min": cfg.spin_rate_rad_s * 60.0, "theta0_deg": math.degrees(cfg.theta0_rad),
            "original_geometry": cfg.original_geometry, "wall_s": tm.s, "steps": run.steps,
@@ -305,7 +313,7 @@ def compute(quick: bool = False, workers: int | None = None, progress: bool = Tr
            "wall_s": tm.s, "workers": default_workers() if workers is None else workers,
            "versions": versions(), "settings": {**s, "rtol": 1e-12,
                                                  "nu_thresholds_deg": list(NU_THRESHOLDS_DEG),
-                                                 "configs": [p for _, p in configs]},
+                                                 "configs": [_shown(p) for _, p in configs]},
            "runs": runs}
     res["derived"] = derive(res)
     return res
