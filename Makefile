@@ -48,7 +48,7 @@ report-basilisk: $(STAMP)
 # minutes and is cached (~/.cache/warp); later runs load it in seconds.
 test-warp: $(STAMP)
 	$(BIN)/pip install --quiet -e ".[test,warp]"
-	$(BIN)/python -m pytest -p no:xdist -q tests/test_warp_engine.py \
+	$(BIN)/python -m pytest -p no:xdist -q tests/test_warp_engine.py tests/test_warp_batch.py \
 	  tests/test_engines.py -k "warp or contract"
 
 # The browser test of the web replay: Debian's Chromium (Playwright's own browser download

@@ -32,8 +32,9 @@ the minor axis, 1.43 spin periods for these moments) still gets 11 samples, so n
 zero of hy or hz is missed; the analytic samples come from dense output and the
 MuJoCo ones every k steps, so the sampling does not change the trajectory."""
 
-ENGINES = ("analytic", "mujoco", "mjx")
-MODELS = {"analytic": ("full", "paper"), "mujoco": ("full", "free"), "mjx": ("full", "free")}
+ENGINES = ("analytic", "mujoco", "mjx", "warp")
+MODELS = {"analytic": ("full", "paper"), "mujoco": ("full", "free"), "mjx": ("full", "free"),
+          "warp": ("full", "free")}
 INERTIAS = ("paper", "geometry")
 STEP_RULES = ("sweep", "default")
 
@@ -147,8 +148,8 @@ class SweepSpec:
             raise AmapsError(f"--rotor-fraction must lie in [0, 1), got {self.rotor_fraction!r}")
         if self.rotor_fraction > 0.0 and self.engine == "mujoco" and self.inertia != "paper":
             raise AmapsError("the MuJoCo rotor is built with --inertia paper only")
-        if self.rotor_fraction > 0.0 and self.engine == "mjx":
-            raise AmapsError("the mjx engine does not run the gyrostat rotor; use "
+        if self.rotor_fraction > 0.0 and self.engine in ("mjx", "warp"):
+            raise AmapsError(f"the {self.engine} engine does not run the gyrostat rotor; use "
                              "--engine mujoco for --rotor-fraction")
         if not (math.isfinite(self.cap_s) and self.cap_s > 0.0):
             raise AmapsError(f"the time cap must be positive, got {self.cap_s!r} s")

@@ -24,13 +24,13 @@ from amaps_mj.cli_common import (
 from analytic.errors import AmapsError
 
 EngineOpt = Annotated[str, typer.Option(
-    help="analytic, mujoco or mjx (mjx runs the sweep as batches, --batch-width runs "
-         "stepped together in this process).")]
+    help="analytic, mujoco, mjx or warp (mjx and warp run the sweep as batches, "
+         "--batch-width runs stepped together in this process).")]
 ModelOpt = Annotated[str, typer.Option(
-    help="analytic: full or paper; mujoco, mjx: full (ball joint) or free.")]
+    help="analytic: full or paper; mujoco, mjx, warp: full (ball joint) or free.")]
 BatchWidthOpt = Annotated[int | None, typer.Option(
-    "--batch-width", help="Runs stepped together on an engine with a batch path (mjx; "
-                          "default 64, at most N).", show_default=False)]
+    "--batch-width", help="Runs stepped together on an engine with a batch path (mjx: "
+                          "default 64; warp: default 256; at most N).", show_default=False)]
 SeedOpt = Annotated[int, typer.Option(help="Seed of the initial-condition draws.")]
 WorkersOpt = Annotated[int | None, typer.Option(
     help="Local worker processes (default: all cores).", show_default=False)]

@@ -157,6 +157,21 @@ class WarpEngine(MujocoEngine):
     def simulate_fn(self):
         return simulate
 
+    def run_batch(self, cfgs, model: str, *, t_end_s: float,
+                  sample_dt_s: float | None = None, on_chunk=None, on_end=None,
+                  width: int | None = None, **options):
+        """Runs of one model from several initial states in the worlds of one MuJoCo
+        Warp data (:func:`amaps_mj.engines.warp_batch.run_batch`; the batch path of
+        :mod:`amaps_mj.engines.base`)."""
+        from amaps_mj.engines import warp_batch
+
+        check_model(self, model)
+        o = make_options(self, **options)
+        return warp_batch.run_batch(cfgs, model, o.integrator, o.dt_s, o.inertia,
+                                    t_end_s=t_end_s, sample_dt_s=sample_dt_s,
+                                    on_chunk=on_chunk, on_end=on_end, width=width,
+                                    omega_dt_rad=o.omega_dt_rad, device=o.device)
+
 
 ENGINE = WarpEngine()
 
@@ -266,9 +281,15 @@ def prepare(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     initial state. ``damped=False``: no slug friction (K = 0), for comparisons.
     ``constraint_buffers=True``: the model as it is (contacts, constraints and energy
     enabled) with Warp's default constraint buffers, to measure what they cost."""
-    import mujoco
+    physics = make_physics(cfg, model, integrator, dt_s, inertia, sample_dt_s, omega_dt_rad)
+    return put_physics(physics, damped, device, constraint_buffers)
 
-    from amaps_mj import damping
+
+def make_physics(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
+                 dt_s: float | None = None, inertia: str = "paper",
+                 sample_dt_s: float | None = None, omega_dt_rad: float | None = None):
+    """The C engine's :class:`AmapsPhysics` of a Warp run (its model, step and initial
+    state), what the warp engine cannot run refused in one line."""
     from amaps_mj.physics import AmapsPhysics
 
     if model not in MODEL_JOINTS:
@@ -292,6 +313,18 @@ def prepare(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     if physics.has_rotor:
         raise WarpEngineError("the warp engine does not run the gyrostat rotor; use "
                               "--engine mujoco")
+    return physics
+
+
+def put_physics(physics, damped: bool = True, device: str = "auto",
+                constraint_buffers: bool = False, nworld: int = 1) -> WarpModel:
+    """The MuJoCo Warp model and data of ``physics`` (:func:`make_physics`), ``nworld``
+    worlds each at its initial state, the Blasius kernel as the passive callback (one
+    thread per world, each world's Q and P from its own slug rate); :func:`prepare`."""
+    import mujoco
+
+    from amaps_mj import damping
+
     wp, mjw = _warp()
     dev = _device(wp, device)
     m = physics.model
@@ -306,7 +339,7 @@ def prepare(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     calls = [0]
     with wp.ScopedDevice(dev), contextlib.redirect_stdout(io.StringIO()):
         mw = mjw.put_model(m2)
-        dw = mjw.put_data(m2, physics.data, **buffers)
+        dw = mjw.put_data(m2, physics.data, nworld=nworld, **buffers)
         if physics.has_slug:  # a model without the slug has no friction and no E
             dof = int(physics.layout.alpha_dot)
             ctrl_id = int(m.actuator(damping.ENERGY_ACTUATOR).id)
