@@ -1,4 +1,4 @@
-"""A sweep's runs as batches, on an engine that offers a batch path (the MJX engine).
+"""A sweep's runs as batches, on an engine that offers a batch path (MJX, Warp).
 
 :func:`run_as_batches` gives the records :func:`amaps_mj.ambiguity.runner.run_one` gives,
 one per run, each as its run ends: the engine's ``run_batch``

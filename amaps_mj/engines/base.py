@@ -11,7 +11,8 @@ Batch path (optional): an engine that can step several initial states of one mod
 together offers ``run_batch(cfgs, model, *, t_end_s, sample_dt_s, on_chunk, on_end,
 width, **options)``: ``on_chunk(i, columns)`` for run i (True ends that run),
 ``on_end(i, result)`` as each run ends (result: i, steps, t_end_s, stopped, wall_s).
-Callers ask :func:`batch_path` and never an engine's name (the MJX engine has one).
+Callers ask :func:`batch_path` and never an engine's name (the MJX and Warp engines have
+one; both on :mod:`amaps_mj.engines.batch_slots`).
 """
 
 from __future__ import annotations

@@ -58,6 +58,11 @@ steps); every ``chunk_s`` of motion the rows become columns and go to ``on_chunk
 stops; Ctrl-C keeps the samples so far), as in the C engine. A non-finite value stops
 the run with one :class:`WarpEngineError`. On the CPU a step costs milliseconds (the
 launches, not the arithmetic): the GPU is what MuJoCo Warp is for.
+
+Batches: :meth:`WarpEngine.run_batch` steps several initial states of one model in the
+``nworld`` worlds of one MuJoCo Warp data (:mod:`amaps_mj.engines.warp_batch`: one dt
+and one K per world, the passive kernel one thread per world), each run stopping at its
+own ``on_chunk``; the ambiguity sweeps use it.
 """
 
 from __future__ import annotations
