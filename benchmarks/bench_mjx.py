@@ -282,7 +282,7 @@ def write_md(res: dict, path: Path) -> None:
                 f"| {r['n']} | {w['warp']:.2e} | {w['mujoco']:.2e} | "
                 f"{r['warp_over_c_wall']:.2f} | {c['warp']:.2e} | {c['mujoco']:.2e} | "
                 f"{r['warp_over_c_cpu']:.2f} | {u['warp']:.2f} | {u['mujoco']:.2f} | "
-                f"{r['warp_compile_s']:.1f} |")
+                f"{r['warp_compile_s']:.3f} |")
         lines.append("")
     lines += ["The C column includes its per-sample columns and MuJoCo diagnostics (the "
               "sweep's run path); MJX and Warp batches compute no columns when nothing asks "

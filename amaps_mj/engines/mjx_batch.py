@@ -70,9 +70,9 @@ decisions, refills). 16 samples of case K are about 2100 RK4 steps."""
 
 DEFAULT_WIDTH = 64
 """Slots of a batch when not given (capped at the number of runs). On this 2-core CPU
-the CPU time per simulated second of a run falls 5-fold from 1 slot to 64 and no
-further at 256 (benchmarks/results/mjx.md); fewer slots also waste less at a sweep's
-end (module docstring)."""
+the CPU time per simulated second of a run falls 4-fold from 1 slot to 64 and 2.5-fold
+more at 256 (benchmarks/results/mjx.md; an earlier run under other load saw no gain
+past 64); fewer slots waste less at a sweep's end (module docstring)."""
 
 LABEL = "an MJX batch"
 """The batch's name in its refusals."""

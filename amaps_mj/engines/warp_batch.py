@@ -34,8 +34,10 @@ no sum runs across worlds), so a run of a batch equals its single run bitwise
 (tests/test_warp_batch.py).
 
 Cost: a CPU step costs the ~220 kernel launches of ``mujoco_warp.step``, hardly more for
-256 worlds than for one (benchmarks/results/mjx.md), so the cost per run falls with
-the width; on a CUDA device one step is a captured graph, as in the single run.
+256 worlds than for one, so the cost per simulated second of a run falls with the width:
+on this 2-core CPU 0.78 s for 1 world, 1.5e-2 s for 64, 5.0e-3 s for 256 (C: 1.7e-3,
+benchmarks/results/mjx.md). On a CUDA device one step is a captured graph, as in the
+single run.
 """
 
 from __future__ import annotations
@@ -56,9 +58,9 @@ BLOCK_SAMPLES = 16
 
 DEFAULT_WIDTH = 256
 """Worlds of a batch when not given (capped at the number of runs). On this 2-core CPU
-a step of 256 worlds costs 1.4 times a step of one (the launches, not the arithmetic:
-benchmarks/results/mjx.md), so wide batches are what pays; a sweep's end wastes at most
-the steps of the last runs' worlds."""
+a step of 256 worlds costs 1.6 times a step of one (the launches, not the arithmetic:
+4.6 ms against 256 x 29 us, benchmarks/results/mjx.md), so wide batches are what pays;
+a sweep's end wastes at most the steps of the last runs' worlds."""
 
 LABEL = "a Warp batch"
 """The batch's name in its refusals."""
