@@ -102,20 +102,24 @@ def test_the_quick_grid_is_the_finest_part_of_the_full_grid():
 
 
 def test_the_committed_results_pass_in_quick_mode_on_the_quick_grid():
-    """The quick grid's checks, evaluated on the committed full runs restricted to it,
-    all pass: the coarse damped first-order pair that failed before is not in it."""
+    """The quick grid's checks (each engine's), evaluated on the committed full runs
+    restricted to it, all pass: the coarse damped first-order pair that failed before is
+    not in it. Every order is assessed, except on an engine with float32 floors (Warp:
+    RK4's damped orders lie at its floor)."""
     res = committed()
     keep = {}
     for k, r in res["runs"].items():
         parts = va.run_key(k).split("/")
         if len(parts) == 4:
             order = 4 if parts[2] == "RK4" else 1
-            if r["dt_s"] not in va.QUICK[f"{parts[1]}_steps"][order]:
+            if r["dt_s"] not in va.grid(True, parts[0])[f"{parts[1]}_steps"][order]:
                 continue
         keep[k] = r
     res["runs"] = keep
     d = va.derive(res)
-    assert d["n_fail"] == 0 and d["n_na"] == 0 and d["n_pass"] > 40
+    assert d["n_fail"] == 0 and d["n_pass"] > 40
+    for name, e in d["engines"].items():
+        assert e["n_na"] == 0 or registry[name].validation.error_floors, name
     # The coarse pair of the damped first-order grid does fail (so the test can fail).
     coarse = va.orders(committed(), "mujoco", "damped", "implicit", "h_drift", 1e-13)
     assert coarse["pairs"][0]["dt"] == [4e-3, 2e-3] and coarse["pairs"][0]["order"] < 0.9

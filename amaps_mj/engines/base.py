@@ -48,6 +48,20 @@ def option(default, flag: str | None, help: str):
 
 
 @dataclasses.dataclass(frozen=True)
+class Threshold:
+    """A value threshold of ``amaps-mj validate`` and the reason for it."""
+
+    value: float
+    reason: str
+
+
+FLOAT64_ROUNDING_FLOOR = Threshold(
+    1e-13, "relative rounding accumulated over 1e5..1e6 steps in double precision "
+           "(1e-16 per step, random-walk); also the exact solution's accuracy.")
+"""The error floor of a float64 engine (validate's ``rounding_floor`` threshold)."""
+
+
+@dataclasses.dataclass(frozen=True)
 class ValidationPlan:
     """What ``amaps-mj validate`` (:mod:`amaps_mj.reports.validate`) may run on an engine.
 
@@ -64,7 +78,10 @@ class ValidationPlan:
     * ``energy_balance``: the damped run's |T + E - T0| / T0 (E the dissipated energy the
       engine integrates) and its order, and the cost per accuracy read from it.
 
-    None for a check the engine cannot run.
+    None for a check the engine cannot run. Orders are measured above the error floor
+    (``rounding_floor``, ``error_floors``: float64 rounding unless the engine declares
+    its own); ``thresholds`` replace validate's value thresholds for this engine only;
+    ``full_grid``/``quick_grid`` its own steps and windows.
     """
 
     integrators: tuple[tuple[str, int], ...]
@@ -81,6 +98,29 @@ class ValidationPlan:
     uses the quick step grid in full mode too."""
     note: str = ""
     """One line for the report: what the engine's validation leaves out and why."""
+    rounding_floor: Threshold = FLOAT64_ROUNDING_FLOOR
+    """The relative error floor of the engine's arithmetic: validate measures an order only
+    on step pairs whose finer error is ``floor_factor`` times above it (and above the
+    reference's own error), and draws it in the figures. An engine in float32 declares
+    its own, with its reason."""
+    error_floors: tuple[tuple[str, float], ...] = ()
+    """(``kind/error``, floor) pairs (e.g. ``("damped/attitude", 3e-4)``) that raise the
+    floor of one error of one check above ``rounding_floor`` (in float32 the attitude and
+    the damped model's state errors carry more rounding than the invariants); the reason
+    is ``rounding_floor``'s."""
+    thresholds: tuple[tuple[str, Threshold], ...] = ()
+    """(name, threshold) pairs that replace validate's value thresholds of the same name
+    on this engine (e.g. ``damped_T_agreement`` in float32), or add the optional
+    ``damped_energy_balance`` (the damped run's energy balance at the finest step of the
+    highest-order integrator); empty: validate's thresholds as they are."""
+    full_grid: Mapping | None = None
+    """The engine's own steps and windows in full mode, in the form of validate's ``FULL``
+    (``rigid_steps``, ``damped_steps``: {nominal order: steps s}; ``rigid_periods``,
+    ``damped_window_s``: a number or {nominal order: number}); None: validate's grid."""
+    quick_grid: Mapping | None = None
+    """The same for quick mode (each quick step pair a full one, the same windows)."""
+    cost_factor: float = 1.0
+    """Cost of a step relative to the C engine's (validate's scheduling weight only)."""
 
     @property
     def integrator_names(self) -> tuple[str, ...]:

@@ -93,7 +93,7 @@ def _metrics(res: dict) -> dict[str, tuple]:
         keys = va.RIGID_KEYS if kind == "rigid" else va.DAMPED_KEYS
         for k in keys:
             out[f"{name}/{k}"] = ("error", float(va._err(row, k)),
-                                  fac * va.error_floor(res, kind, k))
+                                  fac * va.error_floor(res, kind, k, parts[0], parts[2]))
         out[f"{name}/digest"] = ("digest", row["state_digest"], None)
         out[f"{name}/wall_s"] = ("wall", float(row["wall_s"]), None)
     for eng, e in d["engines"].items():

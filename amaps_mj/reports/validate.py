@@ -26,6 +26,15 @@ Quick and full mode share the windows (20 nutation periods, 300 s) and the thres
 the quick grid is the finest part of the full grid (each quick step pair is a full step
 pair), so a quick run's metrics are a subset of a full run's, comparable with a full
 baseline (:mod:`amaps_mj.reports.baseline`).
+
+An engine's plan may declare its own grid and windows (``full_grid``, ``quick_grid``; the
+same rule: each quick step pair a full one, the same windows), its own error floors
+(``rounding_floor``, ``error_floors``) and its own value thresholds (``thresholds``),
+each with its reason: MuJoCo Warp runs in float32, so its floors are float32 rounding
+(measured, 1e-7 to 1e-3 by error) instead of 1e-13, its steps are chosen so that the
+measured orders come from errors well above them, and its agreement bounds are float32's
+(:data:`amaps_mj.engines.warp.VALIDATION_GRID`). They apply to that engine only
+(:func:`engine_thresholds`, :func:`error_floor`); a float64 engine's are validate's.
 """
 
 from __future__ import annotations
@@ -39,6 +48,7 @@ from pathlib import Path
 
 import numpy as np
 
+from amaps_mj.engines.base import FLOAT64_ROUNDING_FLOOR
 from amaps_mj.reports.common import (
     Task,
     Timer,
@@ -107,10 +117,7 @@ THRESHOLDS = {
         "reason": "an order is measured only on step pairs whose finer error is at least "
                   "10 times the error floor (reference error, or 1e-13 of rounding), so the "
                   "floor changes the ratio by under 10 %."},
-    "rounding_floor": {
-        "value": 1e-13,
-        "reason": "relative rounding accumulated over 1e5..1e6 steps in double precision "
-                  "(1e-16 per step, random-walk); also the exact solution's accuracy."},
+    "rounding_floor": dataclasses.asdict(FLOAT64_ROUNDING_FLOOR),
     "damped_T_agreement": {
         "value": 1e-6,
         "reason": "the reproduce report prints energies to 0.01 % (1e-4); MuJoCo's RK4 at "
@@ -404,8 +411,43 @@ def engines_under_test(names: list[str] | None = None) -> list[str]:
 
 
 def grid(quick: bool, engine: str) -> dict:
-    """The step grid and windows for an engine (the quick grid for a short-grid engine)."""
-    return QUICK if quick or _engine_plan(engine).short_grid else FULL
+    """The step grid and windows for an engine: its plan's own grid (``full_grid``,
+    ``quick_grid``) over validate's, else validate's (the quick grid for a short-grid
+    engine)."""
+    p = _engine_plan(engine)
+    own = p.quick_grid if quick else p.full_grid
+    if own is not None:
+        return {**(QUICK if quick else FULL), **own}
+    return QUICK if quick or p.short_grid else FULL
+
+
+def per_order(value, order: int):
+    """A grid's window for an integrator of a nominal order (a number, or {order: number};
+    4 stands for every order of at least 4)."""
+    if isinstance(value, dict):
+        return value[4 if order >= 4 else 1]
+    return value
+
+
+def windows(quick: bool, engine: str) -> dict:
+    """Per integrator of an engine: its rigid window (nutation periods) and damped window
+    (s) in this mode."""
+    p = _engine_plan(engine)
+    g = grid(quick, engine)
+    return {integ: {"rigid_periods": per_order(g["rigid_periods"], order) if p.rigid_model
+                    else None,
+                    "damped_window_s": per_order(g["damped_window_s"], order)
+                    if p.damped_model else None}
+            for integ, order in p.integrators}
+
+
+def grid_label(quick: bool, engine: str) -> str:
+    """How the report names an engine's grid."""
+    p = _engine_plan(engine)
+    own = (p.quick_grid if quick else p.full_grid) is not None
+    g = grid(quick, engine)
+    return ("the engine's own " + ("quick" if quick else "full") if own
+            else "quick" if g is QUICK else "full")
 
 
 def plan(quick: bool, engines: list[str] | None = None) -> tuple[dict, list[Task]]:
@@ -415,23 +457,25 @@ def plan(quick: bool, engines: list[str] | None = None) -> tuple[dict, list[Task
     for eng in names:
         p = _engine_plan(eng)
         g = grid(quick, eng)
-        slow = 10.0 if p.short_grid else 1.0  # scheduling weight only
+        # scheduling weight only
+        slow = max(p.cost_factor, 10.0 if p.short_grid else 1.0)
         for integ, order in p.integrators:
             if p.rigid_model:
                 steps = g["rigid_steps"][4 if order >= 4 else 1]
+                periods = per_order(g["rigid_periods"], order)
                 tasks.append(Task(f"{eng}/rigid/{integ}", rigid_task,
                                   dict(engine=eng, integrator=integ, steps=steps,
-                                       n_periods=g["rigid_periods"]),
-                                  slow * sum(0.2 + g["rigid_periods"] * 9.0 / dt * 2e-6
+                                       n_periods=periods),
+                                  slow * sum(0.2 + periods * 9.0 / dt * 2e-6
                                              for dt in steps)))
             if p.damped_model:
                 steps = g["damped_steps"][4 if order >= 4 else 1]
+                window = per_order(g["damped_window_s"], order)
                 unit = 30e-6 if order >= 4 else 8e-6
                 tasks.append(Task(f"{eng}/damped/{integ}", damped_task,
                                   dict(engine=eng, case=g["damped_case"], integrator=integ,
-                                       steps=steps, window=g["damped_window_s"]),
-                                  slow * sum(g["damped_window_s"] / dt * unit + 0.3
-                                             for dt in steps)))
+                                       steps=steps, window=window),
+                                  slow * sum(window / dt * unit + 0.3 for dt in steps)))
     tasks.append(Task("reference_floor", reference_floor_task,
                       dict(case=s["damped_case"], window=s["damped_window_s"]), 1.0))
     if FINDINGS_ENGINE in names:
@@ -465,7 +509,7 @@ def compute(quick: bool = False, workers: int | None = None, progress: bool = Tr
                      "reference_check_rtol": 1e-13},
         "engines": {n: {"plan": dataclasses.asdict(get_engine(n).validation),
                         "versions": get_engine(n).versions(),
-                        "grid": "quick" if grid(quick, n) is QUICK else "full"}
+                        "grid": grid_label(quick, n), "windows": windows(quick, n)}
                     for n in names},
         "thresholds": THRESHOLDS,
         "runs": runs,
@@ -507,9 +551,39 @@ def _err(r, key):
     return r["errors"][key] if "errors" in r else r[key]
 
 
-def error_floor(res, kind, key) -> float:
-    """The floor under an error: rounding, or the analytic reference's own error."""
-    floor = res["thresholds"]["rounding_floor"]["value"]
+def engine_thresholds(res, engine) -> dict:
+    """validate's thresholds with an engine's own in place (its plan's rounding floor and
+    ``thresholds``, :class:`amaps_mj.engines.base.ValidationPlan`); a result from before
+    plans declared them: validate's."""
+    th = dict(res["thresholds"])
+    p = (res.get("engines") or {}).get(engine, {}).get("plan") or {}
+    if p.get("rounding_floor"):
+        th["rounding_floor"] = p["rounding_floor"]
+    for name, t in p.get("thresholds") or ():
+        th[name] = t
+    return th
+
+
+def own_thresholds(res, engine) -> dict:
+    """The thresholds of an engine that differ from validate's (name -> threshold)."""
+    th = engine_thresholds(res, engine)
+    return {k: v for k, v in th.items() if res["thresholds"].get(k) != v}
+
+
+def own_error_floors(res, engine) -> dict:
+    """An engine's floors of single errors (``kind/integrator/error`` or ``kind/error`` ->
+    floor), empty for most."""
+    p = (res.get("engines") or {}).get(engine, {}).get("plan") or {}
+    return {k: v for k, v in p.get("error_floors") or ()}
+
+
+def error_floor(res, kind, key, engine=None, integrator=None) -> float:
+    """The floor under an error: the engine's floor of that error of that integrator (its
+    plan's ``error_floors``) or its rounding floor (validate's float64 one for ``engine``
+    None), or the analytic reference's own error, whichever is larger."""
+    own = own_error_floors(res, engine)
+    floor = own.get(f"{kind}/{integrator}/{key}", own.get(
+        f"{kind}/{key}", engine_thresholds(res, engine)["rounding_floor"]["value"]))
     ref = res["runs"]["reference_floor"]["errors"]
     if kind == "damped" and key in ref:
         floor = max(floor, ref[key])
@@ -538,7 +612,7 @@ def _check(engine, cid, what, value, band, threshold, ok) -> dict:
 
 def derive_engine(res: dict, engine: str) -> dict:
     """Orders, checks, cost and same-state findings of one engine's runs."""
-    th = res["thresholds"]
+    th = engine_thresholds(res, engine)
     d = {"orders": {}, "checks": [], "cost": {}, "same": {}, "speed": {}}
     integs = integrators(res, engine)
     names = [i for i, _ in integs]
@@ -547,7 +621,8 @@ def derive_engine(res: dict, engine: str) -> dict:
     for kind, keys in kinds:
         for integ, nominal in integs:
             for key in keys:
-                o = orders(res, engine, kind, integ, key, error_floor(res, kind, key))
+                o = orders(res, engine, kind, integ, key,
+                           error_floor(res, kind, key, engine, integ))
                 d["orders"][f"{kind}/{integ}/{key}"] = o
                 if nominal >= 4:
                     tname = ("rk4_order_invariant" if key in INVARIANTS
@@ -597,15 +672,28 @@ def derive_engine(res: dict, engine: str) -> dict:
             engine, f"damped/{hi}/T_agreement",
             f"damped {hi} dt {fmt(fin['dt_s'], 3)} s: |T - T_analytic|/T0",
             fin["errors"]["T"], [0.0, lim], "damped_T_agreement", fin["errors"]["T"] <= lim))
+        if "damped_energy_balance" in th:  # an engine's own bound (float32)
+            lim = th["damped_energy_balance"]["value"]
+            eb = fin["errors"]["energy_balance"]
+            d["checks"].append(_check(
+                engine, f"damped/{hi}/energy_balance_bound",
+                f"damped {hi} dt {fmt(fin['dt_s'], 3)} s: max |T + E - T0|/T0", eb,
+                [0.0, lim], "damped_energy_balance", eb <= lim))
     # Cost per accuracy at the target energy-balance error; cost per simulated second.
     target = th["energy_balance_target"]["value"]
+    window = res["settings"]["damped_window_s"]
     for integ in names:
         rows = _rows(res, engine, "damped", integ)
         if not rows:
             continue
-        pts = [(r["wall_s"], r["errors"]["energy_balance"], r["dt_s"]) for r in rows]
+        floor = th["floor_factor"]["value"] * error_floor(res, "damped", "energy_balance",
+                                                          engine, integ)
+        pts = [(r["wall_s"] * _window_scale(window, r["t_end_s"]),
+                r["errors"]["energy_balance"], r["dt_s"]) for r in rows]
         o = d["orders"][f"damped/{integ}/energy_balance"]["order"]
-        d["cost"][integ] = _cost_at(pts, target, o)
+        d["cost"][integ] = (_cost_at(pts, target, o) if target >= floor else
+                            {"target": target, "points": [list(p) for p in pts],
+                             "wall_s": None, "how": "target below the engine's error floor"})
         fin = rows[-1]
         d["speed"][integ] = {
             "dt_s": fin["dt_s"], "wall_per_sim_s": fin["wall_s"] / fin["t_end_s"],
@@ -640,6 +728,12 @@ def derive(res: dict) -> dict:
     d = {"engines": per, "checks": [c for e in per.values() for c in e["checks"]]}
     _counts(d)
     return d
+
+
+def _window_scale(window: float, t_end: float) -> float:
+    """The factor that scales a damped run's wall time to the shared window (1 for a run
+    of that window; an engine with a shorter window of its own, wall ~ length)."""
+    return 1.0 if abs(t_end / window - 1.0) < 1e-6 else window / t_end
 
 
 def _cost_at(pts, target, order) -> dict:
@@ -688,16 +782,54 @@ def render(res: dict) -> str:
         L += engine_section(res, eng)
     # Thresholds
     L += ["## Thresholds and their reasons", "",
-          "The same thresholds hold for every engine and in quick and full mode.", ""]
+          "The same thresholds hold for every engine and in quick and full mode, except "
+          "where an engine's plan declares its own (listed after them).", ""]
     for k, v in th.items():
-        val = (f"{fmt(v['band'][0], 2)} .. {fmt(v['band'][1], 2)}" if "band" in v
-               else fmt(v["value"], 2, "e") if "value" in v else "per run")
-        L.append(f"- `{k}` ({val}): {v['reason']}")
+        L.append(f"- `{k}` ({_threshold_value(v)}): {v['reason']}")
     L.append("")
+    for eng in names:
+        own = own_thresholds(res, eng)
+        if own:
+            L += [f"The `{eng}` engine's own thresholds:", ""]
+            L += [f"- `{k}` ({_threshold_value(v)}): {v['reason']}" for k, v in own.items()]
+            floors = own_error_floors(res, eng)
+            if floors:
+                L.append("- floors of single errors (in place of `rounding_floor`; its "
+                         "reason): " + ", ".join(f"{k} {fmt(v, 2, 'e')}"
+                                                  for k, v in floors.items()))
+            L.append("")
     if "findings" in res["runs"]:
         L += ["## Findings about the C engine (with the evidence from this run)", ""]
         L += findings_text(res)
     return "\n".join(L) + "\n"
+
+
+def _threshold_value(v: dict) -> str:
+    return (f"{fmt(v['band'][0], 2)} .. {fmt(v['band'][1], 2)}" if "band" in v
+            else fmt(v["value"], 2, "e") if "value" in v else "per run")
+
+
+def _own_windows(res, eng, kind) -> str | None:
+    """'RK4 20 periods (180 s), Euler ...' for an engine whose windows are its own; None
+    when every run of the kind has the shared window."""
+    s = res["settings"]
+    w = (res.get("engines") or {}).get(eng, {}).get("windows")
+    if not w:  # a result from before engines had windows of their own
+        return None
+    parts, own = [], False
+    for integ, _ in integrators(res, eng):
+        rr = _rows(res, eng, kind, integ)
+        if not rr:
+            continue
+        if kind == "rigid":
+            n = w[integ]["rigid_periods"]
+            own |= n != s["rigid_periods"]
+            parts.append(f"{integ} {fmt(n, 3)} periods ({fmt(rr[0]['t_end_s'], 4)} s)")
+        else:
+            t = w[integ]["damped_window_s"]
+            own |= t != s["damped_window_s"]
+            parts.append(f"{integ} {fmt(t, 4)} s")
+    return ", ".join(parts) if own else None
 
 
 def summary_lines(res) -> list[str]:
@@ -744,13 +876,13 @@ def engine_section(res, eng) -> list[str]:
     rig = [i for i in integs if _rows(res, eng, "rigid", i)]
     if rig:
         r0 = _rows(res, eng, "rigid", rig[0])[0]
+        span = (_own_windows(res, eng, "rigid")
+                or f"{fmt(s['rigid_periods'], 3)} periods ({fmt(r0['t_end_s'], 4)} s)")
         L += [f"### `{eng}`: rigid bus against the exact torque-free solution", "",
               f"AMAPS inertia (paper A, B, C), w0 = {fmt(s['rigid_w0_rad_s'], 2)} rad/s, "
               f"theta0 = {fmt(s['theta0_deg'], 3)} deg ({r0['family']} polhode family, "
               f"nutation period {fmt(r0['period_s'], 4)} s), "
-              f"{fmt(s['rigid_periods'], 3)} periods "
-              f"({fmt(r0['t_end_s'], 4)} s); Omega = {fmt(r0['rate_bound_rad_s'], 4)} rad/s.",
-              ""]
+              f"{span}; Omega = {fmt(r0['rate_bound_rad_s'], 4)} rad/s.", ""]
         rows = []
         for integ in rig:
             for r in _rows(res, eng, "rigid", integ):
@@ -763,9 +895,13 @@ def engine_section(res, eng) -> list[str]:
         L += [f"![rigid errors against step]({_figure_name(eng, 'rigid_errors.png')})", ""]
     dam = [i for i in integs if _rows(res, eng, "damped", i)]
     if dam:
+        own = _own_windows(res, eng, "damped")
+        span = (f"window {fmt(s['damped_window_s'], 4)} s, ending at " if own is None else
+                f"windows {own} (the engine's own; the shared {fmt(s['damped_window_s'], 4)} s "
+                "window ends at ")
         L += [f"### `{eng}`: damped model against the analytic full model", "",
               f"Case {s['damped_case']}, theta0 = {fmt(s['theta0_deg'], 3)} deg, ball joint, "
-              f"slug friction; window {fmt(s['damped_window_s'], 4)} s, ending at "
+              f"slug friction; {span}"
               f"{fmt(ref['window_over_t_sep'], 3)} of the first separatrix crossing "
               f"({fmt(ref['t_sep_s'], 5)} s): past it two correct integrations part in "
               f"phase. Reference: analytic full at rtol {fmt(s['reference_rtol'], 1, 'e')}; "
@@ -791,9 +927,11 @@ def engine_section(res, eng) -> list[str]:
     L += [md_table(["check", "value", "accepted", "threshold", "result"], rows), ""]
     if de["cost"]:
         L += [f"### `{eng}`: cost per accuracy", "",
-              f"Wall time of the damped window for an energy-balance error of "
-              f"{fmt(th['energy_balance_target']['value'], 2, 'e')} (log-log interpolation "
-              "between measured steps, or extrapolation with the measured order).", ""]
+              f"Wall time of the {fmt(s['damped_window_s'], 4)} s damped window for an "
+              f"energy-balance error of {fmt(th['energy_balance_target']['value'], 2, 'e')} "
+              "(log-log interpolation between measured steps, or extrapolation with the "
+              "measured order; a run of a shorter window of the engine's own scaled to it, "
+              "wall time ~ length).", ""]
         rows = []
         for integ in dam:
             c = de["cost"][integ]
@@ -930,11 +1068,11 @@ def figures(res: dict, out_dir: Path) -> list[str]:
     names = []
     s = res["settings"]
     th = res["thresholds"]
-    ref = res["runs"]["reference_floor"]
-    rounding = fmt(th["rounding_floor"]["value"], 1, "e")
-    floor_label = {"rigid": f"error floor (rounding, {rounding})",
-                   "damped": f"error floor (reference's own error, at least {rounding})"}
     for eng in engine_names(res):
+        eth = engine_thresholds(res, eng)
+        rounding = fmt(eth["rounding_floor"]["value"], 1, "e")
+        floor_label = {"rigid": f"error floor (rounding, {rounding})",
+                       "damped": f"error floor (reference's own error, at least {rounding})"}
         labels = _integrator_labels(res, eng)
         integs = [i for i, _ in integrators(res, eng)]
         for kind, keys, base in (("rigid", RIGID_KEYS, "rigid_errors.png"),
@@ -943,13 +1081,17 @@ def figures(res: dict, out_dir: Path) -> list[str]:
             if not have:
                 continue
             r0 = _rows(res, eng, kind, have[0])[0]
+            own = _own_windows(res, eng, kind)
+            span = (own if own is not None else
+                    f"{fmt(s['rigid_periods'], 3)} nutation periods "
+                    f"({fmt(r0['t_end_s'], 3)} s)" if kind == "rigid" else
+                    f"{fmt(s['damped_window_s'], 3)} s")
             title = (f"{eng}: rigid bus (ball joint, no slug) against the exact torque-free "
-                     f"solution: max error over {fmt(s['rigid_periods'], 3)} nutation "
-                     f"periods ({fmt(r0['t_end_s'], 3)} s), w0 = "
+                     f"solution: max error over {span}, w0 = "
                      f"{fmt(s['rigid_w0_rad_s'], 2)} rad/s" if kind == "rigid" else
                      f"{eng}: full model (ball joint, slug friction) against analytic full "
                      f"(rtol {fmt(s['reference_rtol'], 1, 'e')}): max error over "
-                     f"{fmt(s['damped_window_s'], 3)} s, case {s['damped_case']}")
+                     f"{span}, case {s['damped_case']}")
             n = len(keys)
             cols = 4
             rows_ = math.ceil(n / cols)
@@ -962,10 +1104,10 @@ def figures(res: dict, out_dir: Path) -> list[str]:
                     ax.loglog([r["dt_s"] for r in rr],
                               [max(_err(r, k), ERROR_CLIP) for r in rr],
                               label=labels[integ], **style_for(integ))
-                floor = th["rounding_floor"]["value"]
-                if kind == "damped" and k in ref["errors"]:
-                    floor = max(floor, ref["errors"][k])
-                style.reference_line(ax, floor_label[kind], y=floor)
+                floor = max(error_floor(res, kind, k, eng, i) for i in have)
+                label = (floor_label[kind] if not own_error_floors(res, eng) else
+                         f"error floor (the engine's rounding, {fmt(floor, 1, 'e')})")
+                style.reference_line(ax, label, y=floor)
                 if kind == "rigid" and k in ("w", "attitude"):
                     rk = [r for i in have for r in _rows(res, eng, kind, i)
                           if i == "RK4" and r["phase_bound"] is not None]
@@ -1005,8 +1147,11 @@ def figures(res: dict, out_dir: Path) -> list[str]:
             st = dict(style_for(integ))
             if k:  # another engine: the same colour and marker, dotted, filled smaller
                 st.update(ls=":", ms=4, mfc=st.get("color"), lw=1.2)
-            ax.loglog([r["wall_s"] for r in rr], [r["errors"]["energy_balance"] for r in rr],
-                      label=f"{eng} {labels[integ]}", **st)
+            scale = _window_scale(s["damped_window_s"], rr[0]["t_end_s"])
+            note = "" if scale == 1.0 else f" (wall x {fmt(scale, 3)}: own window)"
+            ax.loglog([r["wall_s"] * scale for r in rr],
+                      [r["errors"]["energy_balance"] for r in rr],
+                      label=f"{eng} {labels[integ]}{note}", **st)
     target = th["energy_balance_target"]["value"]
     style.reference_line(ax, f"target {fmt(target, 2, 'e')}: the largest balance\nerror "
                          "the reproduce report accepts", y=target)
