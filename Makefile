@@ -49,7 +49,7 @@ report-basilisk: $(STAMP)
 test-warp: $(STAMP)
 	$(BIN)/pip install --quiet -e ".[test,warp]"
 	$(BIN)/python -m pytest -p no:xdist -q tests/test_warp_engine.py \
-	  tests/test_engines.py -k "warp or contract"
+	  tests/test_validate_warp.py tests/test_engines.py -k "warp or contract"
 
 # The browser test of the web replay: Debian's Chromium (Playwright's own browser download
 # is not needed), a Vulkan driver for headless screenshots, websockets to drive Chromium.

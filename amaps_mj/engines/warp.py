@@ -75,6 +75,8 @@ import numpy as np
 
 from amaps_mj.engines.base import (
     EngineError,
+    Threshold,
+    ValidationPlan,
     check_model,
     make_options,
     modules_available,
@@ -110,6 +112,47 @@ DEFAULT_CHUNK_S = 120.0
 
 PRECISION = "float32"
 
+VALIDATION_GRID = {
+    "rigid_periods": 20,
+    "rigid_steps": {4: (1.0, 0.5), 1: (8e-3, 4e-3)},
+    "damped_window_s": {4: 300.0, 1: 100.0},
+    "damped_steps": {4: (0.4, 0.2, 0.1), 1: (4e-3, 2e-3)},
+}
+"""``amaps-mj validate``'s steps (s) and windows on this engine (validate's shared
+windows, 20 nutation periods and 300 s, except the damped Euler window, 100 s). Chosen so
+that each step pair whose order is measured has errors at least 10 times the float32
+floor (:data:`VALIDATION_FLOORS`): RK4 at coarse steps (rigid 1.0 and 0.5 s, Omega dt 1.0
+and 0.5 rad, the step limit and half of it; the C engine measures orders 3.9 in w and
+attitude there, as at finer steps), Euler at Omega dt 0.008 and 0.004 rad, where its
+errors are 1e-3 to 1e-2 and still first order (C: 1.0 to 1.3; finer steps take more
+than 45000 steps, where float32 rounding in the attitude grows to 1e-3). The damped RK4
+steps 0.4, 0.2 and 0.1 s show the floor (T and theta stop converging below 0.4 s). Cost
+on a 2-core CPU: about 5 ms a step (RK4) and 1.2 ms (Euler), 3 minutes for the whole
+grid (measured in reports/validation/README.md). The same grid in quick and full mode."""
+
+VALIDATION_FLOORS = (
+    ("rigid/RK4/w", 6e-07), ("rigid/RK4/attitude", 2e-05), ("rigid/RK4/T_drift", 3e-06),
+    ("rigid/RK4/h_drift", 2e-06), ("rigid/Euler/w", 2e-07), ("rigid/Euler/attitude", 2e-04),
+    ("rigid/Euler/T_drift", 2e-06), ("rigid/Euler/h_drift", 5e-07),
+    ("damped/RK4/T", 5e-06), ("damped/RK4/theta", 3e-05), ("damped/RK4/alpha", 5e-05),
+    ("damped/RK4/w", 2e-05), ("damped/RK4/attitude", 2e-04), ("damped/RK4/h_drift", 3e-06),
+    ("damped/RK4/energy_balance", 5e-06), ("damped/Euler/T", 3e-05),
+    ("damped/Euler/theta", 2e-05), ("damped/Euler/alpha", 7e-05), ("damped/Euler/w", 6e-06),
+    ("damped/Euler/attitude", 6e-04), ("damped/Euler/h_drift", 2e-05),
+    ("damped/Euler/energy_balance", 3e-05),
+)
+"""The float32 floor of each error of each check and integrator on :data:`VALIDATION_GRID`
+(``kind/integrator/error``: relative, attitude in rad): twice the largest |Warp error - C
+engine error| at the same step, rounded up to one digit, as measured and printed by
+benchmarks/bench_warp_floors.py (benchmarks/results/warp_floors.md; Warp on the CPU gives
+the same bits run after run). They grow with the number of steps and are largest in the
+attitude (2e-4 rad over 1500 damped RK4 steps, 6e-4 over 50000 Euler steps) and the
+damped state, smallest in the rigid rates (2e-7): one float64-style constant would either
+hide Warp's RK4 orders or let rounding into them. 10 times the floor (validate's
+floor_factor) lies below the errors of every step pair whose order validate measures:
+rigid RK4 w and attitude at 1.0/0.5 s (3.9), rigid Euler (1.1 to 1.3) and damped Euler
+(1.0) in every error; RK4's damped errors reach the floor at 0.2 s."""
+
 
 class WarpEngineError(EngineError):
     """A Warp run that cannot be done as asked, or that went wrong (one line)."""
@@ -132,11 +175,40 @@ class WarpEngine(MujocoEngine):
     description = ("the MuJoCo engine's model stepped by MuJoCo Warp, float32, on a CUDA "
                    "GPU or the CPU, the slug friction at every integrator stage")
     options = WarpOptions
-    validation = None
-    """Not yet validated by ``amaps-mj validate``: float32 puts the error floor near 1e-6,
-    so the float64 rounding floor (1e-13) of the order checks does not apply; the
-    candidate plan is ValidationPlan(integrators=(("RK4", 4), ("Euler", 1)),
-    short_grid=True) with a float32 floor measured first (reports/validation/warp.md)."""
+    validation = ValidationPlan(
+        integrators=(("RK4", 4), ("Euler", 1)),
+        full_grid=VALIDATION_GRID, quick_grid=VALIDATION_GRID,
+        rounding_floor=Threshold(
+            max(v for _, v in VALIDATION_FLOORS),
+            "float32 (eps 1.2e-7) rounding accumulated over the grid's 181 to 50000 steps: "
+            "each error has its own floor (below), twice the largest |Warp error - C "
+            "engine error| at the same integrator and step on this grid (the C engine "
+            "runs the same method in float64, so the difference is Warp's float32 part; "
+            "measured by benchmarks/bench_warp_floors.py); this value, their largest, is "
+            "the floor of any error without its own."),
+        error_floors=VALIDATION_FLOORS,
+        thresholds=(
+            ("damped_T_agreement", Threshold(
+                1e-5, "float32: |T - T_analytic| / T0 at RK4 dt 0.1 s (3000 steps) "
+                      "measured 2.3e-6, the C engine 1.9e-8 at the same step, so the rest "
+                      "is float32 rounding (20 eps; sqrt(3000) eps = 6.5e-6; "
+                      "reports/validation/warp.md: 9.7e-7 to 5.2e-6 in energy balance over "
+                      "573 to 17190 steps); 1e-5 is 4 times the measured value. A float64 "
+                      "engine keeps 1e-6.")),
+            ("damped_energy_balance", Threshold(
+                1e-5, "float32: max |T + E - T0| / T0 at RK4 dt 0.1 s measured 2.3e-6 (C "
+                      "3.9e-9 at the same step), 4 times below; it stands in for RK4's "
+                      "energy-balance order, which float32 leaves unmeasurable here "
+                      "(reasons as damped_T_agreement)."))),
+        cost_factor=400.0,
+        note="RK4 and Euler on the engine's own grid and windows (float32 floors): RK4's "
+             "damped orders are not assessed, the float32 floor being reached at dt 0.2 s "
+             "with no coarser step pair inside RK4's limit (Omega dt <= 1 rad), so T and the "
+             "energy balance are bounded there instead; the same grid in quick and full mode")
+    """What ``amaps-mj validate`` runs here: RK4 (order 4) and Euler (1) on
+    :data:`VALIDATION_GRID` with the float32 floors :data:`VALIDATION_FLOORS` and two
+    float32 thresholds (each with its reason); a float64 engine's thresholds are not
+    changed."""
     install_hint = "pip install 'amaps-mj[warp]' (mujoco-warp and warp-lang)"
 
     def available(self) -> bool:

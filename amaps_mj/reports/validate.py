@@ -897,8 +897,8 @@ def engine_section(res, eng) -> list[str]:
     if dam:
         own = _own_windows(res, eng, "damped")
         span = (f"window {fmt(s['damped_window_s'], 4)} s, ending at " if own is None else
-                f"windows {own} (the engine's own; the shared {fmt(s['damped_window_s'], 4)} s "
-                "window ends at ")
+                f"the engine's own windows {own}, within the shared "
+                f"{fmt(s['damped_window_s'], 4)} s window that ends at ")
         L += [f"### `{eng}`: damped model against the analytic full model", "",
               f"Case {s['damped_case']}, theta0 = {fmt(s['theta0_deg'], 3)} deg, ball joint, "
               f"slug friction; {span}"
