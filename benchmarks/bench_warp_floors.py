@@ -9,10 +9,10 @@ rigid and damped tasks (:mod:`amaps_mj.reports.validate`) on the Warp plan's gri
 (:data:`amaps_mj.engines.warp.VALIDATION_GRID`) with the Warp engine and with the C
 engine: the same MuJoCo integrator at the same step, the C engine in float64 (rounding
 1e-13), so |Warp error - C error| is Warp's float32 part of each error. The floor of an
-error is twice the largest such difference over the grid's steps, rounded up to one
-digit; the script prints them in the form of ``VALIDATION_FLOORS`` beside the declared
-ones, with the errors and the orders they let validate measure, and writes
-benchmarks/results/warp_floors.json and .md.
+error is twice the largest such difference over the grid's steps (at least float32's
+eps), rounded up to one digit; the script prints them in the form of
+``VALIDATION_FLOORS`` beside the declared ones, with the errors and the orders they let
+validate measure, and writes benchmarks/results/warp_floors.json and .md.
 """
 
 from __future__ import annotations
@@ -30,6 +30,9 @@ OUT = Path(__file__).resolve().parent / "results"
 MARGIN = 2.0
 """The floor is MARGIN times the largest measured difference (a difference of two
 errors can be smaller than the rounding in either, where the two partly cancel)."""
+EPS32 = 1.1920929e-07
+"""float32's machine epsilon: no floor lies below it (a float32 state carries that
+relative rounding from its first step)."""
 
 
 def round_up(x: float) -> float:
@@ -64,7 +67,7 @@ def main() -> None:
         for k in keys:
             diff = max(abs(va._err(a, k) - va._err(b, k)) for a, b in zip(wrows, c[kc],
                                                                            strict=True))
-            floor = round_up(MARGIN * diff)
+            floor = round_up(max(MARGIN * diff, EPS32))
             name = f"{kind}/{integ}/{k}"
             floors.append((name, floor))
             errs = [va._err(a, k) for a in wrows]
@@ -83,8 +86,9 @@ def main() -> None:
     lines = ["# The Warp engine's float32 floors on its validation grid", "",
              "`python benchmarks/bench_warp_floors.py`: validate's rigid and damped tasks on "
              "the Warp plan's grid, Warp (float32) and the C engine (float64) at the same "
-             "integrator and step. Floor = 2 x max |Warp error - C error|, rounded up to one "
-             "digit; an order is measured where the finer error is 10 times above it.",
+             "integrator and step. Floor = 2 x max |Warp error - C error| (at least "
+             "float32's eps 1.2e-7), rounded up to one digit; an order is measured where the "
+             "finer error is 10 times above it.",
              f"Versions: {json.dumps(get_engine('warp').versions())}.", "",
              "| error | steps | dt s | Warp | C | max abs diff | floor | declared | orders |",
              "|---|---|---|---|---|---|---|---|---|"]

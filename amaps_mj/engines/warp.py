@@ -12,10 +12,13 @@ float64 on Warp's float32 states). The row time is the step count times dt in fl
 
 Precision: float32, as MuJoCo Warp has it (no float64 build). What float32 costs on
 this problem (energy balance, |h| drift, nutation angle against the analytic model, as
-functions of run length and step) is measured by ``python -m amaps_mj.reports.warp_study``
-into reports/validation/warp.md. Integrators: RK4 and Euler (MuJoCo Warp's own
-``rungekutta4`` and ``euler``); implicit and implicitfast are refused (not validated here
-against the C engine; on this model implicitfast equals Euler, :mod:`amaps_mj.step_size`).
+functions of run length and step) is measured by ``python -m amaps_mj.reports.warp_float32``
+into reports/validation/warp.md; ``amaps-mj validate`` holds Warp against the exact and
+analytic references on a grid of its own with float32 error floors
+(:data:`VALIDATION_GRID`, :data:`VALIDATION_FLOORS`, ``WarpEngine.validation``).
+Integrators: RK4 and Euler (MuJoCo Warp's own ``rungekutta4`` and ``euler``); implicit and
+implicitfast are refused (not validated here against the C engine; on this model
+implicitfast equals Euler, :mod:`amaps_mj.step_size`).
 
 Model on the device: ``mujoco_warp.put_model`` of a copy of the C model with the energy
 flag cleared (Warp would compute MuJoCo's energies at every stage; the columns compute
@@ -113,45 +116,48 @@ DEFAULT_CHUNK_S = 120.0
 PRECISION = "float32"
 
 VALIDATION_GRID = {
-    "rigid_periods": 20,
+    "rigid_periods": {4: 20, 1: 10},
     "rigid_steps": {4: (1.0, 0.5), 1: (8e-3, 4e-3)},
-    "damped_window_s": {4: 300.0, 1: 100.0},
+    "damped_window_s": {4: 300.0, 1: 60.0},
     "damped_steps": {4: (0.4, 0.2, 0.1), 1: (4e-3, 2e-3)},
 }
-"""``amaps-mj validate``'s steps (s) and windows on this engine (validate's shared
-windows, 20 nutation periods and 300 s, except the damped Euler window, 100 s). Chosen so
+"""``amaps-mj validate``'s steps (s) and windows on this engine: RK4 on validate's shared
+windows (20 nutation periods, 300 s), Euler on shorter ones (10 periods, 60 s). Chosen so
 that each step pair whose order is measured has errors at least 10 times the float32
-floor (:data:`VALIDATION_FLOORS`): RK4 at coarse steps (rigid 1.0 and 0.5 s, Omega dt 1.0
+floor (:data:`VALIDATION_FLOORS`): RK4 at coarse rigid steps (1.0 and 0.5 s, Omega dt 1.0
 and 0.5 rad, the step limit and half of it; the C engine measures orders 3.9 in w and
-attitude there, as at finer steps), Euler at Omega dt 0.008 and 0.004 rad, where its
-errors are 1e-3 to 1e-2 and still first order (C: 1.0 to 1.3; finer steps take more
-than 45000 steps, where float32 rounding in the attitude grows to 1e-3). The damped RK4
-steps 0.4, 0.2 and 0.1 s show the floor (T and theta stop converging below 0.4 s). Cost
-on a 2-core CPU: about 5 ms a step (RK4) and 1.2 ms (Euler), 3 minutes for the whole
-grid (measured in reports/validation/README.md). The same grid in quick and full mode."""
+attitude there, 4.0 at finer steps), Euler at Omega dt 0.008 and 0.004 rad, where its
+errors are 1e-5 to 1e-2 and first order (C on these windows: 1.0 to 1.13; over 20 periods
+the 8/4 ms pair reads 1.28 in |h|). Float32 rounding grows with the number of steps
+(attitude 1.3e-3 rad after 90000 rigid Euler steps against 6e-5 after 45000), which
+bounds Euler's steps from below and its windows from above. The damped RK4 steps 0.4,
+0.2 and 0.1 s show the floor (T and theta stop converging below 0.4 s). The same grid
+in quick and full mode; its cost is measured in reports/validation/README.md (wall s of
+each run)."""
 
 VALIDATION_FLOORS = (
     ("rigid/RK4/w", 6e-07), ("rigid/RK4/attitude", 2e-05), ("rigid/RK4/T_drift", 3e-06),
-    ("rigid/RK4/h_drift", 2e-06), ("rigid/Euler/w", 2e-07), ("rigid/Euler/attitude", 2e-04),
-    ("rigid/Euler/T_drift", 2e-06), ("rigid/Euler/h_drift", 5e-07),
+    ("rigid/RK4/h_drift", 2e-06), ("rigid/Euler/w", 2e-07), ("rigid/Euler/attitude", 4e-05),
+    ("rigid/Euler/T_drift", 2e-06), ("rigid/Euler/h_drift", 3e-06),
     ("damped/RK4/T", 5e-06), ("damped/RK4/theta", 3e-05), ("damped/RK4/alpha", 5e-05),
     ("damped/RK4/w", 2e-05), ("damped/RK4/attitude", 2e-04), ("damped/RK4/h_drift", 3e-06),
-    ("damped/RK4/energy_balance", 5e-06), ("damped/Euler/T", 3e-05),
-    ("damped/Euler/theta", 2e-05), ("damped/Euler/alpha", 7e-05), ("damped/Euler/w", 6e-06),
-    ("damped/Euler/attitude", 6e-04), ("damped/Euler/h_drift", 2e-05),
-    ("damped/Euler/energy_balance", 3e-05),
+    ("damped/RK4/energy_balance", 5e-06), ("damped/Euler/T", 2e-05),
+    ("damped/Euler/theta", 4e-06), ("damped/Euler/alpha", 4e-05), ("damped/Euler/w", 5e-06),
+    ("damped/Euler/attitude", 2e-04), ("damped/Euler/h_drift", 8e-06),
+    ("damped/Euler/energy_balance", 2e-05),
 )
 """The float32 floor of each error of each check and integrator on :data:`VALIDATION_GRID`
 (``kind/integrator/error``: relative, attitude in rad): twice the largest |Warp error - C
-engine error| at the same step, rounded up to one digit, as measured and printed by
-benchmarks/bench_warp_floors.py (benchmarks/results/warp_floors.md; Warp on the CPU gives
-the same bits run after run). They grow with the number of steps and are largest in the
-attitude (2e-4 rad over 1500 damped RK4 steps, 6e-4 over 50000 Euler steps) and the
-damped state, smallest in the rigid rates (2e-7): one float64-style constant would either
-hide Warp's RK4 orders or let rounding into them. 10 times the floor (validate's
-floor_factor) lies below the errors of every step pair whose order validate measures:
-rigid RK4 w and attitude at 1.0/0.5 s (3.9), rigid Euler (1.1 to 1.3) and damped Euler
-(1.0) in every error; RK4's damped errors reach the floor at 0.2 s."""
+engine error| at the same step (at least float32's eps), rounded up to one digit, as
+measured and printed by benchmarks/bench_warp_floors.py
+(benchmarks/results/warp_floors.md; Warp on the CPU gives the same bits run after run).
+They grow with the number of steps and are largest in the attitude (2e-4 rad over 1500
+damped RK4 steps and over 30000 damped Euler steps) and the damped state, smallest in the
+rigid rates (eps): one float64-style constant would either hide Warp's RK4 orders or let
+rounding into them. 10 times the floor (validate's floor_factor) lies below the errors of
+every step pair whose order validate measures: rigid RK4 w and attitude at 1.0/0.5 s
+(3.9), rigid Euler (1.07 to 1.18; its T drift lies at the floor) and damped Euler (1.0)
+in every error; RK4's damped errors reach the floor at 0.2 s."""
 
 
 class WarpEngineError(EngineError):
@@ -180,7 +186,7 @@ class WarpEngine(MujocoEngine):
         full_grid=VALIDATION_GRID, quick_grid=VALIDATION_GRID,
         rounding_floor=Threshold(
             max(v for _, v in VALIDATION_FLOORS),
-            "float32 (eps 1.2e-7) rounding accumulated over the grid's 181 to 50000 steps: "
+            "float32 (eps 1.2e-7) rounding accumulated over the grid's 181 to 30000 steps: "
             "each error has its own floor (below), twice the largest |Warp error - C "
             "engine error| at the same integrator and step on this grid (the C engine "
             "runs the same method in float64, so the difference is Warp's float32 part; "
@@ -201,10 +207,14 @@ class WarpEngine(MujocoEngine):
                       "energy-balance order, which float32 leaves unmeasurable here "
                       "(reasons as damped_T_agreement)."))),
         cost_factor=400.0,
-        note="RK4 and Euler on the engine's own grid and windows (float32 floors): RK4's "
-             "damped orders are not assessed, the float32 floor being reached at dt 0.2 s "
-             "with no coarser step pair inside RK4's limit (Omega dt <= 1 rad), so T and the "
-             "energy balance are bounded there instead; the same grid in quick and full mode")
+        note="Float32: RK4 and Euler on the engine's own grid and windows, with float32 "
+             "error floors measured per error (benchmarks/bench_warp_floors.py); an order is "
+             "measured only on a step pair whose finer error is 10 times above its floor "
+             "(RK4 at the coarse rigid steps 1.0 and 0.5 s, Euler at Omega dt 0.008 and "
+             "0.004 rad, where its errors are 1e-4 to 1e-2). RK4's damped orders are not "
+             "assessed: its errors reach the float32 floor at dt 0.2 s and RK4's limit "
+             "(Omega dt <= 1 rad) leaves no coarser step pair, so T and the energy balance "
+             "are bounded there instead; the same grid in quick and full mode")
     """What ``amaps-mj validate`` runs here: RK4 (order 4) and Euler (1) on
     :data:`VALIDATION_GRID` with the float32 floors :data:`VALIDATION_FLOORS` and two
     float32 thresholds (each with its reason); a float64 engine's thresholds are not

@@ -31,7 +31,7 @@ An engine's plan may declare its own grid and windows (``full_grid``, ``quick_gr
 same rule: each quick step pair a full one, the same windows), its own error floors
 (``rounding_floor``, ``error_floors``) and its own value thresholds (``thresholds``),
 each with its reason: MuJoCo Warp runs in float32, so its floors are float32 rounding
-(measured, 1e-7 to 1e-3 by error) instead of 1e-13, its steps are chosen so that the
+(measured, 2e-7 to 2e-4 by error) instead of 1e-13, its steps are chosen so that the
 measured orders come from errors well above them, and its agreement bounds are float32's
 (:data:`amaps_mj.engines.warp.VALIDATION_GRID`). They apply to that engine only
 (:func:`engine_thresholds`, :func:`error_floor`); a float64 engine's are validate's.
@@ -1104,10 +1104,15 @@ def figures(res: dict, out_dir: Path) -> list[str]:
                     ax.loglog([r["dt_s"] for r in rr],
                               [max(_err(r, k), ERROR_CLIP) for r in rr],
                               label=labels[integ], **style_for(integ))
-                floor = max(error_floor(res, kind, k, eng, i) for i in have)
-                label = (floor_label[kind] if not own_error_floors(res, eng) else
-                         f"error floor (the engine's rounding, {fmt(floor, 1, 'e')})")
-                style.reference_line(ax, label, y=floor)
+                if not own_error_floors(res, eng):
+                    style.reference_line(ax, floor_label[kind],
+                                         y=error_floor(res, kind, k, eng))
+                else:  # floors of the engine's own, one per integrator in its colour
+                    for integ in have:
+                        style.reference_line(
+                            ax, f"{labels[integ]}: error floor (the engine's rounding)",
+                            y=error_floor(res, kind, k, eng, integ),
+                            color=style_for(integ).get("color", "0.3"))
                 if kind == "rigid" and k in ("w", "attitude"):
                     rk = [r for i in have for r in _rows(res, eng, kind, i)
                           if i == "RK4" and r["phase_bound"] is not None]
