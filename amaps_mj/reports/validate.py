@@ -213,9 +213,12 @@ def rigid_task(engine: str, integrator: str, steps: tuple, n_periods: int) -> li
 
 
 def _engine_plan(engine: str):
-    from amaps_mj.engines import get_engine
+    """An engine's validation plan: a declaration, read without the engine installed (an
+    unknown name: one error line)."""
+    from amaps_mj.engines import get_engine, registry
 
-    return get_engine(engine).validation
+    e = registry.get(engine)
+    return (e if e is not None else get_engine(engine)).validation
 
 
 def _digest(a: np.ndarray) -> str:
