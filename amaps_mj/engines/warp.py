@@ -12,10 +12,13 @@ float64 on Warp's float32 states). The row time is the step count times dt in fl
 
 Precision: float32, as MuJoCo Warp has it (no float64 build). What float32 costs on
 this problem (energy balance, |h| drift, nutation angle against the analytic model, as
-functions of run length and step) is measured by ``python -m amaps_mj.reports.warp_study``
-into reports/validation/warp.md. Integrators: RK4 and Euler (MuJoCo Warp's own
-``rungekutta4`` and ``euler``); implicit and implicitfast are refused (not validated here
-against the C engine; on this model implicitfast equals Euler, :mod:`amaps_mj.step_size`).
+functions of run length and step) is measured by ``python -m amaps_mj.reports.warp_float32``
+into reports/validation/warp.md; ``amaps-mj validate`` holds Warp against the exact and
+analytic references on a grid of its own with float32 error floors
+(:data:`VALIDATION_GRID`, :data:`VALIDATION_FLOORS`, ``WarpEngine.validation``).
+Integrators: RK4 and Euler (MuJoCo Warp's own ``rungekutta4`` and ``euler``); implicit and
+implicitfast are refused (not validated here against the C engine; on this model
+implicitfast equals Euler, :mod:`amaps_mj.step_size`).
 
 Model on the device: ``mujoco_warp.put_model`` of a copy of the C model with the energy
 flag cleared (Warp would compute MuJoCo's energies at every stage; the columns compute
@@ -80,6 +83,8 @@ import numpy as np
 
 from amaps_mj.engines.base import (
     EngineError,
+    Threshold,
+    ValidationPlan,
     check_model,
     make_options,
     modules_available,
@@ -115,6 +120,50 @@ DEFAULT_CHUNK_S = 120.0
 
 PRECISION = "float32"
 
+VALIDATION_GRID = {
+    "rigid_periods": {4: 20, 1: 10},
+    "rigid_steps": {4: (1.0, 0.5), 1: (8e-3, 4e-3)},
+    "damped_window_s": {4: 300.0, 1: 60.0},
+    "damped_steps": {4: (0.4, 0.2, 0.1), 1: (4e-3, 2e-3)},
+}
+"""``amaps-mj validate``'s steps (s) and windows on this engine: RK4 on validate's shared
+windows (20 nutation periods, 300 s), Euler on shorter ones (10 periods, 60 s). Chosen so
+that each step pair whose order is measured has errors at least 10 times the float32
+floor (:data:`VALIDATION_FLOORS`): RK4 at coarse rigid steps (1.0 and 0.5 s, Omega dt 1.0
+and 0.5 rad, the step limit and half of it; the C engine measures orders 3.9 in w and
+attitude there, 4.0 at finer steps), Euler at Omega dt 0.008 and 0.004 rad, where its
+errors are 1e-5 to 1e-2 and first order (C on these windows: 1.0 to 1.13; over 20 periods
+the 8/4 ms pair reads 1.28 in |h|). Float32 rounding grows with the number of steps
+(attitude 1.3e-3 rad after 90000 rigid Euler steps against 6e-5 after 45000), which
+bounds Euler's steps from below and its windows from above. The damped RK4 steps 0.4,
+0.2 and 0.1 s show the floor (T and theta stop converging below 0.4 s). The same grid
+in quick and full mode; its cost is measured in reports/validation/README.md (wall s of
+each run)."""
+
+VALIDATION_FLOORS = (
+    ("rigid/RK4/w", 6e-07), ("rigid/RK4/attitude", 2e-05), ("rigid/RK4/T_drift", 3e-06),
+    ("rigid/RK4/h_drift", 2e-06), ("rigid/Euler/w", 2e-07), ("rigid/Euler/attitude", 4e-05),
+    ("rigid/Euler/T_drift", 2e-06), ("rigid/Euler/h_drift", 3e-06),
+    ("damped/RK4/T", 5e-06), ("damped/RK4/theta", 3e-05), ("damped/RK4/alpha", 5e-05),
+    ("damped/RK4/w", 2e-05), ("damped/RK4/attitude", 2e-04), ("damped/RK4/h_drift", 3e-06),
+    ("damped/RK4/energy_balance", 5e-06), ("damped/Euler/T", 2e-05),
+    ("damped/Euler/theta", 4e-06), ("damped/Euler/alpha", 4e-05), ("damped/Euler/w", 5e-06),
+    ("damped/Euler/attitude", 2e-04), ("damped/Euler/h_drift", 8e-06),
+    ("damped/Euler/energy_balance", 2e-05),
+)
+"""The float32 floor of each error of each check and integrator on :data:`VALIDATION_GRID`
+(``kind/integrator/error``: relative, attitude in rad): twice the largest |Warp error - C
+engine error| at the same step (at least float32's eps), rounded up to one digit, as
+measured and printed by benchmarks/bench_warp_floors.py
+(benchmarks/results/warp_floors.md; Warp on the CPU gives the same bits run after run).
+They grow with the number of steps and are largest in the attitude (2e-4 rad over 1500
+damped RK4 steps and over 30000 damped Euler steps) and the damped state, smallest in the
+rigid rates (eps): one float64-style constant would either hide Warp's RK4 orders or let
+rounding into them. 10 times the floor (validate's floor_factor) lies below the errors of
+every step pair whose order validate measures: rigid RK4 w and attitude at 1.0/0.5 s
+(3.9), rigid Euler (1.07 to 1.18; its T drift lies at the floor) and damped Euler (1.0)
+in every error; RK4's damped errors reach the floor at 0.2 s."""
+
 
 class WarpEngineError(EngineError):
     """A Warp run that cannot be done as asked, or that went wrong (one line)."""
@@ -137,11 +186,44 @@ class WarpEngine(MujocoEngine):
     description = ("the MuJoCo engine's model stepped by MuJoCo Warp, float32, on a CUDA "
                    "GPU or the CPU, the slug friction at every integrator stage")
     options = WarpOptions
-    validation = None
-    """Not yet validated by ``amaps-mj validate``: float32 puts the error floor near 1e-6,
-    so the float64 rounding floor (1e-13) of the order checks does not apply; the
-    candidate plan is ValidationPlan(integrators=(("RK4", 4), ("Euler", 1)),
-    short_grid=True) with a float32 floor measured first (reports/validation/warp.md)."""
+    validation = ValidationPlan(
+        integrators=(("RK4", 4), ("Euler", 1)),
+        full_grid=VALIDATION_GRID, quick_grid=VALIDATION_GRID,
+        rounding_floor=Threshold(
+            max(v for _, v in VALIDATION_FLOORS),
+            "float32 (eps 1.2e-7) rounding accumulated over the grid's 181 to 30000 steps: "
+            "each error has its own floor (below), twice the largest |Warp error - C "
+            "engine error| at the same integrator and step on this grid (the C engine "
+            "runs the same method in float64, so the difference is Warp's float32 part; "
+            "measured by benchmarks/bench_warp_floors.py); this value, their largest, is "
+            "the floor of any error without its own."),
+        error_floors=VALIDATION_FLOORS,
+        thresholds=(
+            ("damped_T_agreement", Threshold(
+                1e-5, "float32: |T - T_analytic| / T0 at RK4 dt 0.1 s (3000 steps) "
+                      "measured 2.3e-6, the C engine 1.9e-8 at the same step, so the rest "
+                      "is float32 rounding (20 eps; sqrt(3000) eps = 6.5e-6; "
+                      "reports/validation/warp.md: 9.7e-7 to 5.2e-6 in energy balance over "
+                      "573 to 17190 steps); 1e-5 is 4 times the measured value. A float64 "
+                      "engine keeps 1e-6.")),
+            ("damped_energy_balance", Threshold(
+                1e-5, "float32: max |T + E - T0| / T0 at RK4 dt 0.1 s measured 2.3e-6 (C "
+                      "3.9e-9 at the same step), 4 times below; it stands in for RK4's "
+                      "energy-balance order, which float32 leaves unmeasurable here "
+                      "(reasons as damped_T_agreement)."))),
+        cost_factor=400.0,
+        note="Float32: RK4 and Euler on the engine's own grid and windows, with float32 "
+             "error floors measured per error (benchmarks/bench_warp_floors.py); an order is "
+             "measured only on a step pair whose finer error is 10 times above its floor "
+             "(RK4 at the coarse rigid steps 1.0 and 0.5 s, Euler at Omega dt 0.008 and "
+             "0.004 rad, where its errors are 1e-4 to 1e-2). RK4's damped orders are not "
+             "assessed: its errors reach the float32 floor at dt 0.2 s and RK4's limit "
+             "(Omega dt <= 1 rad) leaves no coarser step pair, so T and the energy balance "
+             "are bounded there instead; the same grid in quick and full mode")
+    """What ``amaps-mj validate`` runs here: RK4 (order 4) and Euler (1) on
+    :data:`VALIDATION_GRID` with the float32 floors :data:`VALIDATION_FLOORS` and two
+    float32 thresholds (each with its reason); a float64 engine's thresholds are not
+    changed."""
     install_hint = "pip install 'amaps-mj[warp]' (mujoco-warp and warp-lang)"
 
     def available(self) -> bool:
