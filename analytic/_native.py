@@ -29,6 +29,7 @@ package directory is writable (beside numba's cache), else ``~/.cache/amaps-mj/n
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import json
 import os
@@ -64,6 +65,7 @@ def cache_dir() -> Path:
     return Path.home() / ".cache" / "amaps-mj" / "native"
 
 
+@functools.cache
 def _llvm():
     import llvmlite.binding as llvm
 
@@ -72,14 +74,21 @@ def _llvm():
     return llvm
 
 
+@functools.cache
+def _toolchain() -> dict:
+    """The versions and host CPU the machine code depends on (read once per process:
+    the package metadata costs milliseconds a look-up)."""
+    llvm = _llvm()
+    return {"numba": metadata.version("numba"), "llvmlite": metadata.version("llvmlite"),
+            "python": sys.version, "machine": platform.machine(),
+            "cpu": llvm.get_host_cpu_name(),
+            "features": llvm.get_host_cpu_features().flatten()}
+
+
 def entry_key(name: str, source_key: int) -> str:
     """A hex digest of everything the compiled machine code depends on."""
-    llvm = _llvm()
     parts = {
-        "format": FORMAT, "name": name, "source": source_key,
-        "numba": metadata.version("numba"), "llvmlite": metadata.version("llvmlite"),
-        "python": sys.version, "machine": platform.machine(),
-        "cpu": llvm.get_host_cpu_name(), "features": llvm.get_host_cpu_features().flatten(),
+        "format": FORMAT, "name": name, "source": source_key, **_toolchain(),
         "env": sorted((k, v) for k, v in os.environ.items() if k.startswith("NUMBA_")),
     }
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()
