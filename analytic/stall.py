@@ -212,7 +212,7 @@ def time_to_nu_h(law: PowerLaw, nu_now_deg: float, nu_target_deg: float):
 
 WINDOW_H = (6.0, 24.0)
 """The fit window, h: the late hours of the reports' 24 h analytic runs, where every case
-that has crossed by then has settled on its final side (issue: 'hours 6 to 24')."""
+that has crossed by then has settled on its final side."""
 SETTLE_H = 1.0
 """A window starts no earlier than this long after the last zero of hz (the momentum's
 last passage over the separatrix), h: the first hour after the capture still carries the
