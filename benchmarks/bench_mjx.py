@@ -188,6 +188,25 @@ def _cell(r: dict, k: str) -> str:
     return f"{w[k]:.2e} ({c[k]:.2e})" if k in w else "-"
 
 
+def _against_c_table(b: list[dict], key: str, name: str, setup: str,
+                     setup_digits: int) -> list[str]:
+    """The table lines of one batch engine (``key`` in the rows, ``name`` in the header)
+    against the C engine: wall and CPU s per simulated s, their ratios, us per run-step
+    and the engine's one-off setup (``setup``: its compile or kernel load, s)."""
+    lines = [f"| N | {name} wall s/sim s | C wall s/sim s | {name}/C wall | "
+             f"{name} CPU s/sim s | C CPU s/sim s | {name}/C CPU | {name} us/run-step | "
+             f"C us/run-step | {name} {setup} |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in b:
+        w, c, u = (r["wall_s_per_simulated_s"], r["cpu_s_per_simulated_s"],
+                   r["us_per_run_step"])
+        lines.append(
+            f"| {r['n']} | {w[key]:.2e} | {w['mujoco']:.2e} | "
+            f"{r[f'{key}_over_c_wall']:.2f} | {c[key]:.2e} | {c['mujoco']:.2e} | "
+            f"{r[f'{key}_over_c_cpu']:.2f} | {u[key]:.2f} | {u['mujoco']:.2f} | "
+            f"{r[f'{key}_compile_s']:.{setup_digits}f} |")
+    return [*lines, ""]
+
+
 def write_md(res: dict, path: Path) -> None:
     one, v, b = res["one_run"], res["versions"], res["batches"]
     skips = one["skipped"]
@@ -250,19 +269,8 @@ def write_md(res: dict, path: Path) -> None:
             "Cost = wall (or process CPU) time of all N runs / (N x simulated s per run). "
             "Compile excluded (its own column; the minimum of the repeats is a compiled one); "
             "each run's setup included.", "",
-            "| N | MJX wall s/sim s | C wall s/sim s | MJX/C wall | MJX CPU s/sim s | "
-            "C CPU s/sim s | MJX/C CPU | MJX us/run-step | C us/run-step | MJX compile s |",
-            "|---|---|---|---|---|---|---|---|---|---|",
+            *_against_c_table(b, "mjx", "MJX", "compile s", 1),
         ]
-        for r in b:
-            w, c, u = (r["wall_s_per_simulated_s"], r["cpu_s_per_simulated_s"],
-                       r["us_per_run_step"])
-            lines.append(
-                f"| {r['n']} | {w['mjx']:.2e} | {w['mujoco']:.2e} | "
-                f"{r['mjx_over_c_wall']:.2f} | {c['mjx']:.2e} | {c['mujoco']:.2e} | "
-                f"{r['mjx_over_c_cpu']:.2f} | {u['mjx']:.2f} | {u['mujoco']:.2f} | "
-                f"{r['mjx_compile_s']:.1f} |")
-        lines.append("")
     if "warp" in skips:
         lines += ["## Warp batches", "", skips["warp"], ""]
     else:
@@ -271,19 +279,8 @@ def write_md(res: dict, path: Path) -> None:
             "C: the N runs one after another, one process)", "",
             "Cost as above; us/run-step: wall time / (N x steps of a run). The kernel "
             "load: Warp's kernels come from its cache (compiled once per machine).", "",
-            "| N | Warp wall s/sim s | C wall s/sim s | Warp/C wall | Warp CPU s/sim s | "
-            "C CPU s/sim s | Warp/C CPU | Warp us/run-step | C us/run-step | Warp load s |",
-            "|---|---|---|---|---|---|---|---|---|---|",
+            *_against_c_table(b, "warp", "Warp", "load s", 3),
         ]
-        for r in b:
-            w, c, u = (r["wall_s_per_simulated_s"], r["cpu_s_per_simulated_s"],
-                       r["us_per_run_step"])
-            lines.append(
-                f"| {r['n']} | {w['warp']:.2e} | {w['mujoco']:.2e} | "
-                f"{r['warp_over_c_wall']:.2f} | {c['warp']:.2e} | {c['mujoco']:.2e} | "
-                f"{r['warp_over_c_cpu']:.2f} | {u['warp']:.2f} | {u['mujoco']:.2f} | "
-                f"{r['warp_compile_s']:.3f} |")
-        lines.append("")
     lines += ["The C column includes its per-sample columns and MuJoCo diagnostics (the "
               "sweep's run path); MJX and Warp batches compute no columns when nothing asks "
               "for them (a sweep asks for each chunk's).", ""]
