@@ -18,6 +18,8 @@ pytest.importorskip("jax", reason="the mjx extra is not installed (pip install '
 pytest.importorskip("mujoco.mjx", reason="the mjx extra is not installed "
                     "(pip install '.[mjx]')")
 
+from batch_harness import assert_batch_equals_singles, batch_chunks, single_chunks
+
 from amaps_mj.engines import get_engine, mjx_batch
 from amaps_mj.engines.base import batch_path
 from analytic.config import case_config
@@ -33,10 +35,6 @@ RUN = {"t_end_s": 30.0, "sample_dt_s": 0.5, "chunk_s": 7.5}
 """60 samples of 0.5 s in chunks of 15: the blocks of 16 samples cut across chunks."""
 WIDTH = 2
 """Fewer slots than runs: the third run takes the slot of the first to end."""
-STATE_KEYS = ("qw", "qx", "qy", "qz", "wx_rad_s", "wy_rad_s", "wz_rad_s", "alpha_rad",
-              "alpha_dot_rad_s", "e_diss_J", "hx_kg_m2_s", "hy_kg_m2_s", "hz_kg_m2_s")
-
-
 def stop_run_1_at_chunk_3(i: int, n_seen: int) -> bool:
     """The on_chunk decision of the test: run 1 ends after its 3rd call, the others run
     to the end (as a sweep's run ends when its sense is decided)."""
@@ -47,31 +45,12 @@ def stop_run_1_at_chunk_3(i: int, n_seen: int) -> bool:
 def singles():
     from amaps_mj.engines import mjx
 
-    out = []
-    for i, c in enumerate(CFGS):
-        seen: list[dict] = []
-
-        def on_chunk(cols, seen=seen, i=i):
-            seen.append(cols)
-            return stop_run_1_at_chunk_3(i, len(seen))
-
-        r = mjx.simulate(c, "full", on_chunk=on_chunk, **RUN)
-        out.append((seen, r))
-    return out
+    return single_chunks(mjx.simulate, CFGS, RUN, stop_run_1_at_chunk_3)
 
 
 @pytest.fixture(scope="module")
 def batch():
-    seen: dict[int, list[dict]] = {i: [] for i in range(len(CFGS))}
-    ended: list[int] = []
-
-    def on_chunk(i, cols):
-        seen[i].append(cols)
-        return stop_run_1_at_chunk_3(i, len(seen[i]))
-
-    res = mjx_batch.run_batch(CFGS, "full", on_chunk=on_chunk,
-                              on_end=lambda i, _r: ended.append(i), width=WIDTH, **RUN)
-    return seen, ended, res
+    return batch_chunks(mjx_batch.run_batch, CFGS, RUN, stop_run_1_at_chunk_3, WIDTH)
 
 
 def test_a_batch_of_three_equals_three_single_runs(singles, batch):
@@ -83,19 +62,12 @@ def test_a_batch_of_three_equals_three_single_runs(singles, batch):
     seen, ended, res = batch
     assert res.width == WIDTH
     assert sorted(ended) == [0, 1, 2] and ended[0] == 1  # run 1 stopped first
-    for i, (want, run) in enumerate(singles):
-        got = seen[i]
-        assert len(got) == len(want), i
-        for a, b in zip(want, got, strict=True):
-            np.testing.assert_array_equal(b["t_s"], a["t_s"])
-            for k in STATE_KEYS:
-                scale = max(1.0, float(np.max(np.abs(a[k]))))
-                np.testing.assert_allclose(b[k], a[k], rtol=0, atol=1e-13 * scale,
-                                           err_msg=f"run {i} {k}")
-        r = res.runs[i]
-        assert r["i"] == i and r["steps"] == run.steps and r["dt_s"] == run.dt_s
-        assert r["t_end_s"] == pytest.approx(float(want[-1]["t_s"][-1]), abs=0)
-        assert r["stopped"] == (i == 1)
+
+    def to_rounding(got, want, msg):
+        scale = max(1.0, float(np.max(np.abs(want))))
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-13 * scale, err_msg=msg)
+
+    assert_batch_equals_singles(singles, seen, res, to_rounding, stopped=1)
     assert len(seen[1]) == 3 and res.runs[1]["t_end_s"] < RUN["t_end_s"]
 
 

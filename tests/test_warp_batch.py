@@ -20,6 +20,8 @@ pytest.importorskip("warp", reason="the warp extra is not installed (pip install
 pytest.importorskip("mujoco_warp", reason="the warp extra is not installed "
                     "(pip install '.[warp]')")
 
+from batch_harness import assert_batch_equals_singles, batch_chunks, single_chunks
+
 from amaps_mj.engines import get_engine, mujoco_c, warp, warp_batch
 from amaps_mj.engines.base import batch_path
 from analytic.config import case_config
@@ -40,10 +42,6 @@ and a run spans two blocks."""
 WIDTH = 2
 """Fewer worlds than runs: run 2 takes the world of run 1 (ended by on_chunk in the first
 block) while run 0 is halfway."""
-STATE_KEYS = ("qw", "qx", "qy", "qz", "wx_rad_s", "wy_rad_s", "wz_rad_s", "alpha_rad",
-              "alpha_dot_rad_s", "e_diss_J", "hx_kg_m2_s", "hy_kg_m2_s", "hz_kg_m2_s")
-
-
 def stop_run_1_at_chunk_2(i: int, n_seen: int) -> bool:
     """The on_chunk decision of the test: run 1 ends after its 2nd call (t = 0, then one
     chunk), the others run to the end (as a sweep's run ends at its decision)."""
@@ -52,31 +50,12 @@ def stop_run_1_at_chunk_2(i: int, n_seen: int) -> bool:
 
 @pytest.fixture(scope="module")
 def singles():
-    out = []
-    for i, c in enumerate(CFGS):
-        seen: list[dict] = []
-
-        def on_chunk(cols, seen=seen, i=i):
-            seen.append(cols)
-            return stop_run_1_at_chunk_2(i, len(seen))
-
-        r = warp.simulate(c, "full", on_chunk=on_chunk, **RUN)
-        out.append((seen, r))
-    return out
+    return single_chunks(warp.simulate, CFGS, RUN, stop_run_1_at_chunk_2)
 
 
 @pytest.fixture(scope="module")
 def batch():
-    seen: dict[int, list[dict]] = {i: [] for i in range(len(CFGS))}
-    ended: list[int] = []
-
-    def on_chunk(i, cols):
-        seen[i].append(cols)
-        return stop_run_1_at_chunk_2(i, len(seen[i]))
-
-    res = warp_batch.run_batch(CFGS, "full", on_chunk=on_chunk,
-                               on_end=lambda i, _r: ended.append(i), width=WIDTH, **RUN)
-    return seen, ended, res
+    return batch_chunks(warp_batch.run_batch, CFGS, RUN, stop_run_1_at_chunk_2, WIDTH)
 
 
 def test_a_batch_of_three_equals_three_single_runs_bitwise(singles, batch):
@@ -89,17 +68,10 @@ def test_a_batch_of_three_equals_three_single_runs_bitwise(singles, batch):
     assert res.width == WIDTH
     assert ended == [1, 0, 2]  # run 1 stopped first; run 2 took its world
     assert singles[0][1].dt_s == singles[2][1].dt_s != singles[1][1].dt_s
-    for i, (want, run) in enumerate(singles):
-        got = seen[i]
-        assert len(got) == len(want), i
-        for a, b in zip(want, got, strict=True):
-            np.testing.assert_array_equal(b["t_s"], a["t_s"])
-            for k in STATE_KEYS:
-                np.testing.assert_array_equal(b[k], a[k], err_msg=f"run {i} {k}")
-        r = res.runs[i]
-        assert r["i"] == i and r["steps"] == run.steps and r["dt_s"] == run.dt_s
-        assert r["t_end_s"] == float(want[-1]["t_s"][-1])
-        assert r["stopped"] == (i == 1)
+    assert_batch_equals_singles(
+        singles, seen, res,
+        lambda got, want, msg: np.testing.assert_array_equal(got, want, err_msg=msg),
+        stopped=1)
     assert len(seen[1]) == 2 and res.runs[1]["t_end_s"] < RUN["t_end_s"]
     assert res.steps == sum(r["steps"] for r in res.runs)
 
