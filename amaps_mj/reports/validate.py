@@ -554,12 +554,18 @@ def _err(r, key):
     return r["errors"][key] if "errors" in r else r[key]
 
 
+def _recorded_plan(res, engine) -> dict:
+    """The validation plan a result recorded for an engine (empty for a result from
+    before plans were recorded, or for ``engine`` None)."""
+    return (res.get("engines") or {}).get(engine, {}).get("plan") or {}
+
+
 def engine_thresholds(res, engine) -> dict:
     """validate's thresholds with an engine's own in place (its plan's rounding floor and
     ``thresholds``, :class:`amaps_mj.engines.base.ValidationPlan`); a result from before
     plans declared them: validate's."""
     th = dict(res["thresholds"])
-    p = (res.get("engines") or {}).get(engine, {}).get("plan") or {}
+    p = _recorded_plan(res, engine)
     if p.get("rounding_floor"):
         th["rounding_floor"] = p["rounding_floor"]
     for name, t in p.get("thresholds") or ():
@@ -576,7 +582,7 @@ def own_thresholds(res, engine) -> dict:
 def own_error_floors(res, engine) -> dict:
     """An engine's floors of single errors (``kind/integrator/error`` or ``kind/error`` ->
     floor), empty for most."""
-    p = (res.get("engines") or {}).get(engine, {}).get("plan") or {}
+    p = _recorded_plan(res, engine)
     return {k: v for k, v in p.get("error_floors") or ()}
 
 
