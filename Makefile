@@ -43,6 +43,14 @@ report-basilisk: $(STAMP)
 	$(BIN)/pip install --quiet -e ".[basilisk]"
 	$(BIN)/python -m amaps_mj.reports.basilisk
 
+# The Pinocchio engine's tests (amaps_mj/engines/pinocchio.py): the pinocchio extra (pin,
+# about 380 MB, 10-20 s to install from a warm cache), then the tests that need it.
+.PHONY: test-pinocchio
+test-pinocchio: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[test,pinocchio]"
+	$(BIN)/python -m pytest -p no:xdist -q tests/test_pinocchio_engine.py \
+	  tests/test_engines.py -k "pinocchio or contract"
+
 # The Warp engine's tests (amaps_mj/engines/warp.py): the warp extra (mujoco-warp,
 # warp-lang; CPU here), then the tests that need it. The first kernel compile takes 30 s to
 # minutes and is cached (~/.cache/warp); later runs load it in seconds.

@@ -247,6 +247,16 @@ class AmapsPhysics:
         return step_size.default_dt_s(self.integrator, self.rate_bound, sample_dt_s,
                                       omega_dt_rad)
 
+    def damper_entries(self) -> tuple[tuple[float, str, str, float], ...]:
+        """(friction coefficient, hinge joint name, energy-state actuator name, crossover
+        rate rad/s) of each slug of the model, the configuration's friction law
+        (``cfg.friction_law``); empty without a slug. What :meth:`damping` installs, and
+        what an engine that steps this model's bodies itself applies."""
+        if not self.has_slug:
+            return ()
+        return ((self.cfg.friction_coefficient, mb.SLUG_JOINT, damping.ENERGY_ACTUATOR,
+                 self.cfg.friction_crossover_rate_rad_s),)
+
     @contextlib.contextmanager
     def damping(self, native: bool = True) -> Iterator[damping.BlasiusDamping | None]:
         """The slug friction callback for this model, the configuration's friction law
@@ -254,12 +264,10 @@ class AmapsPhysics:
         if not self.has_slug:
             yield None
             return
-        with damping.blasius_damping(self.model, self.cfg.friction_coefficient,
-                                     dof=mb.SLUG_JOINT, energy_act=damping.ENERGY_ACTUATOR,
-                                     native=native,
-                                     friction_law=self.cfg.friction_law,
-                                     crossover_rate=self.cfg.friction_crossover_rate_rad_s
-                                     ) as handle:
+        (coeff, joint, act, crossover), = self.damper_entries()
+        with damping.blasius_damping(self.model, coeff, dof=joint, energy_act=act,
+                                     native=native, friction_law=self.cfg.friction_law,
+                                     crossover_rate=crossover) as handle:
             yield handle
 
     # ---------------------------------------------------------------- initial state

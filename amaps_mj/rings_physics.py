@@ -110,18 +110,22 @@ class RingsPhysics(AmapsPhysics):
             lam = min(lam, float(np.linalg.eigvalsh(m)[0]))
         return step_size.rate_bound_rad_s(self.kinetic_energy, LAMBDA_SAFETY * lam)
 
+    def damper_entries(self) -> tuple[tuple[float, str, str, float], ...]:
+        """(friction coefficient, hinge joint name, energy-state actuator name, crossover
+        rate rad/s) of every damper, in order (:meth:`AmapsPhysics.damper_entries`)."""
+        p = self.mass.params
+        entries = []
+        for k in range(self.n_rings):
+            coeff = float(p[mr.N_HEADER + mr.RING_STRIDE * k + 15])
+            crossover = float(p[mr.N_HEADER + mr.RING_STRIDE * k + 16])
+            entries.append((coeff, mb.damper_names(k)["joint"], energy_actuator(k),
+                            crossover))
+        return tuple(entries)
+
     @contextlib.contextmanager
     def damping(self, native: bool = True) -> Iterator[tuple]:
         """Every hinge's friction (its own coefficient and energy state), one callback."""
-        p = self.mass.params
-        _, dofs, _ = self._addresses()
-        entries = []
-        for k in range(self.n_rings):
-            names = mb.damper_names(k)
-            coeff = float(p[mr.N_HEADER + mr.RING_STRIDE * k + 15])
-            crossover = float(p[mr.N_HEADER + mr.RING_STRIDE * k + 16])
-            entries.append((coeff, names["joint"], energy_actuator(k), crossover))
-        with damping.blasius_dampers(self.model, entries, native=native,
+        with damping.blasius_dampers(self.model, self.damper_entries(), native=native,
                                      friction_law=self.cfg.friction_law) as handles:
             yield handles
 
