@@ -86,7 +86,7 @@ DEFAULT_RTOL = 1e-12
 DEFAULT_CHUNK_S = 120.0
 """Seconds of motion per chunk (one on_chunk call)."""
 MAX_STEPS = 10**8
-"""The most RK4 steps one run may take (about 3 h of wall time at ~100 us a step: four
+"""The most RK4 steps one run may take (about 1.5 h of CPU time at ~53 us a step: four
 ``aba`` calls and the Python around them)."""
 
 
@@ -115,14 +115,14 @@ class PinocchioEngine:
     options = PinocchioOptions
     install_hint = "pip install 'amaps-mj[pinocchio]' (the pin package, 4.1.0 or later)"
     validation = ValidationPlan(
-        integrators=(("RK4", 4),), short_grid=True, cost_factor=15.0,
+        integrators=(("RK4", 4),), short_grid=True, cost_factor=6.0,
         note="RK4 only: DOP853 is error-controlled (no step grid); its agreement is tested "
              "in tests/test_pinocchio_engine.py")
     """What ``amaps-mj validate`` runs here: the quaternion RK4 (order 4) through the
     ``integrator`` option and the step ``dt_s``, on the rigid bus ``rigid`` (against the
     exact solution) and the damped ``full`` model (against the analytic engine), with the
-    energy balance, on the quick grid (Python around ``aba``: about 15 times the C engine's
-    cost a step)."""
+    energy balance, on the quick grid (Python around ``aba``: about 6 times the C engine's
+    CPU time a step, measured on case K at 5 ms)."""
 
     def available(self) -> bool:
         return modules_available("pinocchio")
