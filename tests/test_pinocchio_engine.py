@@ -32,6 +32,7 @@ from amaps_mj.physics import AmapsPhysics, make_physics
 from analytic import rigid_exact as rx
 from analytic.config import RingDamper, case_config
 from analytic.errors import AmapsError
+from analytic.integrate import default_sample_dt
 
 CFG = case_config("K")
 DT = 0.005  # near the C engine's default step for case K (5.83 ms), a divisor of 1 s
@@ -231,11 +232,13 @@ def test_dop853_follows_the_exact_rigid_body_to_its_tolerance():
     ("full", {"integrator": "Euler"}, "unknown Pinocchio integrator"),
     ("full", {"friction": "viscous"}, "friction must be one of"),
     ("full", {"rtol": 1e-10}, "--rtol applies to the DOP853"),
-    ("full", {"integrator": "DOP853", "dt_s": 0.01}, "--dt applies to the RK4"),
+    ("full", {"integrator": "DOP853", "dt_s": 0.01}, "--dt and --omega-dt apply to the RK4"),
+    ("full", {"dt_s": 0.01, "omega_dt_rad": 0.01}, "--dt or as --omega-dt, not both"),
     ("full", {"integrator": "DOP853", "rtol": 0.5}, "--rtol must lie in"),
     ("full", {"t_end_s": -1.0}, "run length must be positive"),
     ("full", {"sample_dt_s": 0.0}, "sample interval must be positive"),
     ("full", {"dt_s": 10.0}, "dt"),
+    ("full", {"inertia": "file"}, "--inertia must be paper or geometry"),
     ("pendulum", {}, "unknown Pinocchio model"),
 ])
 def test_bad_arguments_are_refused_in_one_line(model, kwargs, match):
@@ -259,13 +262,33 @@ def test_simulate_runs_the_engine_from_the_command_line(capsys, tmp_path):
     res = json.loads(capsys.readouterr().out)
     assert res["engine"] == "pinocchio" and out.exists() and res["model"] == "free"
     assert res["energy_balance_rel"] < 1e-12
+    # --omega-dt: the C engine's step for it (Omega dt = 0.1 rad shortened to a divisor of
+    # the sampling interval), from the C engine's own rule.
+    assert main(["simulate", "--engine", "pinocchio", "--case", "K", "--minutes", "0.05",
+                 "--omega-dt", "0.1", "--no-progress", "--out", str(tmp_path / "o.parquet"),
+                 "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    c_engine = AmapsPhysics(CFG, omega_dt_rad=0.1, sample_dt_s=default_sample_dt(CFG))
+    assert res["dt_s"] == c_engine.dt and res["dt_times_rate_bound_rad"] <= 0.1
 
 
 def test_the_command_line_refuses_an_option_of_another_engine(capsys):
     assert main(["simulate", "--engine", "pinocchio", "--case", "K", "--minutes", "0.05",
-                 "--omega-dt", "0.1", "--no-progress"]) == 2
+                 "-O", "device=cpu", "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "does not apply to the pinocchio engine" in err[0]
+
+
+def test_the_geometry_inertia_is_the_c_engines_too():
+    # --inertia geometry: the bus moments MuJoCo computes from the geometry, read from the
+    # same compiled model; frictionless free flight, 10 s at 5 ms: rounding only (see the
+    # free-flight test: 2000 steps, 1e-13 rad/s).
+    run = ENGINE.run(CFG, "free", t_end_s=10.0, sample_dt_s=1.0, dt_s=DT, friction="none",
+                     inertia="geometry")
+    ph = AmapsPhysics(CFG, joint="free", inertia="geometry", dt_s=DT)
+    m = mujoco_c.run_loop(ph, 10.0, round(1.0 / DT), diagnostics_columns=False).columns
+    assert run.cfg.A_kg_m2 == ph.cfg.A_kg_m2 != CFG.A_kg_m2
+    np.testing.assert_allclose(rates(run.columns), rates(m), rtol=0, atol=1e-13)
 
 
 def test_a_model_with_a_damper_list_has_one_revolute_joint_per_ring():

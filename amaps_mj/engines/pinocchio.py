@@ -40,9 +40,10 @@ second order: docs/model.md §12 measures attitude orders).
 Integrators
 -----------
 ``RK4``: classical fixed-step RK4 of y, the quaternions normalized after each step, at the
-MuJoCo engine's step (``dt_s``; default the step-size rule of :mod:`amaps_mj.step_size`,
-an integer divisor of the sampling interval), samples every round(sample_dt / dt) steps
-and the run ending at the first step at or after t_end_s: MuJoCo's RK4 step semantics.
+MuJoCo engine's step (``dt_s`` or ``omega_dt_rad``; default the step-size rule of
+:mod:`amaps_mj.step_size`, an integer divisor of the sampling interval), samples every
+round(sample_dt / dt) steps and the run ending at the first step at or after t_end_s:
+MuJoCo's RK4 step semantics.
 ``DOP853``: scipy's error-controlled Dormand-Prince 8(5,3) (``rtol``; absolute tolerance
 rtol times each component's scale), sampled by its dense output on the analytic engine's
 sample times (:class:`analytic.streaming.SampleGrid`), with no restart between samples.
@@ -100,11 +101,16 @@ class PinocchioOptions:
                               "semantics) or DOP853 (scipy, error-controlled)")
     dt_s: float | None = _option(None, "--dt", "RK4 step, s (default: the MuJoCo engine's "
                                  "step rule, an integer divisor of the sampling interval)")
+    omega_dt_rad: float | None = _option(
+        None, "--omega-dt", "RK4 step as Omega dt, rad (Omega the rate bound), shortened to "
+        "an integer divisor of the sampling interval; instead of --dt")
     rtol: float | None = _option(None, "--rtol", "DOP853 relative tolerance (default "
                                  f"{DEFAULT_RTOL:g}; absolute tolerance rtol times each "
                                  "state component's scale)")
     friction: str = _option("config", None, "slug friction: config (the configuration's "
                             "friction law, at every derivative evaluation) or none")
+    inertia: str = _option("paper", "--inertia", "bus inertia: paper (A, B, C set) or "
+                           "geometry (the C engine's option, the same compiled bus)")
 
 
 class PinocchioEngine:
@@ -138,9 +144,10 @@ class PinocchioEngine:
             keep: bool = True, **options) -> Run:
         check_model(self, model)
         o = make_options(self, **options)
-        return simulate(cfg, model, integrator=o.integrator, dt_s=o.dt_s, rtol=o.rtol,
-                        friction=o.friction, t_end_s=t_end_s, sample_dt_s=sample_dt_s,
-                        on_chunk=on_chunk, keep=keep)
+        return simulate(cfg, model, integrator=o.integrator, dt_s=o.dt_s,
+                        omega_dt_rad=o.omega_dt_rad, rtol=o.rtol,
+                        friction=o.friction, inertia=o.inertia, t_end_s=t_end_s,
+                        sample_dt_s=sample_dt_s, on_chunk=on_chunk, keep=keep)
 
 
 ENGINE = PinocchioEngine()
@@ -399,8 +406,8 @@ class PinocchioModel:
 
 
 # -------------------------------------------------------------------------- simulate
-def _check(cfg: AmapsConfig, model: str, integrator: str, dt_s, rtol, friction: str,
-           t_end_s: float, sample_dt_s) -> float:
+def _check(cfg: AmapsConfig, model: str, integrator: str, dt_s, omega_dt_rad, rtol,
+           friction: str, inertia: str, t_end_s: float, sample_dt_s) -> float:
     """The arguments' domains (one line each); returns the sampling interval, s."""
     from analytic.integrate import default_sample_dt
 
@@ -413,15 +420,19 @@ def _check(cfg: AmapsConfig, model: str, integrator: str, dt_s, rtol, friction: 
     if friction not in FRICTIONS:
         raise PinocchioEngineError(f"friction must be one of {', '.join(FRICTIONS)}, got "
                                    f"{friction!r}")
+    if dt_s is not None and omega_dt_rad is not None:
+        raise PinocchioEngineError("give the step as --dt or as --omega-dt, not both")
     if integrator == "RK4" and rtol is not None:
         raise PinocchioEngineError("--rtol applies to the DOP853 integrator (RK4 takes --dt)")
     if integrator == "DOP853":
-        if dt_s is not None:
-            raise PinocchioEngineError("--dt applies to the RK4 integrator (DOP853 takes "
-                                       "--rtol)")
+        if dt_s is not None or omega_dt_rad is not None:
+            raise PinocchioEngineError("--dt and --omega-dt apply to the RK4 integrator "
+                                       "(DOP853 takes --rtol)")
         r = DEFAULT_RTOL if rtol is None else rtol
         if not (math.isfinite(r) and 1e-15 <= r <= 1e-3):
             raise PinocchioEngineError(f"--rtol must lie in [1e-15, 1e-3], got {rtol!r}")
+    if inertia not in ("paper", "geometry"):
+        raise PinocchioEngineError(f"--inertia must be paper or geometry, got {inertia!r}")
     if not cfg.original_geometry and model != "full":
         raise PinocchioEngineError(f"a damper list (docs/model.md §15) is built on the pinned "
                                    f"bus only: use --model full, not {model!r}")
@@ -434,8 +445,9 @@ def _check(cfg: AmapsConfig, model: str, integrator: str, dt_s, rtol, friction: 
 
 
 def simulate(cfg: AmapsConfig, model: str = "full", *, integrator: str = "RK4",
-             dt_s: float | None = None, rtol: float | None = None, friction: str = "config",
-             t_end_s: float = 1800.0, sample_dt_s: float | None = None,
+             dt_s: float | None = None, omega_dt_rad: float | None = None,
+             rtol: float | None = None, friction: str = "config",
+             inertia: str = "paper", t_end_s: float = 1800.0, sample_dt_s: float | None = None,
              on_chunk: OnChunk | None = None, keep: bool = True,
              chunk_s: float = DEFAULT_CHUNK_S) -> Run:
     """Run the Pinocchio model ``full``, ``free`` or ``rigid`` (module docstring) for
@@ -450,10 +462,12 @@ def simulate(cfg: AmapsConfig, model: str = "full", *, integrator: str = "RK4",
     from amaps_mj.physics import make_physics
     from analytic.streaming import StreamingSummary
 
-    sample_dt = _check(cfg, model, integrator, dt_s, rtol, friction, t_end_s, sample_dt_s)
+    sample_dt = _check(cfg, model, integrator, dt_s, omega_dt_rad, rtol, friction, inertia,
+                       t_end_s, sample_dt_s)
     physics = make_physics(cfg, joint=MODEL_JOINTS[model], slug=MODEL_SLUG[model],
-                           integrator="RK4", dt_s=dt_s if integrator == "RK4" else None,
-                           sample_dt_s=sample_dt)
+                           inertia=inertia, integrator="RK4",
+                           dt_s=dt_s if integrator == "RK4" else None, sample_dt_s=sample_dt,
+                           omega_dt_rad=omega_dt_rad if integrator == "RK4" else None)
     pm = PinocchioModel(physics, friction if MODEL_SLUG[model] else "none")
     y0 = pm.to_state(physics.state_vector())
     t0_j = physics.kinetic_energy
@@ -503,7 +517,7 @@ def simulate(cfg: AmapsConfig, model: str = "full", *, integrator: str = "RK4",
                                      else None),
         "initial_state": "the MuJoCo engine's (amaps_mj.physics.AmapsPhysics."
                          "set_initial_state)"})
-    options = {"integrator": integrator, "friction": extra["friction"]}
+    options = {"integrator": integrator, "friction": extra["friction"], "inertia": inertia}
     if integrator == "RK4":
         options["dt_s"] = extra["dt_s"]
     else:
