@@ -218,6 +218,47 @@ def test_rk4_is_fourth_order_in_rates_and_attitude_against_the_exact_rigid_body(
         assert e["w"] <= phase and e["attitude"] <= phase, (dt, e, phase)
 
 
+def test_a_stagewise_lie_group_rk4_would_be_second_order_in_attitude():
+    # Why the engine integrates the quaternion as a 4-vector: the obvious RK4 on
+    # Pinocchio's configuration space (each stage q0 (+) c dt v_i by pinocchio.integrate,
+    # the step q0 (+) dt (v1 + 2 v2 + 2 v3 + v4) / 6, no commutator correction) keeps the
+    # rates fourth order (they do not depend on the attitude here) but loses the attitude
+    # to second order: the step's rotation vector lacks the dexp correction
+    # theta x w / 2 + ... of the body rates (an O(dt^3) local error). Measured on the rigid bus
+    # against the exact solution over 20 periods at dt = 0.1, 0.05 s; the bands are the
+    # orders' (2 +- 0.3 for the attitude, the RK4 state band for the rates).
+    import pinocchio as pin
+
+    ph = AmapsPhysics(CFG, joint="ball", slug=False, dt_s=DT)
+    pm = PinocchioModel(ph, "none")
+    sol = rx.RigidSolution([ph.cfg.B_kg_m2, ph.cfg.C_kg_m2, ph.cfg.A_kg_m2], ph.bus_omega,
+                           ph.bus_quat)
+    m, d, tau = pm.model, pm.data, np.zeros(3)
+    errs = []
+    for dt in (0.1, 0.05):
+        q, v = pm.pin_q(ph.bus_quat), ph.bus_omega.copy()
+        att, rate = 0.0, 0.0
+        for k in range(1, round(20 * sol.period / dt) + 1):
+            a1 = pin.aba(m, d, q, v, tau)
+            v2 = v + 0.5 * dt * a1
+            a2 = pin.aba(m, d, pin.integrate(m, q, 0.5 * dt * v), v2, tau)
+            v3 = v + 0.5 * dt * a2
+            a3 = pin.aba(m, d, pin.integrate(m, q, 0.5 * dt * v2), v3, tau)
+            v4 = v + dt * a3
+            a4 = pin.aba(m, d, pin.integrate(m, q, dt * v3), v4, tau)
+            q = pin.integrate(m, q, dt / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4))
+            v = v + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            if k % 20 == 0:
+                t = np.array([k * dt])
+                att = max(att, float(rx.rotation_angle(np.array([[q[3], *q[:3]]]),
+                                                       sol.quat(t))[0]))
+                rate = max(rate, float(np.linalg.norm(v - sol.omega(t)[0])))
+        errs.append((att, rate))
+    p_att = math.log2(errs[0][0] / errs[1][0])
+    p_rate = math.log2(errs[0][1] / errs[1][1])
+    assert 1.7 <= p_att <= 2.3 and RK4_ORDER_STATE[0] <= p_rate <= RK4_ORDER_STATE[1], errs
+
+
 def test_dop853_follows_the_exact_rigid_body_to_its_tolerance():
     # rtol 1e-12 over 20 periods (a few hundred steps): the global error grows to about
     # rtol times the number of steps, ~1e-10 (measured 5e-11 in attitude); 1e-9 bounds it,

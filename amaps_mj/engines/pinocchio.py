@@ -34,8 +34,10 @@ with (Q, P) the configuration's friction law (:data:`analytic.slug.FRICTION_LAWS
 Blasius Q = -K sign(a')|a'|^(7/4), or laminar-turbulent) evaluated at **every derivative
 evaluation** (each RK4 stage, each DOP853 stage), and R(q) of the normalized quaternion
 (Pinocchio gets the normalized one). Integrating the quaternion as a 4-vector keeps RK4
-fourth order in attitude (the stage-wise exponential map without its correction term is
-second order: docs/model.md §12 measures attitude orders).
+fourth order in attitude (measured against the exact rigid body by ``amaps-mj validate``
+and tests/test_pinocchio_engine.py); stepping each RK4 stage on the rotation group with
+the exponential map (``pinocchio.integrate``) and no correction term is second order in
+attitude (the same test measures it: 2.0, the rates staying fourth order).
 
 Integrators
 -----------
