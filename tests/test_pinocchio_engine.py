@@ -276,6 +276,7 @@ def test_dop853_follows_the_exact_rigid_body_to_its_tolerance():
     ("full", {"integrator": "DOP853", "dt_s": 0.01}, "--dt and --omega-dt apply to the RK4"),
     ("full", {"dt_s": 0.01, "omega_dt_rad": 0.01}, "--dt or as --omega-dt, not both"),
     ("full", {"integrator": "DOP853", "rtol": 0.5}, "--rtol must lie in"),
+    ("full", {"integrator": "DOP853", "rtol": 1e-15}, "--rtol must lie in"),
     ("full", {"t_end_s": -1.0}, "run length must be positive"),
     ("full", {"sample_dt_s": 0.0}, "sample interval must be positive"),
     ("full", {"dt_s": 10.0}, "dt"),

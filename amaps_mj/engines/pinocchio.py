@@ -86,6 +86,9 @@ INTEGRATORS = ("RK4", "DOP853")
 FRICTIONS = ("config", "none")
 DEFAULT_RTOL = 1e-12
 """DOP853's default relative tolerance (the analytic engine's default)."""
+RTOL_RANGE = (100.0 * 2.0 ** -52, 1e-3)
+"""DOP853's accepted rtol: scipy raises a smaller one to 100 eps (2.2e-14) with a warning,
+so it is refused here instead; above 1e-3 the samples are not worth the name."""
 DEFAULT_CHUNK_S = 120.0
 """Seconds of motion per chunk (one on_chunk call)."""
 MAX_STEPS = 10**8
@@ -431,8 +434,9 @@ def _check(cfg: AmapsConfig, model: str, integrator: str, dt_s, omega_dt_rad, rt
             raise PinocchioEngineError("--dt and --omega-dt apply to the RK4 integrator "
                                        "(DOP853 takes --rtol)")
         r = DEFAULT_RTOL if rtol is None else rtol
-        if not (math.isfinite(r) and 1e-15 <= r <= 1e-3):
-            raise PinocchioEngineError(f"--rtol must lie in [1e-15, 1e-3], got {rtol!r}")
+        if not (math.isfinite(r) and RTOL_RANGE[0] <= r <= RTOL_RANGE[1]):
+            raise PinocchioEngineError(f"--rtol must lie in [{RTOL_RANGE[0]:.3g}, "
+                                       f"{RTOL_RANGE[1]:g}], got {rtol!r}")
     if inertia not in ("paper", "geometry"):
         raise PinocchioEngineError(f"--inertia must be paper or geometry, got {inertia!r}")
     if not cfg.original_geometry and model != "full":
