@@ -167,16 +167,6 @@ def _quat_matrix(q: np.ndarray) -> np.ndarray:
                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
-def _quat_rate(q: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """q (x) (0, w) / 2: the rate of a quaternion (w, x, y, z), w in body axes, rad/s."""
-    q0, q1, q2, q3 = q
-    w1, w2, w3 = w
-    return 0.5 * np.array([-q1 * w1 - q2 * w2 - q3 * w3,
-                           q0 * w1 + q2 * w3 - q3 * w2,
-                           q0 * w2 - q1 * w3 + q3 * w1,
-                           q0 * w3 + q1 * w2 - q2 * w1])
-
-
 class PinocchioModel:
     """The Pinocchio model of a compiled MuJoCo AMAPS model and the right-hand side of
     y = (qpos, v, E) (module docstring).
@@ -252,15 +242,12 @@ class PinocchioModel:
         self.nq, self.nv = int(mj.nq), int(mj.nv)
         self.perm = perm
         entries = physics.damper_entries() if friction == "config" else ()
-        self.damper_dofs = np.array([int(mj.joint(e[1]).dofadr[0]) for e in entries], int)
         self.damper_acts = np.array([int(mj.actuator_actadr[mj.actuator(e[2]).id])
                                      for e in entries], int)
-        self.coeff = np.array([e[0] for e in entries], float)
-        self.crossover = np.array([e[3] for e in entries], float)
-        self.dampers = [(int(d), float(k), float(c)) for d, k, c in
-                        zip(self.damper_dofs, self.coeff, self.crossover, strict=True)]
+        """Index in MuJoCo's ``act`` of each damper's dissipated energy."""
+        self.dampers = [(int(mj.joint(joint).dofadr[0]), float(k), float(c))
+                        for k, joint, _, c in entries]
         """(dof address, coefficient, crossover rate rad/s) of each damped hinge."""
-        self.law = slug.friction_law(physics.cfg.friction_law).law
         self.callback_law = slug.friction_law(physics.cfg.friction_law).callback_law
         """The law's scalar kernel (the MuJoCo callback's form: for Blasius the square-root
         form of :func:`analytic.slug.blasius_law_roots`, a few ulp from the pow form)."""
@@ -309,12 +296,10 @@ class PinocchioModel:
     # ---------------------------------------------------------------- the dynamics
     def torques(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(tau (nv,) N m: each slug's friction torque on its hinge, P (nd,) W)."""
-        tau = np.zeros(self.nv)
-        if not self.nd:
-            return tau, np.zeros(0)
-        q, p = self.law(v[self.damper_dofs], self.coeff, self.crossover)
-        tau[self.damper_dofs] = q
-        return tau, np.asarray(p, float)
+        tau, power = np.zeros(self.nv), np.zeros(self.nd)
+        for i, (dof, k, crossover) in enumerate(self.dampers):
+            tau[dof], power[i] = self.callback_law(float(v[dof]), k, crossover)
+        return tau, power
 
     def accelerations(self, qpos: np.ndarray, v: np.ndarray,
                       tau: np.ndarray | None = None) -> np.ndarray:
