@@ -339,3 +339,17 @@ def test_a_model_with_a_damper_list_has_one_revolute_joint_per_ring():
     assert [j.shortname() for j in pm.model.joints[1:]] == [
         "JointModelSpherical", "JointModelRevoluteUnaligned", "JointModelRevoluteUnaligned"]
     assert pm.nd == 2
+
+
+def test_validate_plans_the_rigid_and_damped_checks_with_rk4():
+    # What `amaps-mj validate --engine pinocchio` runs (its report is checked by running the
+    # command; this pins the plan): RK4 on the rigid bus and on the damped full model, with
+    # the steps of the quick grid in both modes (a slow engine's short grid).
+    from amaps_mj.reports import validate
+
+    for quick in (True, False):
+        _, tasks = validate.plan(quick, ["pinocchio"])
+        mine = {t.key: t.kwargs for t in tasks if t.key.startswith("pinocchio/")}
+        assert set(mine) == {"pinocchio/rigid/RK4", "pinocchio/damped/RK4"}
+        assert mine["pinocchio/rigid/RK4"]["steps"] == validate.QUICK["rigid_steps"][4]
+        assert mine["pinocchio/damped/RK4"]["steps"] == validate.QUICK["damped_steps"][4]
