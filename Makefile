@@ -44,7 +44,7 @@ report-basilisk: $(STAMP)
 	$(BIN)/python -m amaps_mj.reports.basilisk
 
 # The Pinocchio engine's tests (amaps_mj/engines/pinocchio.py): the pinocchio extra (pin,
-# 383 MB; 47 s to install on a clean clone), then the tests that need it (about 2 min).
+# 383 MB; 47 to 69 s to install on a clean clone), then the tests that need it (~2 min).
 .PHONY: test-pinocchio
 test-pinocchio: $(STAMP)
 	$(BIN)/pip install --quiet -e ".[test,pinocchio]"
