@@ -305,33 +305,80 @@ def rigid_stability(inertia: np.ndarray, h_mag: float, names=AXES, fidelity: str
     return sorted(out, key=lambda s: order[s.axis])
 
 
-def spin_stability(cfg: AmapsConfig, axis: str, model: str = "frictionless",
-                   fidelity: str = "full", alpha: float | None = None,
-                   damping: float | None = None) -> AxisStability:
-    """Linear stability of steady spin about body ``axis`` with |h| = cfg.h_mag.
-
-    ``alpha``: the slug angle of the equilibrium; default for x/y the "centred on
-    body y" root of Pxy = 0, for z cfg.alpha0_rad. ``damping``: c of the viscous
-    model (default :func:`equivalent_viscous_coefficient`). See the module docstring
-    for the models and for which zero eigenvalues are removed.
-    """
-    if model not in MODELS:
-        raise ValueError(f"unknown model {model!r}; choose one of {', '.join(MODELS)}")
+def _equilibrium_alpha(cfg: AmapsConfig, axis: str, alpha: float | None
+                       ) -> tuple[float, str]:
+    """(alpha, slug position) of a relative equilibrium about ``axis``: the given alpha
+    (checked: Pxy(alpha) = 0 for x and y) or the default of :func:`spin_stability`."""
     roots = equilibrium_alphas(cfg.slug_angle_rad)
     if alpha is None:
         alpha = cfg.alpha0_rad if axis == "z" else roots["centred on body y"]
-    p = dm.params_vector(cfg, fidelity)
     if axis == "z":
-        position = "any (neutral for spin about the ring axis)"
-    else:
-        position = min(roots, key=lambda n: abs(math.sin(roots[n] - alpha)))
-        if abs(math.sin(2.0 * alpha + cfg.slug_angle_rad)) > 1e-9:
-            raise ValueError(f"alpha = {alpha!r} rad is not a relative equilibrium for spin "
-                             f"about {axis}: Pxy(alpha) != 0 (need 2 alpha + beta = n pi)")
-    if model == "rigid":
-        res = rigid_stability(dm.inertia_matrix(alpha, p), cfg.h_mag, fidelity=fidelity,
-                              alpha=alpha, slug_position=f"locked, {position}")
-        return next(r for r in res if r.axis == axis)
+        return alpha, "any (neutral for spin about the ring axis)"
+    if abs(math.sin(2.0 * alpha + cfg.slug_angle_rad)) > 1e-9:
+        raise ValueError(f"alpha = {alpha!r} rad is not a relative equilibrium for spin "
+                         f"about {axis}: Pxy(alpha) != 0 (need 2 alpha + beta = n pi)")
+    return alpha, min(roots, key=lambda n: abs(math.sin(roots[n] - alpha)))
+
+
+@dataclass(frozen=True)
+class LinearModes:
+    """The reduced linearization about one relative equilibrium and its eigenmodes.
+
+    ``coords`` names the kept coordinates of z = (hx, hy, hz, alpha, p_alpha) (the
+    neutral ones removed, see the module docstring); ``jacobian`` is the reduced
+    Jacobian, 1/s (mixed units per entry); ``eigenvalues[k]`` (1/s) has the right
+    eigenvector ``eigenvectors[:, k]`` in those coordinates (numpy.linalg.eig's
+    normalization). ``equilibrium`` is the full z there, ``params`` the model's
+    parameter vector (:func:`analytic.discrete_model.params_vector`).
+    """
+
+    axis: str
+    model: str
+    fidelity: str
+    alpha_rad: float
+    slug_position: str
+    equilibrium: np.ndarray
+    params: np.ndarray
+    coords: tuple[int, ...]
+    jacobian: np.ndarray
+    eigenvalues: np.ndarray
+    eigenvectors: np.ndarray
+    neutral: tuple[str, ...]
+    note: str
+
+    def growing_mode(self) -> tuple[complex, np.ndarray]:
+        """(lambda, v) of the eigenvalue of largest real part, 1/s and its eigenvector."""
+        k = int(np.argmax(self.eigenvalues.real))
+        return complex(self.eigenvalues[k]), self.eigenvectors[:, k]
+
+    def perturbed_state(self, v: np.ndarray) -> np.ndarray:
+        """The full z of the equilibrium moved by ``v`` (real, in ``coords``), with the
+        removed h component set so that |h| keeps its equilibrium value exactly."""
+        z = self.equilibrium.copy()
+        z[list(self.coords)] += np.asarray(v, float)
+        k = AXES.index(self.axis)
+        h_mag = float(np.linalg.norm(self.equilibrium[:3]))
+        others = [m for m in range(3) if m != k]
+        rest = h_mag * h_mag - float(np.sum(z[others] ** 2))
+        if rest <= 0.0:
+            raise ValueError("the perturbation is larger than |h|")
+        z[k] = math.copysign(math.sqrt(rest), self.equilibrium[k])
+        return z
+
+
+def linear_modes(cfg: AmapsConfig, axis: str, model: str = "frictionless",
+                 fidelity: str = "full", alpha: float | None = None,
+                 damping: float | None = None) -> LinearModes:
+    """The linearization of steady spin about body ``axis`` (|h| = cfg.h_mag), reduced by
+    its neutral directions, with its eigenvalues and eigenvectors (:class:`LinearModes`).
+
+    ``alpha``, ``damping`` and ``model`` as in :func:`spin_stability`, which reads its
+    verdict from these modes.
+    """
+    if model not in MODELS:
+        raise ValueError(f"unknown model {model!r}; choose one of {', '.join(MODELS)}")
+    alpha, position = _equilibrium_alpha(cfg, axis, alpha)
+    p = dm.params_vector(cfg, fidelity)
     c = 0.0
     note = ""
     if model == "viscous":
@@ -362,14 +409,70 @@ def spin_stability(cfg: AmapsConfig, axis: str, model: str = "frictionless",
             "the slug couples to nutation only quadratically (dT/dalpha ~ wx^2, wy^2, wx wy), "
             "so no damping of the nutation pair at linear order")
     red = jac[np.ix_(keep, keep)]
-    eigs = np.linalg.eigvals(red)
-    w = dm.body_rates(full_state(z), p)[0]
-    scale = max(np.linalg.norm(red), float(np.linalg.norm(w)))
+    eigs, vecs = np.linalg.eig(red)
+    return LinearModes(axis=axis, model=model, fidelity=fidelity, alpha_rad=alpha,
+                       slug_position=position, equilibrium=z, params=p, coords=tuple(keep),
+                       jacobian=red, eigenvalues=eigs, eigenvectors=vecs,
+                       neutral=tuple(neutral), note=note)
+
+
+def minor_axis_characteristic_polynomial(cfg: AmapsConfig, damping: float) -> np.ndarray:
+    """Coefficients (s^4, s^3, ..., s^0) of the characteristic polynomial of steady spin
+    about body y (the minor axis), slug centred on body y, full fidelity, with a linear
+    damper Q = -c a' (c = ``damping``, N m s): the closed form of docs/model.md §17.3,
+
+        a4 = A Bx Iz,            a3 = c Bx (A + Iz),
+        a2 = W^2 (A Bx Iz + A Bx P - A Cy Iz + A P^2 - Bx Cy Iz + Bx Iz P + Cy^2 Iz
+                  - 2 Cy Iz P + Iz P^2),
+        a1 = c W^2 (Bx - Cy)(A + Iz - Cy),
+        a0 = P W^4 (A + Iz - Cy)(Bx - Cy + P),
+
+    with Bx = B + Ix, Cy = C + Iy (slug moments at the equilibrium angle), P = dPxy/dalpha
+    there (= -rho S R^3 sin(beta) for the thin-ring slug) and W = |h| / Cy. Derived by
+    hand from the linearized momenta, independently of :func:`jacobian`'s symbolic model
+    (the tests hold its roots against that Jacobian's eigenvalues)."""
+    alpha = equilibrium_alphas(cfg.slug_angle_rad)["centred on body y"]
+    ix, iy, iz, _ = cfg.slug_moments(alpha)
+    scale = cfg.ring_inertia_scale_kg_m2
+    p = -4.0 * scale * math.sin(cfg.slug_angle_rad)
+    a, bx, cy = cfg.A_kg_m2, cfg.B_kg_m2 + ix, cfg.C_kg_m2 + iy
+    w = cfg.h_mag / cy
+    c = float(damping)
+    a2 = w * w * (a * bx * iz + a * bx * p - a * cy * iz + a * p * p - bx * cy * iz
+                  + bx * iz * p + cy * cy * iz - 2.0 * cy * iz * p + iz * p * p)
+    return np.array([a * bx * iz, c * bx * (a + iz), a2,
+                     c * w * w * (bx - cy) * (a + iz - cy),
+                     p * w ** 4 * (a + iz - cy) * (bx - cy + p)])
+
+
+def spin_stability(cfg: AmapsConfig, axis: str, model: str = "frictionless",
+                   fidelity: str = "full", alpha: float | None = None,
+                   damping: float | None = None) -> AxisStability:
+    """Linear stability of steady spin about body ``axis`` with |h| = cfg.h_mag.
+
+    ``alpha``: the slug angle of the equilibrium; default for x/y the "centred on
+    body y" root of Pxy = 0, for z cfg.alpha0_rad. ``damping``: c of the viscous
+    model (default :func:`equivalent_viscous_coefficient`). See the module docstring
+    for the models and for which zero eigenvalues are removed.
+    """
+    if model not in MODELS:
+        raise ValueError(f"unknown model {model!r}; choose one of {', '.join(MODELS)}")
+    if model == "rigid":
+        alpha, position = _equilibrium_alpha(cfg, axis, alpha)
+        p = dm.params_vector(cfg, fidelity)
+        res = rigid_stability(dm.inertia_matrix(alpha, p), cfg.h_mag, fidelity=fidelity,
+                              alpha=alpha, slug_position=f"locked, {position}")
+        return next(r for r in res if r.axis == axis)
+    modes = linear_modes(cfg, axis, model, fidelity, alpha, damping)
+    eigs = modes.eigenvalues
+    w = dm.body_rates(full_state(modes.equilibrium), modes.params)[0]
+    scale = max(np.linalg.norm(modes.jacobian), float(np.linalg.norm(w)))
     return AxisStability(
-        axis=axis, label=AXIS_LABELS[axis], model=model, fidelity=fidelity, alpha_rad=alpha,
-        slug_position=position, spin_rate_rad_s=float(np.linalg.norm(w)), eigenvalues=eigs,
-        neutral=tuple(neutral), max_real_part=float(np.max(eigs.real)),
-        verdict=verdict_of(eigs, scale), note=note)
+        axis=axis, label=AXIS_LABELS[axis], model=model, fidelity=fidelity,
+        alpha_rad=modes.alpha_rad, slug_position=modes.slug_position,
+        spin_rate_rad_s=float(np.linalg.norm(w)), eigenvalues=eigs,
+        neutral=modes.neutral, max_real_part=float(np.max(eigs.real)),
+        verdict=verdict_of(eigs, scale), note=modes.note)
 
 
 def stability_report(cfg: AmapsConfig, model: str = "frictionless", fidelity: str = "full",

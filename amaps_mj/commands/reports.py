@@ -39,6 +39,9 @@ REPORTS = {
                 "report."),
     "friction-law": ("friction_law", "reports/paper",
                      "The laminar-turbulent friction law against Blasius: friction-law.md."),
+    "benchmarks": ("benchmarks", "reports/benchmarks",
+                   "Run every available engine over the closed-form benchmark problems "
+                   "(exit 1 when an engine disagrees with a closed form)."),
 }
 COMMITTED = tuple(folder for _, folder, _ in REPORTS.values())
 """The committed full reports: a --quick run never writes into them."""
@@ -77,6 +80,12 @@ def _register_report(app: typer.Typer, name: str, module: str, default_out: str,
                   f"{len(files['figures'])} figures in {out_dir}/", markup=False)
         if as_json:
             emit_json(json_summary(name, res, files, report.key_results(res)))
+        failures = getattr(report, "failures", None)  # a report with verdicts declares them
+        found = failures(res) if failures is not None else []
+        if found:
+            print(f"amaps-mj: {name}: {len(found)} verdict(s) failed: {', '.join(found)}",
+                  file=sys.stderr)
+            raise typer.Exit(1)
 
     app.command(name, help=help_text)(report_command)
 
