@@ -13,6 +13,11 @@ Families (:data:`FAMILIES`):
     body rates (:class:`analytic.rigid_exact.RigidSolution`) in the minor and the major
     family and near the separatrix; the flip interval P / 2 of the intermediate-axis
     (Dzhanibekov) motion; the attitude against the third-kind integral.
+``slug damping``
+    Steady spin about body z (the ring axis) with the slug turning relative to the ring
+    under the laminar law: with wx = wy = 0, hz and the slug's momentum decouple from
+    the transverse motion exactly, and the slug rate decays as exp(-c (1/Iz + 1/A) t),
+    exactly (while |a'| stays below the crossover rate a_c).
 ``energy-sink growth``
     Spin about the minor axis with a linear friction law (the laminar branch of the
     laminar-turbulent law), started on the growing nutation eigenvector of the
@@ -40,7 +45,7 @@ from analytic import discrete_model as dm
 from analytic.config import AmapsConfig, case_config
 from analytic.errors import AmapsError
 
-FAMILIES = ("torque-free", "energy-sink growth")
+FAMILIES = ("torque-free", "energy-sink growth", "slug damping")
 
 
 class BenchmarkError(AmapsError):
@@ -84,6 +89,10 @@ class Problem:
     """The measurement's own error on exact data (relative; absolute problems: in the
     quantity's unit), None where it needs a run (see :meth:`method_floor`)."""
     floor_source: str = ""
+    rounding_gain: float = 1.0
+    """How much larger the engine's relative rounding is in the measured quantity than in
+    the state: 1 / (the measured signal's size relative to the state), e.g. 1/eps for a
+    perturbation of relative size eps."""
     crosscheck: Callable[[], float] | None = None
     """The reference by a second, independent closed form (e.g. scipy's K(m), the roots of
     the hand-derived characteristic polynomial); the report prints the two side by side."""
@@ -436,6 +445,7 @@ def _linear_problem(case: str, law: str, t_end_s: float, part: int) -> Problem:
         measure=functools.partial(_fit_from_columns, column="hx_kg_m2_s", part=part),
         tolerance=tol, tolerance_reason=reason, steps=GROWTH_STEPS,
         floor=functools.partial(_growth_floor, cfg, t_end_s, 1.0, part, reference),
+        rounding_gain=1.0 / GROWTH_AMPLITUDE,
         floor_source=f"the fit on the analytic model at rtol {FLOOR_RTOL:g} (the O(eps^2) "
                      "nonlinearity of the start's amplitude)", sign_matters=part == 0,
         crosscheck=functools.partial(_characteristic_root, case_config(case), law, lam, part),
@@ -456,11 +466,57 @@ def nutation_frequency(case: str = "K", law: str = "laminar-turbulent",
     return _linear_problem(case, law, t_end_s, 1)
 
 
+# --------------------------------------------------------------------------- slug
+def _decay_from_columns(columns: Mapping[str, np.ndarray], column: str) -> float:
+    """The rate sigma (1/s) of x = x0 exp(sigma t): the least-squares slope of log|x|."""
+    t = np.asarray(columns["t_s"], float)
+    x = np.abs(np.asarray(columns[column], float))
+    if np.any(x == 0.0):
+        raise BenchmarkError(f"{column} reaches zero: not an exponential decay")
+    return float(np.polyfit(t, np.log(x), 1)[0])
+
+
+def slug_spin_down(case: str = "K", fraction_of_crossover: float = 0.5,
+                   t_end_s: float = 2000.0) -> Problem:
+    """Spin about body z (theta0 = 0) with the slug started at a' = fraction x a_c under
+    the laminar-turbulent law: the slug rate decays at exactly -c (1/Iz + 1/A).
+
+    With wx = wy = 0 (h along body z for all time), hz = (A + Iz) wz + Iz a' and
+    p_alpha = Iz (wz + a') give a' = p_alpha (1/Iz + 1/A) - hz / A, and dp_alpha/dt = -c a'
+    (dT/dalpha vanishes with the transverse rates), so da'/dt = -c (1/Iz + 1/A) a'."""
+    base = case_config(case, friction_law="laminar-turbulent")
+    a_c = base.friction_crossover_rate_rad_s
+    cfg = base.replace(theta0_rad=0.0, alpha_dot0_rad_s=fraction_of_crossover * a_c)
+    c = -float(cfg.friction.slope(0.0, cfg.friction_coefficient, a_c))
+    rate = -c * (1.0 / cfg.slug_Iz_kg_m2 + 1.0 / cfg.A_kg_m2)
+    w_spin = cfg.h_mag / (cfg.A_kg_m2 + cfg.slug_Iz_kg_m2)
+    return Problem(
+        name=f"slug_spin_down_{case}", family="slug damping",
+        description=f"case {case}, spin about the ring axis (theta0 = 0), the slug started "
+                    f"at {fraction_of_crossover:g} of the crossover rate under the "
+                    f"laminar-turbulent law: decay rate of the slug rate over {t_end_s:g} s",
+        model="full", cfg=cfg, t_end_s=t_end_s, sample_dt_s=1.0,
+        quantity="decay rate of a', 1/s", reference=rate,
+        reference_source=(f"-c (1/Iz + 1/A), c = K a_c^(3/4) = {c:.9g} N m s, Iz = "
+                          f"{cfg.slug_Iz_kg_m2:.9g}, A = {cfg.A_kg_m2:.9g} kg m^2 (exact: "
+                          "the slug decouples from the transverse motion at theta0 = 0)"),
+        measure=functools.partial(_decay_from_columns, column="alpha_dot_rad_s"),
+        tolerance=1e-8,
+        tolerance_reason=("eight digits: the rate is exact, the fit of log|a'| exact for an "
+                          "exponential; the slug rate is 3e-3 of the spin rate, so the "
+                          "state's rounding enters a' 400 times larger"),
+        steps=GROWTH_STEPS, rounding_gain=w_spin / (fraction_of_crossover * a_c),
+        floor=functools.partial(float, 0.0),
+        floor_source="none: the decay is exactly exponential and the fit exact for it",
+        sign_matters=True)
+
+
 # --------------------------------------------------------------------------- suite
 def problems(quick: bool = False) -> list[Problem]:
     """The benchmark problems; ``quick``: one of each family, shorter (the tests' subset)."""
     if quick:
-        return [polhode_period("minor"), nutation_growth("K", t_end_s=1000.0)]
+        return [polhode_period("minor"), nutation_growth("K", t_end_s=1000.0),
+                slug_spin_down("K", t_end_s=1000.0)]
     return [polhode_period("minor"), polhode_period("major"), near_separatrix_period(),
             flip_interval(), attitude_problem(), nutation_growth("K"), nutation_frequency("K"),
-            nutation_growth("D"), nutation_growth("H", t_end_s=8000.0)]
+            nutation_growth("D"), nutation_growth("H", t_end_s=8000.0), slug_spin_down("K")]

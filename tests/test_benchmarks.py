@@ -172,6 +172,17 @@ def test_analytic_engine_holds_the_growth_rate_and_refuses_the_rigid_model():
     assert der["counts"]["unsupported"] == 1
 
 
+def test_slug_spin_down_is_exponential_at_the_closed_form_rate():
+    # The decay is exact (docs/model.md §17): the analytic engine at rtol 1e-12 holds the
+    # rate to its tolerance (measured 1.6e-12), far inside the problem's 1e-8.
+    p = bm.slug_spin_down("K", t_end_s=1000.0)
+    assert p.reference < 0
+    out = rb.measure_task([p], "analytic", {"rtol": 1e-12}, p.sample_dt_s)[p.name]
+    assert out["error"] < p.tolerance
+    cfg = p.cfg
+    assert cfg.alpha_dot0_rad_s < cfg.friction_crossover_rate_rad_s  # the laminar branch
+
+
 def test_benchmarks_quick_end_to_end(tmp_path):
     out = tmp_path / "bench"
     result = CliRunner().invoke(register_commands(), ["benchmarks", "--quick", "--out", str(out),
@@ -182,7 +193,7 @@ def test_benchmarks_quick_end_to_end(tmp_path):
     assert der["counts"]["truncation"] + der["counts"]["floor"] >= 4
     assert not der["findings"]
     # MuJoCo's RK4 converges on both quick problems; the analytic engine has no rigid model.
-    for name in ("polhode_period_minor", "nutation_growth_K"):
+    for name in ("polhode_period_minor", "nutation_growth_K", "slug_spin_down_K"):
         rk4 = next(lad for lad in der["problems"][name]["mujoco"]["ladders"]
                    if lad["label"] == "RK4")
         assert rk4["regime"] in ("truncation", "floor")

@@ -14,7 +14,7 @@ Each ladder is classified (:func:`classify`):
   ORDER_SLACK of it) down the ladder: the engine converges to the closed form;
 * ``floor``: the finest error lies within FLOOR_FACTOR of the floor that no step can
   go below: the engine's rounding (its validation plan's ``rounding_floor``, times the
-  problem's gain, e.g. 1/eps for a perturbation of relative size eps) or the
+  problem's ``rounding_gain``, e.g. 1/eps for a perturbation of relative size eps) or the
   measurement's own floor (``rounding`` or ``method``, whichever is larger);
 * ``disagrees``: neither: the error does not fall at the order and stays above every
   floor. That is a finding (exit 1), with the errors printed.
@@ -54,9 +54,6 @@ shrinks; 0.5 leaves room for the next term at the coarser steps)."""
 FLOOR_FACTOR = 10.0
 """An error within this factor of a floor counts as at that floor (rounding accumulates as
 a random walk over 1e4..1e6 steps, a factor of a few above the per-step level)."""
-GROWTH_ROUNDING_GAIN = 1e5
-"""The growth problems measure a perturbation of relative size eps = 1e-5 of the state:
-rounding of the state, relative to the measured signal, is 1/eps times larger."""
 
 QUICK_ENGINES = ("analytic", "mujoco")
 
@@ -219,7 +216,7 @@ def derive(res: dict) -> dict:
         out["crosschecks"][name] = {
             "value": cross, "difference": None if cross is None else
             abs(cross - p["reference"]) / max(abs(p["reference"]), 1e-300)}
-        gain = GROWTH_ROUNDING_GAIN if p["family"] == "energy-sink growth" else 1.0
+        gain = p["rounding_gain"]
         per_engine = {}
         for eng_name in res["engines"]:
             eng = registry[eng_name]
@@ -309,8 +306,7 @@ def compute(quick: bool = False, workers: int | None = None, progress: bool = Tr
            "date": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
            "wall_s": tm.s, "workers": default_workers() if workers is None else workers,
            "versions": versions(), "engines": names,
-           "settings": {"order_slack": ORDER_SLACK, "floor_factor": FLOOR_FACTOR,
-                        "growth_rounding_gain": GROWTH_ROUNDING_GAIN},
+           "settings": {"order_slack": ORDER_SLACK, "floor_factor": FLOOR_FACTOR},
            "problems": [{
                "name": p.name, "family": p.family, "description": p.description,
                "model": p.model, "quantity": p.quantity, "reference": p.reference,
@@ -318,6 +314,7 @@ def compute(quick: bool = False, workers: int | None = None, progress: bool = Tr
                "tolerance_reason": p.tolerance_reason, "absolute": p.absolute,
                "t_end_s": p.t_end_s, "sample_dt_s": p.sample_dt_s,
                "floor_source": p.floor_source, "sign_matters": p.sign_matters,
+               "rounding_gain": p.rounding_gain,
                "run_of": run_of[p.name],
                "crosscheck_source": p.crosscheck_source,
                "ladders": {n: ladders(registry[n], p, quick) for n in names
