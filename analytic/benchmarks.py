@@ -206,13 +206,13 @@ def _attitude_error(columns: Mapping[str, np.ndarray], cfg: AmapsConfig) -> floa
     solution's (third-kind integral) from the configuration's initial state, rad."""
     from analytic.rigid_exact import rotation_angle
 
-    sol = _rigid_solution(cfg)
+    sol = bus_rigid_solution(cfg)
     q = np.column_stack([columns["qw"], columns["qx"], columns["qy"], columns["qz"]])
     return float(np.max(rotation_angle(q, sol.quat(np.asarray(columns["t_s"], float)))))
 
 
 # --------------------------------------------------------------------------- rigid
-def _rigid_solution(cfg: AmapsConfig):
+def bus_rigid_solution(cfg: AmapsConfig):
     """The exact torque-free motion of the configuration's bus (moments B, C, A on body x,
     y, z) from its initial state (:func:`analytic.discrete_model.initial_state`)."""
     from analytic.rigid_exact import RigidSolution
@@ -231,7 +231,7 @@ def rigid_config(theta0_deg: float, tilt_direction_deg: float = 0.0) -> AmapsCon
 
 def _exact_samples_floor(cfg: AmapsConfig, t_end_s: float, sample_dt_s: float,
                          column_index: int, per_interval: float) -> float:
-    sol = _rigid_solution(cfg)
+    sol = bus_rigid_solution(cfg)
     t = np.arange(0.0, t_end_s + 0.5 * sample_dt_s, sample_dt_s)
     measured = per_interval * crossing_interval(t, sol.omega(t)[:, column_index])
     target = sol.period * per_interval / 2.0
@@ -244,7 +244,7 @@ def _period_crosscheck(cfg: AmapsConfig, per_interval: float) -> float:
     solution's own arithmetic-geometric mean."""
     from scipy.special import ellipkm1
 
-    sol = _rigid_solution(cfg)
+    sol = bus_rigid_solution(cfg)
     return per_interval / 2.0 * 4.0 * float(ellipkm1(sol.m1)) / sol.lam
 
 
@@ -261,7 +261,7 @@ PERIOD_REASON = ("seven digits of the period: the exact solution holds it to 1e-
 
 def _rigid_problem(name: str, description: str, cfg: AmapsConfig, n_periods: float,
                    per_interval: float, quantity: str) -> Problem:
-    sol = _rigid_solution(cfg)
+    sol = bus_rigid_solution(cfg)
     if not math.isfinite(sol.period):
         raise BenchmarkError(f"{name}: the start lies on the separatrix (no period)")
     t_end = n_periods * sol.period
@@ -304,7 +304,7 @@ def separatrix_theta0_deg(m1: float) -> float:
     sep = math.degrees(math.asin(math.sqrt(s2)))
 
     def gap(theta):
-        return math.log(_rigid_solution(rigid_config(theta)).m1) - math.log(m1)
+        return math.log(bus_rigid_solution(rigid_config(theta)).m1) - math.log(m1)
 
     return brentq(gap, sep + 1e-9, 89.0, xtol=1e-13)
 
@@ -335,7 +335,7 @@ def attitude_problem() -> Problem:
     """The attitude over 10 polhode periods of the minor family against the exact
     solution's (the precession angle from the elliptic integral of the third kind)."""
     cfg = rigid_config(60.0)
-    sol = _rigid_solution(cfg)
+    sol = bus_rigid_solution(cfg)
     return Problem(
         name="attitude_third_kind", family="torque-free",
         description="torque-free bus, minor family (theta0 = 60 deg): attitude over 10 "

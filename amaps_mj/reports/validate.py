@@ -163,13 +163,9 @@ def rigid_period_s(cfg) -> float:
     """The exact solution's nutation period, s, of the configuration's bus moments and
     initial state (h from :func:`analytic.discrete_model.initial_state`, w = h / diag(B,
     C, A)): it sets the rigid runs' length and sampling before any run."""
-    from analytic import discrete_model as dm
-    from analytic import rigid_exact as rx
+    from analytic.benchmarks import bus_rigid_solution
 
-    y = dm.initial_state(cfg, "full")
-    moments = np.array([cfg.B_kg_m2, cfg.C_kg_m2, cfg.A_kg_m2])
-    q = y[dm.IDX_Q] / np.linalg.norm(y[dm.IDX_Q])
-    return rx.RigidSolution(list(moments), y[dm.IDX_H] / moments, q).period
+    return bus_rigid_solution(cfg).period
 
 
 def rigid_task(engine: str, integrator: str, steps: tuple, n_periods: int) -> list[dict]:
