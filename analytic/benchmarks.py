@@ -355,9 +355,15 @@ GROWTH_AMPLITUDE = 1e-5
 the O(eps^2) nonlinearity, about 4e-9 relative at 1e-5 and 2.5e-7 at 1e-4, while the
 integrator's absolute error relative to the perturbation grows as 1/eps."""
 
-GROWTH_STEPS = {4: (0.2, 0.1, 0.05, 0.025), 1: (0.005, 0.0025)}
-"""Fixed steps of the growth problems, s (each divides the 1 s sampling; Euler within the
-MuJoCo engine's step rule, Omega dt <= 0.01 rad at Omega = 1.68 rad/s)."""
+GROWTH_STEPS = {
+    "K": {4: (0.2, 0.1, 0.05, 0.025), 1: (0.005, 0.0025)},
+    "D": {4: (1.0, 0.5, 0.25, 0.125), 1: (0.025, 0.0125)},
+    "H": {4: (0.1, 0.05, 0.025, 0.0125), 1: (0.0025, 0.00125)},
+}
+"""Fixed steps of the growth problems by case, s: each divides the 1 s sampling and lies
+at Omega dt = 0.34 .. 0.04 rad (RK4) and 0.0084 .. 0.0042 rad (first order), within the
+MuJoCo engine's step rule (first order: Omega dt <= 0.01 rad), Omega its rate bound
+(1.68, 0.266 and 3.56 rad/s for K, D and H)."""
 
 
 def eigenvector_start(cfg: AmapsConfig, law: str, eps: float = GROWTH_AMPLITUDE,
@@ -443,7 +449,7 @@ def _linear_problem(case: str, law: str, t_end_s: float, part: int) -> Problem:
                           f"linear_modes; lambda = {lam.real:.12g} + {lam.imag:.12g} i 1/s; "
                           "the roots of the closed-form characteristic polynomial agree)"),
         measure=functools.partial(_fit_from_columns, column="hx_kg_m2_s", part=part),
-        tolerance=tol, tolerance_reason=reason, steps=GROWTH_STEPS,
+        tolerance=tol, tolerance_reason=reason, steps=GROWTH_STEPS[case],
         floor=functools.partial(_growth_floor, cfg, t_end_s, 1.0, part, reference),
         rounding_gain=1.0 / GROWTH_AMPLITUDE,
         floor_source=f"the fit on the analytic model at rtol {FLOOR_RTOL:g} (the O(eps^2) "
@@ -505,7 +511,7 @@ def slug_spin_down(case: str = "K", fraction_of_crossover: float = 0.5,
         tolerance_reason=("eight digits: the rate is exact, the fit of log|a'| exact for an "
                           "exponential; the slug rate is 3e-3 of the spin rate, so the "
                           "state's rounding enters a' 400 times larger"),
-        steps=GROWTH_STEPS, rounding_gain=w_spin / (fraction_of_crossover * a_c),
+        steps=GROWTH_STEPS[case], rounding_gain=w_spin / (fraction_of_crossover * a_c),
         floor=functools.partial(float, 0.0),
         floor_source="none: the decay is exactly exponential and the fit exact for it",
         sign_matters=True)
@@ -519,4 +525,4 @@ def problems(quick: bool = False) -> list[Problem]:
                 slug_spin_down("K", t_end_s=1000.0)]
     return [polhode_period("minor"), polhode_period("major"), near_separatrix_period(),
             flip_interval(), attitude_problem(), nutation_growth("K"), nutation_frequency("K"),
-            nutation_growth("D"), nutation_growth("H", t_end_s=8000.0), slug_spin_down("K")]
+            nutation_growth("D"), nutation_growth("H", t_end_s=4000.0), slug_spin_down("K")]

@@ -63,14 +63,15 @@ def measure_task(problems: list, engine: str, options: dict, sample_dt_s: float)
     """One run of ``engine`` shared by ``problems`` (the same configuration, model, length
     and sampling) with ``options``: per problem the measured value, its error, the steps,
     wall time and end time; or the engine's one-line refusal."""
-    from amaps_mj.engines import EngineError, get_engine
+    from amaps_mj.engines import get_engine
     from analytic.benchmarks import BenchmarkError
+    from analytic.errors import AmapsError
 
     first = problems[0]
     try:
         run = get_engine(engine).run(first.cfg, first.model, t_end_s=first.t_end_s,
                                      sample_dt_s=sample_dt_s, **options)
-    except EngineError as exc:
+    except AmapsError as exc:  # the engine's one-line refusal (a model, law or step)
         return {p.name: {"unsupported": str(exc)} for p in problems}
     common = {"steps": run.steps, "wall_s": run.wall_s,
               "t_end_s": float(run.columns["t_s"][-1])}
@@ -208,6 +209,8 @@ def derive(res: dict) -> dict:
     runs = res["runs"]
     out: dict = {"problems": {}, "findings": [], "sign_errors": [], "counts": {},
                  "crosschecks": {}}
+    # Ladders by regime; "unsupported" counts engine-problem pairs and the ladders an
+    # engine refused (fewer than two rungs it accepts).
     counts = {"truncation": 0, "floor": 0, "disagrees": 0, "unsupported": 0}
     for p in res["problems"]:
         name = p["name"]
@@ -240,8 +243,14 @@ def derive(res: dict) -> dict:
             for lad in p["ladders"][eng_name]:
                 rows = [{"rung": v, **runs[f"run/{key}/{eng_name}/{lad['label']}/{v!r}"][name]}
                         for v in lad["values"]]
+                refused = [r for r in rows if "unsupported" in r]
+                rows = [r for r in rows if "unsupported" not in r]
                 errors = [r.get("error") for r in rows]
-                if any(e is None for e in errors):
+                if len(rows) < 2:
+                    cls = {"regime": "unsupported", "orders": [], "finest_error": None,
+                           "normalized": None, "within_tolerance": False,
+                           "reason": refused[0]["unsupported"] if refused else "no rung"}
+                elif any(e is None for e in errors):
                     cls = {"regime": "disagrees", "orders": [], "finest_error": None,
                            "normalized": None, "within_tolerance": False,
                            "failed": next(r.get("failed", r.get("unsupported", ""))
@@ -256,7 +265,8 @@ def derive(res: dict) -> dict:
                 if cls["regime"] == "disagrees":
                     out["findings"].append({"problem": name, "engine": eng_name,
                                             "ladder": lad["label"], **cls})
-                entry["ladders"].append({**lad, "rows": rows, **cls})
+                entry["ladders"].append({**lad, "rows": rows, **cls,
+                                         "refused": [r["rung"] for r in refused]})
                 if p["sign_matters"]:
                     out["sign_errors"] += [
                         {"problem": name, "engine": eng_name, "ladder": lad["label"],
@@ -371,6 +381,10 @@ def render(res: dict) -> str:
     unsupported = [(p["name"], e, der["problems"][p["name"]][e]["unsupported"])
                    for p in res["problems"] for e in engines
                    if "unsupported" in der["problems"][p["name"]][e]]
+    unsupported += [(p["name"], f"{e} {lad['label']}", lad["reason"])
+                    for p in res["problems"] for e in engines
+                    for lad in der["problems"][p["name"]][e].get("ladders", [])
+                    if lad["regime"] == "unsupported"]
     if unsupported:
         lines += ["Outside what the engine supports (its own reason):", ""]
         lines += [f"- {p} on {e}: {why}" for p, e, why in unsupported]
