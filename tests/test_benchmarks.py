@@ -164,7 +164,8 @@ def test_analytic_engine_holds_the_growth_rate_and_refuses_the_rigid_model():
     rigid = bm.polhode_period("minor")
     res = {"problems": [{"name": rigid.name, "family": rigid.family, "model": rigid.model,
                          "reference": rigid.reference, "tolerance": rigid.tolerance,
-                         "sign_matters": False, "run_of": rigid.name, "ladders": {}}],
+                         "sign_matters": False, "run_of": rigid.name, "ladders": {},
+                         "rounding_gain": rigid.rounding_gain}],
            "engines": ["analytic"],
            "runs": {f"floor/{rigid.name}": {"floor": 0.0, "crosscheck": None}}}
     der = rb.derive(res)
