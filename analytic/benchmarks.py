@@ -92,7 +92,8 @@ class Problem:
     rounding_gain: float = 1.0
     """How much larger the engine's relative rounding is in the measured quantity than in
     the state: 1 / (the measured signal's size relative to the state), e.g. 1/eps for a
-    perturbation of relative size eps."""
+    perturbation of relative size eps, or the quantity's conditioning on the energy
+    (:func:`energy_conditioning`: 3e4 next to the separatrix)."""
     crosscheck: Callable[[], float] | None = None
     """The reference by a second, independent closed form (e.g. scipy's K(m), the roots of
     the hand-derived characteristic polynomial); the report prints the two side by side."""
@@ -248,6 +249,33 @@ def _period_crosscheck(cfg: AmapsConfig, per_interval: float) -> float:
     return per_interval / 2.0 * 4.0 * float(ellipkm1(sol.m1)) / sol.lam
 
 
+def energy_conditioning(cfg: AmapsConfig, step: float = 1e-9) -> float:
+    """|d ln P / d ln T| at fixed |h| for the configuration's bus: how much a relative
+    error in the energy (rounding, which every engine's invariants carry) moves the
+    period. Central difference over h moved on the sphere |h| = H along the gradient of
+    T (relative size ``step``: next to the separatrix the period is far from linear over
+    1e-6, so the step stays small; rounding leaves 1e-16 / step = 1e-7 of the ratio); the
+    period is a function of T and |h| alone, so any move on the sphere that changes T
+    gives the same ratio (2.7e5 at 1 - m = 1e-6, 1.2e3 for the flip interval's start)."""
+    from analytic.rigid_exact import RigidSolution
+
+    sol = bus_rigid_solution(cfg)
+    moments = np.array([cfg.B_kg_m2, cfg.C_kg_m2, cfg.A_kg_m2])
+    h = moments * sol.w0_body
+    h_mag = float(np.linalg.norm(h))
+    w = h / moments
+    g = w - (w @ h) / h_mag**2 * h
+    g = g / np.linalg.norm(g)
+    out = []
+    for sign in (1.0, -1.0):
+        hp = h + sign * step * h_mag * g
+        hp *= h_mag / np.linalg.norm(hp)
+        sp = RigidSolution(list(moments), hp / moments)
+        out.append((sp.energy, sp.period))
+    (t1, p1), (t2, p2) = out
+    return abs(math.log(p1 / p2) / math.log(t1 / t2))
+
+
 RIGID_STEPS = {4: (0.1, 0.05, 0.025), 1: (0.004, 0.002, 0.001)}
 """Fixed steps of the torque-free problems, s (rate bound near 1 rad/s: RK4 Omega dt 0.1
 to 0.025 rad, Euler 4e-3 to 1e-3 rad, inside the MuJoCo engine's step rule)."""
@@ -278,7 +306,8 @@ def _rigid_problem(name: str, description: str, cfg: AmapsConfig, n_periods: flo
         floor=functools.partial(_exact_samples_floor, cfg, t_end, sample, 0, per_interval),
         floor_source="the same measurement on samples of the exact solution",
         crosscheck=functools.partial(_period_crosscheck, cfg, per_interval),
-        crosscheck_source="4 K(m) / lam with scipy.special.ellipkm1")
+        crosscheck_source="4 K(m) / lam with scipy.special.ellipkm1",
+        rounding_gain=max(1.0, energy_conditioning(cfg)))
 
 
 def polhode_period(family: str) -> Problem:

@@ -121,6 +121,25 @@ def test_rigid_problems_measure_the_exact_solution_to_its_rounding(make):
     assert p.crosscheck_value() == pytest.approx(p.reference, rel=1e-12)
 
 
+@pytest.mark.parametrize("make", [bm.near_separatrix_period, bm.flip_interval,
+                                  lambda: bm.polhode_period("minor")])
+def test_energy_conditioning_is_independent_of_the_direction_of_the_move(make):
+    # P depends on (T, |h|) alone: moving the start by theta0 (or, at theta0 = 0, by the
+    # tilt direction: another direction on the sphere |h| = H) must give the same
+    # d ln P / d ln T. Central differences of 1e-9 rad, well inside the separatrix's
+    # distance (the ratio is flat there to 1e-5), and 1e-4 for rounding of the logs.
+    p = make()
+    cfg = p.cfg
+    key = "theta0_rad" if cfg.theta0_rad > 0 else "tilt_direction_rad"
+    d = 1e-9
+    sols = [bm.bus_rigid_solution(cfg.replace(**{key: getattr(cfg, key) + s}))
+            for s in (d, -d)]
+    kappa = abs(math.log(sols[0].period / sols[1].period)
+                / math.log(sols[0].energy / sols[1].energy))
+    assert bm.energy_conditioning(cfg) == pytest.approx(kappa, rel=1e-4)
+    assert p.rounding_gain == pytest.approx(max(1.0, kappa), rel=1e-4)
+
+
 def test_near_separatrix_start_has_the_asked_parameter():
     from analytic.rigid_exact import RigidSolution
 
