@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -203,6 +204,33 @@ def test_slug_spin_down_is_exponential_at_the_closed_form_rate():
     assert cfg.alpha_dot0_rad_s < cfg.friction_crossover_rate_rad_s  # the laminar branch
 
 
+ROOT = Path(__file__).resolve().parents[1]
+COMMITTED = ROOT / "reports" / "benchmarks"
+UNTRACED = [
+    (r"§\d+(\.\d+)?", "section numbers of docs/model.md"),
+    (r"-log10", "the definition of digits"),
+    (r"\(1 = at tolerance\)", "the meaning of a normalized error of one"),
+]
+
+
+def _traced(res: dict) -> None:
+    traced, untraced, problems = rt.check_trace(rb.render, res, (common, rb))
+    assert not problems, problems[:10]
+    loose, _ = rt.unexplained(untraced, UNTRACED)
+    assert not loose, loose[:10]
+    assert len(traced) > 40
+
+
+@pytest.mark.skipif(not (COMMITTED / "results.json").is_file(),
+                    reason="benchmarks report not run")
+def test_committed_report_is_its_json_rendered_with_every_number_traced():
+    res = json.loads((COMMITTED / "results.json").read_text(encoding="utf-8"))
+    assert res["mode"] == "full"
+    assert (COMMITTED / "README.md").read_text(encoding="utf-8") == rb.render(res)
+    _traced(res)
+    assert not res["derived"]["findings"]
+
+
 def test_benchmarks_quick_end_to_end(tmp_path):
     out = tmp_path / "bench"
     result = CliRunner().invoke(register_commands(), ["benchmarks", "--quick", "--out", str(out),
@@ -218,13 +246,5 @@ def test_benchmarks_quick_end_to_end(tmp_path):
                    if lad["label"] == "RK4")
         assert rk4["regime"] in ("truncation", "floor")
         assert rk4["within_tolerance"]
-    traced, untraced, problems = rt.check_trace(rb.render, res, (common, rb))
-    assert not problems, problems[:10]
-    loose, _ = rt.unexplained(untraced, [
-        (r"§\d+(\.\d+)?", "section numbers of docs/model.md"),
-        (r"-log10", "the definition of digits"),
-        (r"\(1 = at tolerance\)", "the meaning of a normalized error of one"),
-    ])
-    assert not loose, loose[:10]
-    assert len(traced) > 40
+    _traced(res)
     assert (out / "README.md").read_text(encoding="utf-8") == rb.render(res)

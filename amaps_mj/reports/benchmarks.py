@@ -475,9 +475,13 @@ def figures(res: dict, out_dir: Path) -> list[str]:
     names = []
     for fam in sorted({p["family"] for p in res["problems"]}):
         probs = [p for p in res["problems"] if p["family"] == fam]
-        fig, axes = plt.subplots(1, len(probs), figsize=(4.2 * len(probs), 3.6),
+        ncols = min(3, len(probs))
+        nrows = math.ceil(len(probs) / ncols)
+        fig, axes = plt.subplots(nrows, ncols, figsize=(4.4 * ncols, 3.6 * nrows),
                                  squeeze=False)
-        for ax, p in zip(axes[0], probs, strict=True):
+        for ax in axes.flat[len(probs):]:
+            ax.set_visible(False)
+        for ax, p in zip(axes.flat, probs, strict=False):
             markers = itertools.cycle("osD^vP*X")
             for e, entry in der["problems"][p["name"]].items():
                 for lad in entry.get("ladders", []):
@@ -489,6 +493,12 @@ def figures(res: dict, out_dir: Path) -> list[str]:
             ax.axhline(p["tolerance"], color="k", ls="--", lw=0.8, label="tolerance")
             if floor:
                 ax.axhline(floor, color="0.5", ls=":", lw=0.8, label="method floor")
+            roundings = sorted({entry["floors"]["rounding"]
+                                for entry in der["problems"][p["name"]].values()
+                                if "floors" in entry})
+            for r in roundings:
+                ax.axhline(r, color="0.3", ls="-.", lw=0.8,
+                           label=f"rounding x gain ({fmt(r, 2)})")
             ax.set_title(p["name"], fontsize=9)
             ax.set_xlabel("steps taken (work)")
             ax.set_ylabel("error" + (" (rad)" if p["absolute"] else " (relative)"))
