@@ -16,11 +16,13 @@ Three parts:
   long run never holds its output twice, and an interrupted run (Ctrl-C) keeps the blocks
   it wrote. Column names carry their SI unit.
 
-Metadata (string keys and values): Parquet keeps it in the file (the schema metadata
-written when the file is opened, plus the file's key-value metadata added when it is
-closed); a CSV file is plain CSV (one header line of column names, then rows, no
-comments) and its metadata goes to a JSON sidecar ``FILE.csv.meta.json``.
-:func:`read_series` and :func:`read_metadata` read both back.
+Metadata (string keys and values): Parquet keeps all of it, the keys known when the run
+ends too (steps, interrupted), in the file's key-value metadata, written when the file is
+closed, which is also the schema metadata ``pyarrow.parquet.read_schema`` shows (the file
+stores no separate Arrow schema, whose metadata would be fixed when the file is opened:
+files written that way are read back the same); a CSV file is plain CSV (one header line
+of column names, then rows, no comments) and its metadata goes to a JSON sidecar
+``FILE.csv.meta.json``. :func:`read_series` and :func:`read_metadata` read both back.
 """
 
 from __future__ import annotations
@@ -361,7 +363,6 @@ class SeriesWriter:
             raise OutputError(f"output file {self.path} must end in .parquet or .csv")
         self._csv = suffix == ".csv"
         self._metadata = {str(k): str(v) for k, v in (metadata or {}).items()}
-        self._late: dict[str, str] = {}
         self._target = AtomicTarget(self.path, overwrite=overwrite)
         self._writer = None
         self._fh = None
@@ -373,11 +374,7 @@ class SeriesWriter:
 
     def update_metadata(self, metadata: Mapping[str, object]) -> None:
         """Add or change metadata; takes effect when the file is closed."""
-        items = {str(k): str(v) for k, v in metadata.items()}
-        if self._writer is None:
-            self._metadata.update(items)
-        else:  # Parquet schema metadata is fixed once the file is open
-            self._late.update(items)
+        self._metadata.update({str(k): str(v) for k, v in metadata.items()})
 
     def write(self, columns: Mapping[str, np.ndarray]) -> None:
         """Append one block (all columns the same length)."""
@@ -401,8 +398,11 @@ class SeriesWriter:
         table = pa.Table.from_arrays([_arrow_column(pa, v) for v in columns.values()],
                                      names=list(columns))
         if self._writer is None:
-            schema = table.schema.with_metadata(self._metadata)
-            self._writer = pq.ParquetWriter(self._target.temp(), schema)
+            # No stored Arrow schema (its metadata is fixed at open): the key-value metadata
+            # written at close is then the schema metadata readers show. The columns are
+            # numbers and booleans, which Parquet's own types carry whole.
+            self._writer = pq.ParquetWriter(self._target.temp(), table.schema,
+                                            store_schema=False)
         if not table.schema.equals(self._writer.schema, check_metadata=False):
             table = table.cast(self._writer.schema)  # loads pyarrow.compute: only if needed
         self._writer.write_table(table)
@@ -425,16 +425,15 @@ class SeriesWriter:
             return
         try:
             if self._writer is not None:
-                if self._late:
-                    self._writer.add_key_value_metadata(self._late)
+                if self._metadata:
+                    self._writer.add_key_value_metadata(self._metadata)
                 self._writer.close()
                 self._writer = None
             if self._fh is not None:
                 self._fh.close()
                 self._fh = None
-                meta = {**self._metadata, **self._late}
                 side = self._target.temp(sidecar_path(self.path))
-                side.write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n",
+                side.write_text(json.dumps(self._metadata, indent=1, sort_keys=True) + "\n",
                                 encoding="utf-8")
         except OSError as exc:
             self.abort()

@@ -1,0 +1,86 @@
+"""Daily use of the command line: what a file, a pipe and ``--help`` show.
+
+The integration keys in the Parquet schema metadata, ``-h``, stdout carrying only the
+result (progress and notes on stderr), tables whole when piped, help texts generated from
+the engine registry, the demo's cycle-mean nutation, and a failed native replay's message.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from amaps_mj.cli import main
+from amaps_mj.output import SeriesWriter, read_metadata, read_series
+
+ROOT = Path(__file__).resolve().parents[1]
+CLI = [sys.executable, "-m", "amaps_mj"]
+
+
+def cli(*args: str, env: dict | None = None, timeout: float = 240) -> subprocess.CompletedProcess:
+    """The console script in a subprocess, stdout and stderr pipes (not a terminal)."""
+    return subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=timeout,
+                          env={**os.environ, **(env or {})})
+
+
+# ------------------------------------------------------------ Parquet schema metadata
+@pytest.mark.parametrize(("engine", "keys"), [
+    ("analytic", {"rtol"}),
+    ("mujoco", {"integrator", "dt_s", "inertia"}),
+])
+def test_integration_keys_are_in_the_schema_read_schema_shows(tmp_path, capsys, engine, keys):
+    import pyarrow.parquet as pq
+
+    out = tmp_path / f"{engine}.parquet"
+    assert main(["simulate", "--engine", engine, "--case", "K", "--minutes", "0.2",
+                 "--out", str(out), "--json", "--no-progress"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    schema = {k.decode(): v.decode() for k, v in pq.read_schema(out).metadata.items()}
+    # Keys known only when the run has ended (steps, interrupted) are there too.
+    assert {"engine", "model", "case", "steps", "interrupted", *keys} <= set(schema)
+    assert schema["engine"] == engine
+    assert schema["steps"] == str(res["steps"]) and schema["interrupted"] == "False"
+    for k in keys:  # the values the run used (defaults resolved), as the summary gives them
+        assert schema[k] == (repr(res[k]) if isinstance(res[k], float) else str(res[k]))
+    assert read_metadata(out) == schema  # one set of metadata, read either way
+
+
+def test_a_file_with_a_stored_arrow_schema_reads_back_the_same(tmp_path):
+    # The earlier layout: an Arrow schema (with the metadata known at open) stored in the
+    # file, the keys of the run's end added to the key-value metadata at close.
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    old = tmp_path / "old.parquet"
+    t = pa.table({"t_s": np.arange(4.0), "theta_rad": np.linspace(1.0, 0.5, 4)})
+    w = pq.ParquetWriter(old, t.schema.with_metadata({"engine": "mujoco", "dt_s": "0.005"}))
+    w.write_table(t)
+    w.add_key_value_metadata({"steps": "40", "interrupted": "False"})
+    w.close()
+    assert b"ARROW:schema" in pq.read_metadata(old).metadata  # really the old layout
+    assert read_metadata(old) == {"engine": "mujoco", "dt_s": "0.005", "steps": "40",
+                                  "interrupted": "False"}
+    assert np.array_equal(read_series(old)["theta_rad"], t.column("theta_rad").to_numpy())
+
+
+def test_series_writer_types_survive_without_a_stored_arrow_schema(tmp_path):
+    # Without the stored Arrow schema the column types come from Parquet's own types.
+    import pyarrow.parquet as pq
+
+    cols = {"t_s": np.arange(3.0), "n": np.arange(3, dtype=np.int32),
+            "u": np.arange(3, dtype=np.uint8), "flag": np.array([True, False, True]),
+            "f4": np.arange(3, dtype=np.float32)}
+    path = tmp_path / "types.parquet"
+    with SeriesWriter(path, metadata={"engine": "x"}) as w:
+        w.write(cols)
+        w.update_metadata({"steps": 7})
+    back = read_series(path)
+    for k, v in cols.items():
+        assert back[k].dtype == v.dtype and np.array_equal(back[k], v), k
+    assert pq.read_schema(path).metadata == {b"engine": b"x", b"steps": b"7"}
