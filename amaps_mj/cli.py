@@ -1,12 +1,15 @@
 """The ``amaps-mj`` command line: one sub-command per module in :mod:`amaps_mj.commands`.
 
 User errors (:class:`analytic.errors.AmapsError`) print one line on stderr and
-exit with status 2; no traceback reaches the user.
+exit with status 2; no traceback reaches the user. ``-h`` is ``--help`` on every command;
+shell completion is typer's: ``amaps-mj --install-completion`` (bash, zsh, fish,
+PowerShell) or ``--show-completion`` to print the script.
 """
 
 from __future__ import annotations
 
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -19,9 +22,15 @@ app = typer.Typer(
     name="amaps-mj",
     help="AMAPS testbed: MuJoCo held against analytic spacecraft attitude dynamics.",
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,  # --install-completion, --show-completion (typer's own)
+    context_settings={"help_option_names": ["-h", "--help"]},  # inherited by every command
     pretty_exceptions_enable=False,
 )
+
+PROG = "amaps-mj"
+COMPLETE_VAR = "_AMAPS_MJ_COMPLETE"
+"""The environment variable the shell completion script sets when it asks for completions
+(typer's name for it: ``_<PROG>_COMPLETE``)."""
 
 
 def _show_version(value: bool) -> None:
@@ -101,8 +110,12 @@ def _invoke(args: list[str]) -> int:
     # typer's own main would turn KeyboardInterrupt into a silent exit 130 and drop the
     # command's exit codes; the click command is invoked directly instead.
     command = typer.main.get_command(app)
+    if os.environ.get(COMPLETE_VAR):
+        # A completion request of the installed script: click's own entry point answers it
+        # (and exits); nothing runs.
+        return command.main(args, prog_name=PROG, complete_var=COMPLETE_VAR)
     try:
-        with command.make_context("amaps-mj", args) as ctx:
+        with command.make_context(PROG, args) as ctx:
             command.invoke(ctx)
     except AmapsError as exc:
         print(f"amaps-mj: error: {exc}", file=sys.stderr)

@@ -26,6 +26,31 @@ JsonOption = Annotated[bool, typer.Option(
     "--json", help="Print one JSON object on stdout (progress and notes go to stderr).")]
 
 
+def engines_help() -> str:
+    """``--engine``'s help: the registered engines (:data:`amaps_mj.engines.registry`)."""
+    from amaps_mj.engines import registry
+
+    return f"An engine of `amaps-mj engines`: {', '.join(registry)}."
+
+
+def models_help() -> str:
+    """``--model``'s help: each registered engine's models, its default first."""
+    from amaps_mj.engines import registry
+
+    per_engine = "; ".join(f"{name}: {', '.join(e.models)}" for name, e in registry.items())
+    return (f"The engine's model ({per_engine}; `amaps-mj engines` says what each is). "
+            "Default: the engine's first.")
+
+
+def default_model(engine: str) -> str | None:
+    """The first model of a registered engine (its default); None for an unknown name,
+    which the run refuses in one line."""
+    from amaps_mj.engines import registry
+
+    e = registry.get(engine)
+    return None if e is None else next(iter(e.models))
+
+
 def resolve_config(case: str | None, config: Path | None, theta0_deg: float | None = None,
                    default_case: str | None = None) -> AmapsConfig:
     """The configuration named by exactly one of --case / --config, with an optional tilt."""

@@ -84,3 +84,67 @@ def test_series_writer_types_survive_without_a_stored_arrow_schema(tmp_path):
     for k, v in cols.items():
         assert back[k].dtype == v.dtype and np.array_equal(back[k], v), k
     assert pq.read_schema(path).metadata == {b"engine": b"x", b"steps": b"7"}
+
+
+# ------------------------------------------------------------ -h, completion, help texts
+def help_text(capsys, *args: str) -> str:
+    """``amaps-mj ARGS --help`` as one line of words (the panel borders and the wrapping
+    of rich's help removed)."""
+    assert main([*args, "--help"]) == 0
+    out = capsys.readouterr().out
+    return " ".join(out.replace("│", " ").replace("╭", " ").replace("╰", " ").split())
+
+
+@pytest.mark.parametrize("command", [[], ["simulate"], ["engines"], ["replay"]])
+def test_dash_h_is_help(capsys, command):
+    long = help_text(capsys, *command)
+    assert main([*command, "-h"]) == 0
+    short = " ".join(capsys.readouterr().out.replace("│", " ").replace("╭", " ")
+                     .replace("╰", " ").split())
+    assert short == long and "Usage: amaps-mj" in short
+
+
+def test_shell_completion_script_and_answers():
+    p = cli("--show-completion", "bash")
+    assert p.returncode == 0 and "_AMAPS_MJ_COMPLETE=complete_bash" in p.stdout
+    # What the installed bash script asks when TAB is pressed after `amaps-mj sim`.
+    p = cli(env={"_AMAPS_MJ_COMPLETE": "complete_bash", "COMP_WORDS": "amaps-mj sim",
+                 "COMP_CWORD": "1"})
+    assert p.returncode == 0 and p.stdout.split() == ["simulate"], p.stderr
+    p = cli(env={"_AMAPS_MJ_COMPLETE": "complete_bash",
+                 "COMP_WORDS": "amaps-mj simulate --unti", "COMP_CWORD": "2"})
+    assert p.stdout.split() == ["--until-nutation"], p.stderr
+
+
+def test_simulate_help_lists_every_registered_engine_and_model(capsys):
+    from amaps_mj.engines import registry
+
+    text = help_text(capsys, "simulate")
+    assert f"`amaps-mj engines`: {', '.join(registry)}." in text
+    for name, engine in registry.items():
+        assert f"{name}: {', '.join(engine.models)}" in text
+    assert "rigid" in text
+
+
+def test_ambiguity_help_lists_the_engines_and_models_a_sweep_runs(capsys):
+    # The sweep runs a subset of the registry (amaps_mj.ambiguity.spec); its help is
+    # written by hand (the sweep's modules are too heavy to load for --help), so this
+    # test is what keeps it in step.
+    from amaps_mj.ambiguity.spec import ENGINES, MODELS
+
+    text = help_text(capsys, "ambiguity")
+    for name in ENGINES:
+        assert name in text
+        for model in MODELS[name]:
+            assert model in text
+
+
+def test_simulate_defaults_to_a_model_the_engine_has():
+    # The default of --model is each engine's own (basilisk has no "full").
+    from amaps_mj.cli_common import default_model
+    from amaps_mj.engines import registry
+
+    for name, engine in registry.items():
+        assert default_model(name) in engine.models, name
+    assert default_model("basilisk") != "full"
+    assert default_model("no-such-engine") is None

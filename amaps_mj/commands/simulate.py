@@ -17,8 +17,11 @@ from amaps_mj.cli_common import (
     CaseOption,
     ConfigOption,
     JsonOption,
+    default_model,
     emit_json,
+    engines_help,
     err_console,
+    models_help,
     out_console,
     resolve_config,
 )
@@ -78,11 +81,9 @@ def interrupt_line(res: dict) -> str:
 def register(app: typer.Typer) -> None:
     @app.command("simulate")
     def simulate_command(
-        engine: Annotated[str, typer.Option(
-            help="An engine of `amaps-mj engines`: analytic or mujoco.")] = "analytic",
-        model: Annotated[str, typer.Option(
-            help="analytic: paper (Pxy neglected) or full (rigid slug); mujoco: full "
-                 "(ball joint) or free (free flight).")] = "full",
+        engine: Annotated[str, typer.Option(help=engines_help())] = "analytic",
+        model: Annotated[str | None, typer.Option(
+            help=models_help(), show_default=False)] = None,
         case: CaseOption = None,
         config: ConfigOption = None,
         minutes: Annotated[float, typer.Option(help="Minutes of motion (the cap when "
@@ -136,8 +137,8 @@ def register(app: typer.Typer) -> None:
         cfg = resolve_config(case, config, theta0, default_case=None)
         console = out_console(as_json)
         opts = SimulationOptions(
-            engine=engine, model=model, minutes=minutes, sample_dt_s=sample_dt,
-            until_nutation_deg=until_nutation, out=out, rrd=rrd, force=force,
+            engine=engine, model=model or default_model(engine) or "full", minutes=minutes,
+            sample_dt_s=sample_dt, until_nutation_deg=until_nutation, out=out, rrd=rrd, force=force,
             config_path=config,
             engine_options={"rtol": rtol, "integrator": integrator, "dt_s": dt,
                             "omega_dt_rad": omega_dt, "inertia": inertia,
