@@ -4,18 +4,42 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
+from rich.console import Console, ConsoleDimensions
 
 from analytic.config import AmapsConfig, ConfigError, case_config, load_toml
 
+PIPED_WIDTH = 1000
+"""Columns a console lays its text out in when it writes to a pipe or a file (and COLUMNS
+is not set): wide enough for any table of the commands, which take only the width they
+need, so that a table is whole rather than cut to rich's default of 80 columns."""
+
+
+class WideWhenPiped(Console):
+    """A rich Console that, not writing to a terminal, lays out :data:`PIPED_WIDTH`
+    columns (or ``COLUMNS`` when set) instead of rich's 80 (or the width of another
+    stream's terminal)."""
+
+    @property
+    def size(self) -> ConsoleDimensions:
+        size = super().size
+        if self.is_terminal or os.environ.get("COLUMNS", "").isdigit():
+            return size
+        return ConsoleDimensions(PIPED_WIDTH, size.height)
+
+    @size.setter
+    def size(self, new_size: tuple[int, int]) -> None:
+        Console.size.fset(self, new_size)
+
+
 # Human-readable output goes to stderr whenever stdout carries JSON.
-console = Console(stderr=False, highlight=False, soft_wrap=True)
-err_console = Console(stderr=True, highlight=False, soft_wrap=True)
+console = WideWhenPiped(stderr=False, highlight=False, soft_wrap=True)
+err_console = WideWhenPiped(stderr=True, highlight=False, soft_wrap=True)
 
 CaseOption = Annotated[str | None, typer.Option(
     "--case", help="A Table 1 case, A..K.", show_default=False)]

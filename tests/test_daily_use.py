@@ -148,3 +148,77 @@ def test_simulate_defaults_to_a_model_the_engine_has():
         assert default_model(name) in engine.models, name
     assert default_model("basilisk") != "full"
     assert default_model("no-such-engine") is None
+
+
+# ------------------------------------------------------------ stdout is only the result
+# FORCE_COLOR makes rich draw as on a terminal, so that the progress bar is drawn although
+# the streams are pipes (without it rich draws no bar into a pipe, and nothing is tested).
+TERMINAL = {"FORCE_COLOR": "1"}
+
+
+def test_simulate_json_stdout_is_the_json_object_alone_and_the_bar_on_stderr(tmp_path):
+    out = tmp_path / "k.parquet"
+    p = cli("simulate", "--case", "K", "--minutes", "0.5", "--out", str(out), "--json",
+            env=TERMINAL)
+    assert p.returncode == 0, p.stderr
+    res = json.loads(p.stdout)  # the whole of stdout is one JSON document
+    assert res["engine"] == "analytic" and res["out"] == str(out)
+    assert "s of motion" in p.stderr  # the progress bar was drawn, on stderr
+
+
+def test_simulate_summary_on_stdout_progress_and_notes_on_stderr(tmp_path):
+    out = tmp_path / "k.parquet"
+    out.write_bytes(b"")  # replaced with --force: a note on stderr
+    p = cli("simulate", "--case", "K", "--minutes", "0.5", "--out", str(out), "--force",
+            env=TERMINAL)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.startswith("analytic engine, model full, case K:")
+    assert "s of motion" not in p.stdout and "\x1b" not in p.stdout  # no bar, no controls
+    assert "s of motion" in p.stderr and "replac" in p.stderr
+
+
+def test_a_bar_is_never_drawn_on_stdout():
+    from rich.console import Console
+
+    from amaps_mj.cli_common import console, err_console
+    from amaps_mj.progress import bar_console
+
+    assert bar_console(console).file is sys.stderr
+    assert bar_console(None).file is sys.stderr
+    assert bar_console(err_console) is err_console
+    assert bar_console(Console(file=sys.stdout)).file is sys.stderr
+
+
+# ------------------------------------------------------------ tables whole when piped
+def table_lines(text: str) -> list[str]:
+    return [ln for ln in text.splitlines() if ln.startswith(("┃", "│"))]
+
+
+def test_cases_tables_are_whole_when_piped(capsys, monkeypatch):
+    monkeypatch.delenv("COLUMNS", raising=False)
+    assert main(["cases"]) == 0
+    out = capsys.readouterr().out  # captured: not a terminal, as in a pipe
+    lines = table_lines(out)
+    headers = [ln for ln in lines if ln.startswith("┃")]
+    # One header line per table, every column name whole on it (cut to 80 columns,
+    # rich squeezes the SI table's ten columns and wraps their names over lines).
+    assert len(headers) == 2, headers
+    for name in ("Rn at a'=w0", "K lb ft s^7/4", "|h| kg m2/s", "Blasius a' rad/s"):
+        assert sum(name in h for h in headers) == 1, name
+    assert len(headers[1]) > 80
+    rows = [ln for ln in lines if ln.startswith("│")]
+    assert len(rows) == 22  # 11 cases, 2 tables, one line each
+
+
+def test_a_pipe_with_columns_set_keeps_that_width(capsys, monkeypatch):
+    monkeypatch.setenv("COLUMNS", "80")
+    assert main(["cases"]) == 0
+    lines = table_lines(capsys.readouterr().out)
+    assert lines and max(len(ln) for ln in lines) <= 80  # an explicit width is obeyed
+
+
+def test_cases_through_a_real_pipe_are_whole():
+    env = {k: v for k, v in os.environ.items() if k != "COLUMNS"}
+    p = subprocess.run([*CLI, "cases"], capture_output=True, text=True, timeout=60, env=env)
+    assert p.returncode == 0, p.stderr
+    assert any("Blasius a' rad/s" in ln for ln in table_lines(p.stdout))

@@ -142,7 +142,7 @@ def _square(x):
 def test_progress_bar_shows_an_eta():
     from rich.console import Console
 
-    con = Console(record=True, force_terminal=True, width=160)
+    con = Console(record=True, force_terminal=True, width=160, stderr=True)  # bars: stderr
     tasks = [common.Task(f"t{i}", _square, {"x": i}, 1.0) for i in range(3)]
     out = common.run_tasks(tasks, workers=1, progress=True, description="demo", console=con)
     assert out == {"t0": 0, "t1": 1, "t2": 4}
