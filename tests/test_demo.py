@@ -1,20 +1,58 @@
 """``amaps-mj demo``: a smoke test of the whole command (1 min of motion instead of the
 default 30 min: about 4 s; the command is the same code at any length)."""
 
+import math
+
 import numpy as np
+import pytest
 
 from amaps_mj.cli import main
+from amaps_mj.commands.demo import demo_runs
+from amaps_mj.engines import available_engines, registry
 from amaps_mj.output import read_series
+
+
+def test_demo_runs_each_engines_full_model_or_its_first():
+    runs = demo_runs(registry.values())
+    assert runs[:2] == [("analytic", "paper"), ("analytic", "full")]
+    assert [e for e, _ in runs[1:]] == list(registry)  # every engine, in registry order
+    assert all(m in registry[e].models for e, m in runs) and ("mujoco", "full") in runs
 
 
 def test_demo_writes_the_three_runs_and_the_recording(capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # nothing may land in the working directory either
     out = tmp_path / "demo"
     assert main(["demo", "--case", "K", "--minutes", "1", "--out", str(out)]) == 0
-    text = capsys.readouterr().out
+    cap = capsys.readouterr()
+    text = cap.out
     for run in ("analytic/paper", "analytic/full", "mujoco/full"):
         assert run in text
-    assert f"Rerun recording: {out / 'mujoco_full_K.rrd'}" in text
+    assert f"Rerun recording of mujoco/full: {out / 'mujoco_full_K.rrd'}" in text
+    # Which runs it makes and which engines it leaves out (not installed) are said on
+    # stderr; stdout is the result.
+    ran = demo_runs(registry[n] for n in available_engines())
+    assert "running " + ", ".join(f"{e}/{m}" for e, m in ran) in cap.err
+    for name in set(registry) - set(available_engines()):
+        assert f"the {name} engine is not installed, not run" in cap.err
+    assert "not installed" not in text
+    rows = {ln.split()[0]: ln.split() for ln in text.splitlines()
+            if ln.startswith("  ") and ln.split()[0] in {f"{e}/{m}" for e, m in ran}}
+    assert sorted(rows) == sorted(f"{e}/{m}" for e, m in ran)
+    # The nutation column is the last cycle mean of nu, recomputed here from the file:
+    # theta's last two local minima bound the cycle, nu = theta or 180 deg - theta by the
+    # side of hz at the end (the sense is undecided after 1 min), trapezoidal mean.
+    header = next(ln for ln in text.splitlines() if "engine/model" in ln)
+    assert "nu mean" in header and "nu end" not in header
+    for run, cells in rows.items():
+        s = read_series(out / f"{run.replace('/', '_')}_K.parquet")
+        t, th = s["t_s"], s["theta_rad"]
+        mins = np.flatnonzero((th[1:-1] < th[:-2]) & (th[1:-1] <= th[2:])) + 1
+        i0, i1 = mins[-2], mins[-1]
+        nu = th if s["hz_kg_m2_s"][-1] > 0 else math.pi - th
+        seg, ts = nu[i0:i1 + 1], t[i0:i1 + 1]
+        mean = np.sum(0.5 * (seg[1:] + seg[:-1]) * np.diff(ts)) / (ts[-1] - ts[0])
+        shown = float(cells[3].rstrip("°"))
+        assert shown == pytest.approx(math.degrees(mean), abs=0.005 + 1e-9), run  # 2 decimals
     assert sorted(p.name for p in out.iterdir()) == [
         "analytic_full_K.parquet", "analytic_paper_K.parquet", "mujoco_full_K.parquet",
         "mujoco_full_K.rrd"]

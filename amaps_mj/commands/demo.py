@@ -1,10 +1,15 @@
-"""``amaps-mj demo``: the main job, end to end in well under a minute.
+"""``amaps-mj demo``: the main job, end to end.
 
-Runs case K for 30 min of motion with the analytic engine in both fidelities
-(paper: Pxy neglected; full: rigid slug) and the ball-jointed MuJoCo model with
-the native Blasius callback (RK4), all at their engines' default options (the
-registry's), writes a Rerun recording of the last run, prints the runs side by
-side and says where the files are.
+Runs one case (K) for 30 min of motion with every engine installed
+(:func:`amaps_mj.engines.available_engines`): the analytic engine in both fidelities
+(paper: Pxy neglected; full: rigid slug), every other engine with its ``full`` model (the
+analytic full model's assembly) or, without one, its first model, all at their engines'
+default options (the registry's). It says which runs it makes and which engines are not
+installed (with their install hint), writes a Rerun recording of the MuJoCo run (of the last
+run when MuJoCo is not installed), prints the runs side by side, the final nutation as the
+last cycle mean of nu (docs/model.md §9.2: past the separatrix crossing the engines agree in
+statistics, not in phase, so nu at the last sample differs by degrees between engines that
+agree in its cycle mean), and says where the files are.
 """
 
 from __future__ import annotations
@@ -15,13 +20,25 @@ from typing import Annotated
 
 import typer
 
-from amaps_mj.cli_common import console
+from amaps_mj.cli_common import console, err_console
 
-DEMO_RUNS = (("analytic", "paper"), ("analytic", "full"), ("mujoco", "full"))
-"""(engine, model) of the demo, in order; the last one is also recorded for Rerun. Runs of
-an engine that is not available are skipped."""
 REFERENCE = ("analytic", "full")
-"""The run the recorded one is compared with."""
+"""The run the others are compared with."""
+RECORDED_ENGINE = "mujoco"
+"""The engine whose run is recorded for Rerun (the last run when it is not installed)."""
+
+
+def demo_runs(engines) -> list[tuple[str, str]]:
+    """(engine, model) of the demo for the given registered engines, in registry order: the
+    analytic engine's ``paper`` and ``full`` models, any other engine's ``full`` model, or
+    its first (default) model when it has no ``full``."""
+    runs = []
+    for e in engines:
+        if e.name == REFERENCE[0]:
+            runs += [(e.name, m) for m in ("paper", "full") if m in e.models]
+        else:
+            runs.append((e.name, "full" if "full" in e.models else next(iter(e.models))))
+    return runs
 
 
 def register(app: typer.Typer) -> None:
@@ -32,20 +49,22 @@ def register(app: typer.Typer) -> None:
         out: Annotated[Path, typer.Option(help="Folder for the output files.")] = Path(
             "out/demo"),
     ):
-        """Run one case with every available engine and compare them."""
+        """Run one case with every installed engine and compare them."""
         from amaps_mj.commands.simulate import run_with_progress
-        from amaps_mj.engines import available_engines
+        from amaps_mj.engines import available_engines, registry
         from amaps_mj.simulation import SimulationOptions
         from analytic.config import case_config
 
         cfg = case_config(case)
-        have = available_engines()
-        runs = [(e, m) for e, m in DEMO_RUNS if e in have]
-        for e, m in DEMO_RUNS:
-            if e not in have:
-                console.print(f"skipped {e}/{m}: the {e} engine is not available "
-                              "(see amaps-mj engines)", markup=False)
-        recorded = runs[-1]
+        have = set(available_engines())
+        runs = demo_runs(e for e in registry.values() if e.name in have)
+        for e in registry.values():
+            if e.name not in have:
+                err_console.print(f"amaps-mj: demo: the {e.name} engine is not installed, "
+                                  f"not run ({e.install_hint})", markup=False)
+        err_console.print("amaps-mj: demo: running " + ", ".join(f"{e}/{m}" for e, m in runs),
+                          markup=False)
+        recorded = next((r for r in runs if r[0] == RECORDED_ENGINE), runs[-1])
         rrd = out / f"{recorded[0]}_{recorded[1]}_{cfg.name}.rrd"
         results = []
         for engine, model in runs:
@@ -54,41 +73,59 @@ def register(app: typer.Typer) -> None:
                 out=out / f"{engine}_{model}_{cfg.name}.parquet",
                 rrd=rrd if (engine, model) == recorded else None,
                 force=True)  # the demo replaces its own files in its folder
-            results.append(run_with_progress(cfg, opts, console))
+            results.append(run_with_progress(cfg, opts, err_console))
         console.print(f"Case {cfg.name}, theta0 = {math.degrees(cfg.theta0_rad):g} deg, "
-                      f"{minutes:g} min of motion:", markup=False)
-        header = (f"  {'engine/model':18} {'(T0-T)/T0':>10} {'lost':>8} {'nu end':>10} "
-                  f"{'t_sep s':>9} {'sense':>6} {'|h| drift':>10} {'E balance':>10} "
-                  f"{'wall s':>7}")
-        console.print(header, markup=False)
-        for r in results:
-            sep = r["separatrix_time_s"]
-            console.print(
-                f"  {r['engine'] + '/' + r['model']:18} {100 * r['energy_drop_fraction']:9.2f}% "
-                f"{100 * r['energy_lost_fraction']:7.2f}% {r['nu_end_deg']:9.2f}° "
-                f"{(f'{sep:.0f}' if sep is not None else '-'):>9} "
-                f"{r['final_sense'] or '-':>6} {r['h_drift_rel']:10.1e} "
-                f"{r['energy_balance_rel']:10.1e} {r['wall_s']:7.2f}", markup=False)
+                      f"{minutes:g} min of motion, {len(runs)} runs "
+                      f"({', '.join(sorted(have, key=list(registry).index))} installed):",
+                      markup=False)
+        for line in table_lines(results):
+            console.print(line, markup=False)
+        console.print("  nu mean: the angle of body z to its final direction (docs/model.md "
+                      "§9.2), time-averaged over the last nutation cycle.", markup=False)
         ref = next((r for r, key in zip(results, runs, strict=True) if key == REFERENCE),
                    None)
-        rec = results[-1]
 
         def when(r):
             return "not reached" if r["separatrix_time_s"] is None else (
                 f"{r['separatrix_time_s']:.2f} s")
 
-        if ref is not None and rec is not ref:
+        for rec in results:
+            if ref is None or rec["engine"] == ref["engine"]:
+                continue
             how = ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
                             for k, v in _options(rec).items())
             console.print(
                 f"{rec['engine']}/{rec['model']} ({how}) vs {REFERENCE[0]}/{REFERENCE[1]}: "
                 f"energy drop {100 * rec['energy_drop_fraction']:.3f} % vs "
                 f"{100 * ref['energy_drop_fraction']:.3f} %, first crossing "
-                f"{when(rec)} vs {when(ref)} "
+                f"{when(rec)} vs {when(ref)}, nu mean {_deg(rec['nu_mean_end_deg'])} vs "
+                f"{_deg(ref['nu_mean_end_deg'])} "
                 "(past the crossing the two agree in statistics, not in phase).", markup=False)
         console.print(f"Time series written to {out}/ (Parquet; one file per run).",
                       markup=False)
-        console.print(f"Rerun recording: {rrd}  (replay: amaps-mj replay {rrd})", markup=False)
+        console.print(f"Rerun recording of {recorded[0]}/{recorded[1]}: {rrd}  "
+                      f"(replay: amaps-mj replay {rrd})", markup=False)
+
+
+def _deg(x: float | None, width: int = 0) -> str:
+    """An angle in deg to 0.01, or "-" when not determined (no whole nutation cycle)."""
+    return f"{'-':>{width}}" if x is None else f"{x:{width}.2f}°"
+
+
+def table_lines(results: list[dict]) -> list[str]:
+    """The side-by-side table of the runs' summaries (``simulate --json`` keys)."""
+    lines = [f"  {'engine/model':18} {'(T0-T)/T0':>10} {'lost':>8} {'nu mean':>10} "
+             f"{'t_sep s':>9} {'sense':>6} {'|h| drift':>10} {'E balance':>10} "
+             f"{'wall s':>7}"]
+    for r in results:
+        sep = r["separatrix_time_s"]
+        lines.append(
+            f"  {r['engine'] + '/' + r['model']:18} {100 * r['energy_drop_fraction']:9.2f}% "
+            f"{100 * r['energy_lost_fraction']:7.2f}% {_deg(r['nu_mean_end_deg'], 9)} "
+            f"{(f'{sep:.0f}' if sep is not None else '-'):>9} "
+            f"{r['final_sense'] or '-':>6} {r['h_drift_rel']:10.1e} "
+            f"{r['energy_balance_rel']:10.1e} {r['wall_s']:7.2f}")
+    return lines
 
 
 def _options(res: dict) -> dict:
