@@ -17,6 +17,7 @@ of it (needs a Vulkan driver, e.g. Debian's ``mesa-vulkan-drivers``, and
 from __future__ import annotations
 
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -141,6 +142,21 @@ class Viewer:
     web_port: int | None = None
     host: str = HOST
     command: list[str] = field(default_factory=list)
+    log: object | None = None
+    """The viewer's log (stdout and stderr), an anonymous temporary file, when the caller
+    gave no stream of its own; :meth:`error_line` reads it."""
+    _error: str | None = None
+
+    def error_line(self) -> str | None:
+        """The viewer's own error message, one line (:func:`last_error`), None if its log
+        was not kept or holds none. Read before :meth:`stop` closes the log, kept after."""
+        if self.log is not None and not self.log.closed:
+            self.log.flush()
+            self.log.seek(0, os.SEEK_END)
+            size = self.log.tell()
+            self.log.seek(max(0, size - LOG_TAIL_BYTES))
+            self._error = last_error(self.log.read().decode("utf-8", "replace"))
+        return self._error
 
     @property
     def url(self) -> str:
@@ -175,12 +191,34 @@ class Viewer:
         deadline = time.monotonic() + timeout_s
         while _group_alive(self.process) and time.monotonic() < deadline:
             time.sleep(0.05)
+        if self.log is not None and not self.log.closed:
+            self.error_line()  # kept for the caller's message
+            self.log.close()
 
     def __enter__(self) -> Viewer:
         return self
 
     def __exit__(self, *exc) -> None:
         self.stop()
+
+
+LOG_TAIL_BYTES = 65536
+"""How much of the end of the viewer's log :meth:`Viewer.error_line` reads, bytes."""
+
+_ANSI = re.compile(r"\x1b\[[0-9;?]*[A-Za-z]")
+_ERROR = re.compile(r"^(error\b|.*\bERROR\b|.*\bpanicked at\b)", re.IGNORECASE)
+
+
+def last_error(log: str) -> str | None:
+    """The last error line of a viewer's log: ``Error: ...`` (how the ``rerun`` binary
+    ends on a fatal error), a log record at level ERROR or a panic; colours and the log
+    record's time stamp removed, one line of at most 400 characters. None if there is none."""
+    lines = [_ANSI.sub("", ln).strip() for ln in log.splitlines()]
+    errors = [ln for ln in lines if ln and _ERROR.match(ln)]
+    if not errors:
+        return None
+    line = re.sub(r"^\d{4}-\d\d-\d\dT[\d:.]+Z\s+", "", errors[-1])
+    return line if len(line) <= 400 else line[:399] + "…"
 
 
 def _signal_group(proc: subprocess.Popen, kill: bool) -> None:
@@ -209,22 +247,29 @@ def _launch(cmd: list[str], path: Path, grpc_port: int, web_port: int | None,
             timeout_s: float, stdout=subprocess.DEVNULL, env: dict | None = None,
             hint: str = "") -> Viewer:
     """Start ``cmd`` in a new process group and wait until it listens on its ports
-    (``hint`` ends the error message if it exits first)."""
+    (``hint`` ends the error message if it exits first). ``stdout`` DEVNULL (the
+    default): the viewer's log is kept in a temporary file, so that a failure can say the
+    viewer's own error (:meth:`Viewer.error_line`)."""
+    log = tempfile.TemporaryFile() if stdout is subprocess.DEVNULL else None
     try:
-        proc = subprocess.Popen(cmd, stdout=stdout, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, env=env,
+        proc = subprocess.Popen(cmd, stdout=stdout if log is None else log,
+                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
                                 start_new_session=hasattr(os, "killpg"))
     except OSError as exc:
+        if log is not None:
+            log.close()
         raise AmapsError(f"cannot start the Rerun viewer: {exc}") from None
-    viewer = Viewer(proc, path, grpc_port, web_port, HOST, cmd)
+    viewer = Viewer(proc, path, grpc_port, web_port, HOST, cmd, log)
     deadline = time.monotonic() + timeout_s
     try:
         while not all(listening(p) for p in viewer.ports):
             rc = proc.poll()
             if rc is not None:
+                said = viewer.error_line()
                 raise AmapsError(f"the Rerun viewer exited with status {rc} before it "
                                  f"listened on {HOST} port(s) "
-                                 f"{', '.join(map(str, viewer.ports))}{hint}")
+                                 f"{', '.join(map(str, viewer.ports))}"
+                                 f"{f': {said}' if said else ''}{hint}")
             if time.monotonic() > deadline:
                 raise AmapsError(f"the Rerun viewer did not listen within {timeout_s:g} s")
             time.sleep(0.1)

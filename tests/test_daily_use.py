@@ -222,3 +222,65 @@ def test_cases_through_a_real_pipe_are_whole():
     p = subprocess.run([*CLI, "cases"], capture_output=True, text=True, timeout=60, env=env)
     assert p.returncode == 0, p.stderr
     assert any("Blasius a' rad/s" in ln for ln in table_lines(p.stdout))
+
+
+# ------------------------------------------------------------ a failed native replay
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    from amaps_mj import rerun_log
+    from analytic.config import case_config
+    from analytic.integrate import integrate
+
+    run = integrate(case_config("K"), "paper", t_end_s=10.0)
+    path = tmp_path_factory.mktemp("rrd") / "K.rrd"
+    rerun_log.write_recording(run, path, {"engine": "analytic", "model": "paper", "case": "K"})
+    return path
+
+
+# Stand-ins for the viewer: one that fails before it listens, one that listens, then fails
+# (as the native viewer does without a display: its gRPC server is up before the window).
+FAILS_AT_ONCE = ("import sys; print('INFO starting'); "
+                 "print('\\x1b[31mError:\\x1b[0m no GPU adapter found'); sys.exit(3)")
+FAILS_LATER = ("import socket, sys, time; a = sys.argv; s = socket.socket(); "
+               "s.bind(('127.0.0.1', int(a[a.index('--port') + 1]))); s.listen(); "
+               "time.sleep(1.0); print('2026-01-01T00:00:00.000000Z \\x1b[31mERROR\\x1b[0m "
+               "re_viewer: the window could not open', flush=True); "
+               "print('bye'); sys.exit(1)")
+
+
+@pytest.mark.parametrize(("script", "said", "status"), [
+    (FAILS_AT_ONCE, "Error: no GPU adapter found", 3),
+    (FAILS_LATER, "ERROR re_viewer: the window could not open", 1),
+], ids=["before-it-listens", "after-it-listens"])
+def test_a_failed_native_replay_says_the_viewers_error_in_one_line(
+        recording, capsys, monkeypatch, script, said, status):
+    from amaps_mj import replay
+
+    monkeypatch.setattr(replay, "rerun_cli", lambda: [sys.executable, "-c", script])
+    assert main(["replay", str(recording)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1, err
+    assert err[0].startswith(f"amaps-mj: error: the Rerun viewer exited with status {status}")
+    assert said in err[0] and "\x1b" not in err[0]
+
+
+def test_last_error_picks_the_last_error_line():
+    from amaps_mj.replay import last_error
+
+    assert last_error("INFO a\nWARN b\n") is None
+    assert last_error("ERROR x\nINFO y\nError: z\n") == "Error: z"
+    assert last_error("thread 'main' panicked at src/x.rs:1:2:\n") == (
+        "thread 'main' panicked at src/x.rs:1:2:")
+    assert len(last_error("Error: " + "x" * 1000)) == 400  # one line, bounded
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="X11/Wayland: Linux only")
+def test_the_native_viewer_without_a_display_says_why(recording):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY",
+                                                               "WAYLAND_SOCKET")}
+    p = subprocess.run([*CLI, "replay", str(recording)], capture_output=True, text=True,
+                       timeout=120, env=env)
+    assert p.returncode == 2
+    err = p.stderr.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("amaps-mj: error: the Rerun viewer exited")
+    assert "DISPLAY" in err[0], err[0]  # the viewer's own reason (winit: no display set)

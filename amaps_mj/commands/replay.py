@@ -66,4 +66,6 @@ def register(app: typer.Typer) -> None:
             signal.signal(signal.SIGTERM, previous)
         if rc not in (0, -2, -15, 130):
             hint = "" if web else " (no display? try --web)"
-            raise AmapsError(f"the Rerun viewer exited with status {rc}{hint}")
+            said = viewer.error_line()  # the viewer's own message, kept by stop()
+            raise AmapsError(f"the Rerun viewer exited with status {rc}"
+                             f"{f': {said}' if said else ''}{hint}")
