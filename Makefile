@@ -5,7 +5,8 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-mjx test-warp test-browser install lint bench reports friction-law clean
+.PHONY: demo test test-mjx test-warp test-browser install lint bench reports friction-law clean \
+  notebook
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -59,6 +60,14 @@ test-browser: $(STAMP)
 	  ($(SUDO) apt-get update && $(SUDO) apt-get install -y chromium mesa-vulkan-drivers)
 	$(BIN)/python -c "import websockets" 2>/dev/null || $(BIN)/pip install --quiet websockets
 	$(BIN)/python -m pytest -p no:xdist -q -s tests/test_replay_browser.py tests/test_replay.py
+
+# The example notebook executed in a Jupyter kernel, its outputs written into it (committed
+# so): the notebook extra (nbclient, ipykernel, rerun-notebook), then nbclient's
+# jupyter-execute; then the test that checks the committed outputs. About 20 s.
+notebook: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[notebook]"
+	$(BIN)/jupyter-execute --inplace --timeout=600 examples/theta_two_engines.ipynb
+	$(BIN)/python -m pytest -p no:xdist -q tests/test_api.py -k notebook
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -5,7 +5,10 @@ The notebook is executed by running its code cells in order in one namespace, in
 Python subprocess with matplotlib's Agg backend (not through a Jupyter kernel: nbclient and
 ipykernel would add some 30 packages to the test extra, pyzmq and IPython among them, and
 a kernel start on every run of the suite). So that this is the notebook's own execution,
-the test refuses cells that need IPython (magics, shell escapes, ``display``).
+the test refuses cells that need IPython (magics, shell escapes, ``display``), except the
+cells tagged ``needs-notebook-extra`` (the inline Rerun viewer), which it leaves out. The
+notebook is committed with its outputs (``make notebook``): they are checked to be whole
+and in order; with the ``notebook`` extra installed it is also executed in a kernel.
 """
 
 from __future__ import annotations
@@ -250,15 +253,20 @@ def test_write_recording(short_run, tmp_path):
 
 
 # ------------------------------------------------------------------ the notebook
+EXTRA = "needs-notebook-extra"
+"""The tag of the notebook's cells that need the notebook extra (a Jupyter kernel, and
+rerun-notebook for the inline viewer)."""
+
 RUNNER = r"""
 import json, sys
+EXTRA = "needs-notebook-extra"
 import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 nb = json.load(open(sys.argv[1], encoding="utf-8"))
 ns = {"__name__": "__main__"}
 for i, cell in enumerate(nb["cells"]):
-    if cell["cell_type"] == "code":
+    if cell["cell_type"] == "code" and EXTRA not in cell["metadata"].get("tags", []):
         exec(compile("".join(cell["source"]), f"<cell {i}>", "exec"), ns)
 figs = []
 for num in plt.get_fignums():
@@ -271,17 +279,66 @@ print("FIGURES " + json.dumps(figs))
 """
 
 
-def test_notebook_is_plain_python_and_clean():
+def _code_cells() -> list[dict]:
     nb = json.loads(NOTEBOOK.read_text(encoding="utf-8"))
     assert nb["nbformat"] == 4
-    code = [c for c in nb["cells"] if c["cell_type"] == "code"]
+    return [c for c in nb["cells"] if c["cell_type"] == "code"]
+
+
+def test_notebook_is_plain_python():
+    code = _code_cells()
     assert code
     for c in code:
         src = "".join(c["source"])
         lines = [ln.lstrip() for ln in src.splitlines()]
         assert not any(ln.startswith(("%", "!")) for ln in lines), src  # IPython only
         assert "display(" not in src, src
-        assert c["outputs"] == [] and c["execution_count"] is None  # committed unrun
+        # Only the tagged cells show the recording inline (the plain run leaves them out).
+        assert ("notebook_show" in src) == (EXTRA in c["metadata"].get("tags", [])), src
+
+
+def test_notebook_is_committed_with_its_outputs():
+    code = _code_cells()
+    # Executed whole, in order, in one kernel session, without an error.
+    assert [c["execution_count"] for c in code] == list(range(1, len(code) + 1))
+    outputs = [o for c in code for o in c["outputs"]]
+    assert not [o for o in outputs if o["output_type"] == "error"]
+    assert not [o for o in outputs if o.get("name") == "stderr"]
+    kinds = {k for o in outputs for k in o.get("data", {})}
+    assert "image/png" in kinds  # the figure
+    shown = [o for c in code if EXTRA in c["metadata"].get("tags", []) for o in c["outputs"]]
+    # The inline viewer: rerun-notebook's widget in the output of the notebook_show cell.
+    assert any("application/vnd.jupyter.widget-view+json" in o.get("data", {}) for o in shown)
+    text = "".join("".join(o["text"]) for o in outputs if o["output_type"] == "stream")
+    assert "K_mujoco.parquet 956 rows; mujoco" in text  # 5 min at 1/20 spin period, + t = 0
+    # Small: one figure and a short run (the recording itself is not in the notebook).
+    assert NOTEBOOK.stat().st_size < 400_000
+
+
+def test_notebook_runs_in_a_kernel(tmp_path):
+    # Only with the notebook extra (make notebook); the plain run below covers the rest.
+    for module in ("nbclient", "nbformat", "ipykernel", "rerun_notebook"):
+        pytest.importorskip(module)
+    import nbclient
+    import nbformat
+
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    env_tmp = tmp_path / "tmp"
+    env_tmp.mkdir()
+    client = nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
+                                     resources={"metadata": {"path": str(tmp_path)}})
+    old = os.environ.get("TMPDIR")
+    os.environ["TMPDIR"] = str(env_tmp)  # the kernel inherits it: its files land here
+    try:
+        client.execute()
+    finally:
+        if old is None:
+            del os.environ["TMPDIR"]
+        else:
+            os.environ["TMPDIR"] = old
+    shown = [o for c in nb.cells if EXTRA in c.metadata.get("tags", []) for o in c.outputs]
+    assert any("application/vnd.jupyter.widget-view+json" in o.get("data", {}) for o in shown)
+    assert list(env_tmp.iterdir()) == []  # the last cell removed the temporary folder
 
 
 def _listing() -> tuple[list[str], list[str]]:
