@@ -66,6 +66,24 @@ def models_help() -> str:
             "Default: the engine's first.")
 
 
+def complete_engine(incomplete: str) -> list[str]:
+    """Shell completion of ``--engine``: the registered engines starting with the text."""
+    from amaps_mj.engines import registry
+
+    return [n for n in registry if n.startswith(incomplete)]
+
+
+def complete_model(ctx: typer.Context, incomplete: str) -> list[str]:
+    """Shell completion of ``--model``: the models of the ``--engine`` given before it
+    (of every engine when none is)."""
+    from amaps_mj.engines import registry
+
+    engine = registry.get(ctx.params.get("engine") or "")
+    names = engine.models if engine is not None else dict.fromkeys(
+        m for e in registry.values() for m in e.models)
+    return [m for m in names if m.startswith(incomplete)]
+
+
 def default_model(engine: str) -> str | None:
     """The first model of a registered engine (its default); None for an unknown name,
     which the run refuses in one line."""

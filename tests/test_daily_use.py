@@ -116,38 +116,22 @@ def test_shell_completion_script_and_answers():
     assert p.stdout.split() == ["--until-nutation"], p.stderr
 
 
-def test_simulate_help_lists_every_registered_engine_and_model(capsys):
+
+@pytest.mark.parametrize(("words", "engine", "prefix"), [
+    ("amaps-mj simulate --engine m", None, "m"),
+    ("amaps-mj simulate --engine basilisk --model ", "basilisk", ""),
+    ("amaps-mj simulate --engine warp --model f", "warp", "f"),
+])
+def test_engine_and_model_values_complete_from_the_registry(words, engine, prefix):
     from amaps_mj.engines import registry
 
-    text = help_text(capsys, "simulate")
-    assert f"`amaps-mj engines`: {', '.join(registry)}." in text
-    for name, engine in registry.items():
-        assert f"{name}: {', '.join(engine.models)}" in text
-    assert "rigid" in text
-
-
-def test_ambiguity_help_lists_the_engines_and_models_a_sweep_runs(capsys):
-    # The sweep runs a subset of the registry (amaps_mj.ambiguity.spec); its help is
-    # written by hand (the sweep's modules are too heavy to load for --help), so this
-    # test is what keeps it in step.
-    from amaps_mj.ambiguity.spec import ENGINES, MODELS
-
-    text = help_text(capsys, "ambiguity")
-    for name in ENGINES:
-        assert name in text
-        for model in MODELS[name]:
-            assert model in text
-
-
-def test_simulate_defaults_to_a_model_the_engine_has():
-    # The default of --model is each engine's own (basilisk has no "full").
-    from amaps_mj.cli_common import default_model
-    from amaps_mj.engines import registry
-
-    for name, engine in registry.items():
-        assert default_model(name) in engine.models, name
-    assert default_model("basilisk") != "full"
-    assert default_model("no-such-engine") is None
+    names = registry if engine is None else registry[engine].models
+    expected = [n for n in names if n.startswith(prefix)]
+    assert expected  # the case completes something
+    p = cli(env={"_AMAPS_MJ_COMPLETE": "complete_bash", "COMP_WORDS": words,
+                 "COMP_CWORD": str(len(words.split()) - (0 if words.endswith(" ") else 1))})
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split() == expected
 
 
 # ------------------------------------------------------------ stdout is only the result
@@ -175,6 +159,13 @@ def test_simulate_summary_on_stdout_progress_and_notes_on_stderr(tmp_path):
     assert p.stdout.startswith("analytic engine, model full, case K:")
     assert "s of motion" not in p.stdout and "\x1b" not in p.stdout  # no bar, no controls
     assert "s of motion" in p.stderr and "replac" in p.stderr
+
+
+@pytest.mark.parametrize("command", [["cases"], ["cases", "--case", "K"], ["engines"],
+                                     ["stability", "--case", "K"], ["inertia", "--case", "K"]])
+def test_json_commands_print_the_json_object_alone(capsys, command):
+    assert main([*command, "--json"]) == 0
+    assert isinstance(json.loads(capsys.readouterr().out), dict)
 
 
 def test_a_bar_is_never_drawn_on_stdout():

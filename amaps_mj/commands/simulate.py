@@ -17,6 +17,8 @@ from amaps_mj.cli_common import (
     CaseOption,
     ConfigOption,
     JsonOption,
+    complete_engine,
+    complete_model,
     default_model,
     emit_json,
     engines_help,
@@ -81,9 +83,10 @@ def interrupt_line(res: dict) -> str:
 def register(app: typer.Typer) -> None:
     @app.command("simulate")
     def simulate_command(
-        engine: Annotated[str, typer.Option(help=engines_help())] = "analytic",
+        engine: Annotated[str, typer.Option(
+            help=engines_help(), autocompletion=complete_engine)] = "analytic",
         model: Annotated[str | None, typer.Option(
-            help=models_help(), show_default=False)] = None,
+            help=models_help(), show_default=False, autocompletion=complete_model)] = None,
         case: CaseOption = None,
         config: ConfigOption = None,
         minutes: Annotated[float, typer.Option(help="Minutes of motion (the cap when "
