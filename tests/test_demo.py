@@ -28,10 +28,10 @@ def test_demo_writes_the_three_runs_and_the_recording(capsys, tmp_path, monkeypa
     for run in ("analytic/paper", "analytic/full", "mujoco/full"):
         assert run in text
     assert f"Rerun recording of mujoco/full: {out / 'mujoco_full_K.rrd'}" in text
-    # Which runs it makes and which engines it leaves out (not installed) are said on
-    # stderr; stdout is the result.
+    # The table has a row per run of every installed engine; the engines it leaves out
+    # (not installed) are said on stderr; stdout is the result.
     ran = demo_runs(registry[n] for n in available_engines())
-    assert "running " + ", ".join(f"{e}/{m}" for e, m in ran) in cap.err
+    assert f"{len(ran)} runs ({', '.join(available_engines())} installed)" in text
     for name in set(registry) - set(available_engines()):
         assert f"the {name} engine is not installed, not run" in cap.err
     assert "not installed" not in text

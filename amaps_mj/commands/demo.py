@@ -4,12 +4,12 @@ Runs one case (K) for 30 min of motion with every engine installed
 (:func:`amaps_mj.engines.available_engines`): the analytic engine in both fidelities
 (paper: Pxy neglected; full: rigid slug), every other engine with its ``full`` model (the
 analytic full model's assembly) or, without one, its first model, all at their engines'
-default options (the registry's). It says which runs it makes and which engines are not
-installed (with their install hint), writes a Rerun recording of the MuJoCo run (of the last
-run when MuJoCo is not installed), prints the runs side by side, the final nutation as the
-last cycle mean of nu (docs/model.md §9.2: past the separatrix crossing the engines agree in
-statistics, not in phase, so nu at the last sample differs by degrees between engines that
-agree in its cycle mean), and says where the files are.
+default options (the registry's). It writes a Rerun recording of the MuJoCo run (of the
+last run when MuJoCo is not installed), prints the runs side by side (which engines ran:
+the table), the final nutation as the last cycle mean of nu (docs/model.md §9.2: past the
+separatrix crossing the engines agree in statistics, not in phase, so nu at the last sample
+differs by degrees between engines that agree in its cycle mean), says where the files
+are and, on stderr at the end, which engines are not installed (with their install hint).
 """
 
 from __future__ import annotations
@@ -58,12 +58,6 @@ def register(app: typer.Typer) -> None:
         cfg = case_config(case)
         have = set(available_engines())
         runs = demo_runs(e for e in registry.values() if e.name in have)
-        for e in registry.values():
-            if e.name not in have:
-                err_console.print(f"amaps-mj: demo: the {e.name} engine is not installed, "
-                                  f"not run ({e.install_hint})", markup=False)
-        err_console.print("amaps-mj: demo: running " + ", ".join(f"{e}/{m}" for e, m in runs),
-                          markup=False)
         recorded = next((r for r in runs if r[0] == RECORDED_ENGINE), runs[-1])
         rrd = out / f"{recorded[0]}_{recorded[1]}_{cfg.name}.rrd"
         results = []
@@ -105,6 +99,10 @@ def register(app: typer.Typer) -> None:
                       markup=False)
         console.print(f"Rerun recording of {recorded[0]}/{recorded[1]}: {rrd}  "
                       f"(replay: amaps-mj replay {rrd})", markup=False)
+        for e in registry.values():  # at the end: a refused input says only its one line
+            if e.name not in have:
+                err_console.print(f"amaps-mj: demo: the {e.name} engine is not installed, "
+                                  f"not run ({e.install_hint})", markup=False)
 
 
 def _deg(x: float | None, width: int = 0) -> str:
