@@ -23,7 +23,7 @@ from typing import Annotated
 
 import typer
 
-from amaps_mj.cli_common import JsonOption, emit_json, out_console
+from amaps_mj.cli_common import JsonOption, complete_engine, emit_json, out_console
 from amaps_mj.reports.common import QUICK_ROOT, json_summary, report_out_dir
 from analytic.errors import AmapsError
 
@@ -81,6 +81,13 @@ def _register_report(app: typer.Typer, name: str, module: str, default_out: str,
     app.command(name, help=help_text)(report_command)
 
 
+def _validated_engines() -> str:
+    """The registered engines with a validation plan (the others are references)."""
+    from amaps_mj.engines import registry
+
+    return ", ".join(n for n, e in registry.items() if e.validation is not None)
+
+
 def _register_validate(app: typer.Typer, default_out: str, help_text: str) -> None:
     out_option = _out_option(default_out)
 
@@ -90,8 +97,9 @@ def _register_validate(app: typer.Typer, default_out: str, help_text: str) -> No
             "--quick", help="The finest steps of the full grid (same windows and "
                             "thresholds).")] = False,
         engine: Annotated[list[str] | None, typer.Option(
-            "--engine", help="An engine to validate (repeatable; default: every available "
-                             "engine with a validation plan).", show_default=False)] = None,
+            "--engine", help=f"An engine to validate: {_validated_engines()} (repeatable; "
+                             "default: every available one).", show_default=False,
+            autocompletion=complete_engine)] = None,
         baseline: Annotated[Path | None, typer.Option(
             "--baseline", help="A validate results.json to compare every metric with "
                                "(e.g. reports/validation/results.json); exit 1 on a "
