@@ -74,8 +74,8 @@ def complete_engine(incomplete: str) -> list[str]:
 
 
 def complete_model(ctx: typer.Context, incomplete: str) -> list[str]:
-    """Shell completion of ``--model``: the models of the ``--engine`` given before it
-    (of every engine when none is)."""
+    """Shell completion of ``--model``: the models of the ``--engine`` given before it (of
+    the default engine when none is given; of every engine when the name is unknown)."""
     from amaps_mj.engines import registry
 
     engine = registry.get(ctx.params.get("engine") or "")

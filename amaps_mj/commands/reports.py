@@ -85,7 +85,8 @@ def _validated_engines() -> str:
     """The registered engines with a validation plan (the others are references)."""
     from amaps_mj.engines import registry
 
-    return ", ".join(n for n, e in registry.items() if e.validation is not None)
+    return ", ".join(n for n, e in registry.items()
+                     if getattr(e, "validation", None) is not None)
 
 
 def _register_validate(app: typer.Typer, default_out: str, help_text: str) -> None:
