@@ -12,7 +12,7 @@ missing as unavailable, with its install hint.
 
 from __future__ import annotations
 
-from amaps_mj.engines import analytic_engine, basilisk, mjx, mujoco_c, warp
+from amaps_mj.engines import analytic_engine, basilisk, drake, mjx, mujoco_c, warp
 from amaps_mj.engines.base import (
     Engine,
     EngineError,
@@ -42,6 +42,7 @@ registry: dict[str, Engine] = {e.name: e for e in (
     mjx.ENGINE,
     warp.ENGINE,
     basilisk.ENGINE,
+    drake.ENGINE,
 )}
 """Engine name -> engine, in the order ``amaps-mj engines`` lists them."""
 

@@ -231,10 +231,13 @@ def _coerce(engine: Engine, f: dataclasses.Field, value):
 
 
 def check_model(engine: Engine, model: str) -> None:
-    """Refuse a model the engine does not offer, in one line."""
+    """Refuse a model the engine does not offer, in one line (with the reason, for a model
+    name in the engine's optional ``refused_models``: name -> why it cannot be built)."""
     if model not in engine.models:
-        raise EngineError(f"--model {model!r} is not a model of the {engine.name} engine; "
-                          f"choose one of {', '.join(engine.models)}")
+        why = (getattr(engine, "refused_models", None) or {}).get(model)
+        raise EngineError(f"--model {model!r} is not a model of the {engine.name} engine"
+                          + (f" ({why})" if why else "")
+                          + f"; choose one of {', '.join(engine.models)}")
 
 
 def make_options(engine: Engine, **given: Any):
