@@ -43,6 +43,15 @@ report-basilisk: $(STAMP)
 	$(BIN)/pip install --quiet -e ".[basilisk]"
 	$(BIN)/python -m amaps_mj.reports.basilisk
 
+# The Drake engine's tests (amaps_mj/engines/drake.py): the drake extra (drake 1.51.1 on
+# Python 3.11, about 220 MB with Mosek, under a minute to install), then the tests that
+# need it (about 1 min).
+.PHONY: test-drake
+test-drake: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[test,drake]"
+	$(BIN)/python -m pytest -p no:xdist -q tests/test_drake_engine.py tests/test_engines.py \
+	  tests/test_validate_drake.py -k "drake or contract"
+
 # The Warp engine's tests (amaps_mj/engines/warp.py): the warp extra (mujoco-warp,
 # warp-lang; CPU here), then the tests that need it. The first kernel compile takes 30 s to
 # minutes and is cached (~/.cache/warp); later runs load it in seconds.

@@ -289,7 +289,8 @@ def test_commands_and_reports_never_branch_on_an_engine_name():
 # ------------------------------------------------------------------- bounded memory
 # Several chunks each (the analytic engine's chunk_s option; MuJoCo's chunks are 120 s).
 _KEEP_RUNS = {"analytic": (900.0, {"chunk_s": 200.0}), "mujoco": (250.0, {}),
-              "warp": (250.0, {"omega_dt_rad": 0.8})}  # Warp: ~10 ms a CPU step
+              "warp": (250.0, {"omega_dt_rad": 0.8}),  # Warp: ~10 ms a CPU step
+              "drake": (250.0, {"dt_s": 0.05})}  # Drake: ~0.4 ms an RK4 step from Python
 
 
 @pytest.mark.parametrize(("name", "model"), ENGINE_MODELS)

@@ -56,6 +56,15 @@ class Threshold:
     reason: str
 
 
+@dataclasses.dataclass(frozen=True)
+class Band:
+    """An accepted range of a measured order (validate's ``*_order_*`` thresholds) and the
+    reason for it."""
+
+    band: tuple[float, float]
+    reason: str
+
+
 FLOAT64_ROUNDING_FLOOR = Threshold(
     1e-13, "relative rounding accumulated over 1e5..1e6 steps in double precision "
            "(1e-16 per step, random-walk); also the exact solution's accuracy.")
@@ -109,9 +118,10 @@ class ValidationPlan:
     floor of one error of one check above ``rounding_floor`` (in float32 the attitude and
     the damped model's state errors carry more rounding than the invariants); the reason
     is ``rounding_floor``'s."""
-    thresholds: tuple[tuple[str, Threshold], ...] = ()
-    """(name, threshold) pairs that replace validate's value thresholds of the same name
-    on this engine (e.g. ``damped_T_agreement`` in float32), or add the optional
+    thresholds: tuple[tuple[str, Threshold | Band], ...] = ()
+    """(name, threshold) pairs that replace validate's value thresholds (or, as a
+    :class:`Band`, its order bands) of the same name on this engine (e.g.
+    ``damped_T_agreement`` in float32), or add the optional
     ``damped_energy_balance`` (the damped run's energy balance at the finest step of the
     highest-order integrator); empty: validate's thresholds as they are."""
     full_grid: Mapping | None = None
