@@ -51,13 +51,16 @@ def random_states(n: int, seed: int = 7):
                0.1 * rng.normal(size=3), rng.uniform(-np.pi, np.pi), rng.normal())
 
 
-def largest_acceleration_gap(joint: str, dm: drake.DrakeModel, n: int = 300) -> float:
+def largest_acceleration_gap(joint: str, dm: drake.DrakeModel, n: int = 300,
+                             cfg=CFG, rate_scale: float = 1.0) -> float:
     """Largest |MuJoCo - Drake| / max|MuJoCo| of (body angular acceleration, origin
-    acceleration (free), slug acceleration) at n random states, the Blasius torque on."""
-    ph = AmapsPhysics(CFG, joint=joint, dt_s=DT)
+    acceleration (free), slug acceleration, dissipation rate) at n random states (slug
+    rates scaled by ``rate_scale``), the configuration's friction law on."""
+    ph = AmapsPhysics(cfg, joint=joint, dt_s=DT)
     worst = 0.0
     with ph.damping():
         for q, w, pos, vel, alpha, adot in random_states(n):
+            adot *= rate_scale
             ph.bus_quat, ph.bus_omega, ph.alpha, ph.alpha_dot = q, w, alpha, adot
             if joint == "free":
                 ph.bus_pos, ph.bus_vel = pos, vel
@@ -74,6 +77,10 @@ def largest_acceleration_gap(joint: str, dm: drake.DrakeModel, n: int = 300) -> 
                 dk.append(acc["a"])
             mj, dk = np.concatenate(mj), np.concatenate(dk)
             worst = max(worst, float(np.max(np.abs(mj - dk)) / np.max(np.abs(mj))))
+            # the dissipation rate E' against the law's own power P (analytic.slug)
+            p_law = float(cfg.friction.law(adot, cfg.friction_coefficient,
+                                           cfg.friction_crossover_rate_rad_s)[1])
+            worst = max(worst, abs(p_law - acc["e_dot"]) / p_law)
     return worst
 
 
@@ -85,6 +92,16 @@ def test_accelerations_equal_mujocos_free_model_at_random_states():
     # or a torque on the wrong axis, is off at order 1e-3 or more.
     dm = drake.DrakeModel(CFG, FREE_BUS_MASS_KG)
     assert largest_acceleration_gap("free", dm) < 1e-13
+
+
+@pytest.mark.parametrize("rate_scale", [1e-3, 1.0])
+def test_the_laminar_turbulent_law_acts_as_in_mujoco(rate_scale):
+    # The configuration's law is the one the friction system evaluates: the
+    # laminar-turbulent law (a_c = 1.3e-3 rad/s in case K) below a_c (slug rates ~1e-3)
+    # and above (~1), against MuJoCo's callback of the same law: rounding, as above.
+    cfg = CFG.replace(friction_law="laminar-turbulent")
+    dm = drake.DrakeModel(cfg, FREE_BUS_MASS_KG)
+    assert largest_acceleration_gap("free", dm, 100, cfg, rate_scale) < 1e-13
 
 
 def test_the_heavy_hub_equals_mujocos_ball_joint_to_rounding():

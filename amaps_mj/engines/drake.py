@@ -115,8 +115,8 @@ DEFAULT_CHUNK_S = 120.0
 """Seconds of motion per chunk (one on_chunk call)."""
 
 MAX_STEPS = 2 * 10**7
-"""The most integrator steps one run may take (about 1 h of wall time at 150 us an RK4
-step)."""
+"""The most integrator steps one run may take (about 2 h of wall time at 0.4 ms an RK4
+step; 32 h of case K motion at its default step)."""
 
 FRICTIONS = ("law", "none")
 
