@@ -34,6 +34,7 @@ OPTIONAL_ENGINES = {
     "warp": "warp-lang",
     "jax": "jax",
     "basilisk": "bsk",
+    "drake": "drake",
 }
 
 

@@ -123,8 +123,8 @@ FRICTIONS = ("law", "none")
 MODELS = MappingProxyType({
     "free": "the bus on a floating joint, the slug on a revolute joint about bus z (the "
             "MuJoCo free model)",
-    "heavy-hub": "the same with a bus of very large mass: the pinned full model's limit, "
-                 "converging as 1/mass",
+    "heavy-hub": "the same with a bus of 1e18 kg: the pinned full model to float64 "
+                 "rounding (its 1/mass limit)",
     "rigid": "the bus alone on a floating joint, no slug: a torque-free rigid body"})
 MODEL_SLUG = {"free": True, "heavy-hub": True, "rigid": False}
 """Model name -> whether it has the slug."""
@@ -327,19 +327,15 @@ class DrakeModel:
         x0 = self.initial
         self.set_physical_state(x0["q"], x0["w"], x0["pos"], x0["vel"], x0["alpha"],
                                 x0["alpha_dot"], 0.0)
-        # the diagram's continuous state: where the quaternion sits in it
+        # The diagram's continuous state is its subsystems' in the order they were added:
+        # the plant's (q, v), then E. Checked, since the RK4 here normalizes the
+        # quaternion in place.
         x = self.state()
-        self._iq = self._locate_quaternion(x)
-
-    def _locate_quaternion(self, x: np.ndarray) -> slice:
-        """The slice of the diagram's continuous state vector that holds the bus quaternion
-        (found by comparing with the plant's positions, not by assuming an order)."""
-        qpos = self.plant.GetPositions(self.plant_context)
-        quat = qpos[self.iq_bus:self.iq_bus + 4]
-        for i in range(x.size - 3):
-            if np.array_equal(x[i:i + 4], quat):
-                return slice(i, i + 4)
-        raise DrakeEngineError("the bus quaternion was not found in Drake's state")
+        if not (x.size == nq + nv + 1 and np.array_equal(
+                x[:nq + nv], plant.GetPositionsAndVelocities(self.plant_context))):
+            raise DrakeEngineError("Drake's diagram state is not the plant's followed by "
+                                   "the energy state; this drake release is not supported")
+        self._iq = slice(self.iq_bus, self.iq_bus + 4)
 
     # -------------------------------------------------------------- state and derivatives
     def set_physical_state(self, q, w, pos, vel, alpha: float = 0.0, alpha_dot: float = 0.0,
@@ -463,7 +459,7 @@ class _OwnRK4:
     """Fixed-step classic RK4 (:meth:`DrakeModel.rk4_step`)."""
 
     def __init__(self, dm: DrakeModel, dt: float):
-        self.dm, self.dt, self.steps, self.t = dm, dt, 0, 0.0
+        self.dm, self.dt, self.steps = dm, dt, 0
 
     def advance(self, n: int) -> None:
         for _ in range(n):
