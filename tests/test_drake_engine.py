@@ -277,7 +277,7 @@ def test_drakes_runge_kutta5_agrees_with_rk4_and_caps_its_step():
     ec = drake.simulate(CFG, "free", integrator="runge_kutta5", accuracy=1e-10, **kw)
     assert abs(rk5.columns["e_diss_J"][-1] - rk4) < 1e-10 * rk4
     assert abs(ec.columns["e_diss_J"][-1] - rk4) < 1e-8 * rk4
-    assert ec.steps >= 10.0 / DT  # never above the cap
+    assert ec.extra_summary["largest_step_s"] <= DT * (1.0 + 1e-9)  # never above the cap
 
 
 # --------------------------------------------------------------------- the refusals

@@ -469,6 +469,9 @@ class _OwnRK4:
     def derivative_evaluations(self) -> int:
         return 4 * self.steps
 
+    def largest_step_s(self) -> float:
+        return self.dt
+
 
 class _DrakeSimulator:
     """One of Drake's integrators in its Simulator: fixed steps of dt, or error-controlled
@@ -500,6 +503,9 @@ class _DrakeSimulator:
 
     def derivative_evaluations(self) -> int:
         return int(self.integ.get_num_derivative_evaluations())
+
+    def largest_step_s(self) -> float:
+        return float(self.integ.get_largest_step_size_taken())
 
 
 # -------------------------------------------------------------------------- simulate
@@ -631,6 +637,7 @@ def simulate(cfg: AmapsConfig, model: str = "free", *, integrator: str = "RK4",
              "friction_law": cfg.friction_law if friction == "law" else None,
              "friction_calls": dm.torque.calls,
              "derivative_evaluations": stepper.derivative_evaluations(),
+             "largest_step_s": stepper.largest_step_s(),
              "steps_per_wall_s": steps / wall if wall > 0 else None,
              "drake_T_vs_formula_max_rel": own_t / t0,
              "initial_state": "the MuJoCo free model's (amaps_mj.free_flight."
