@@ -51,6 +51,14 @@ test-pinocchio: $(STAMP)
 	$(BIN)/pip install --quiet -e ".[test,pinocchio]"
 	$(BIN)/python -m pytest -p no:xdist -q tests/test_pinocchio_engine.py \
 	  tests/test_engines.py -k "pinocchio or contract"
+# The Drake engine's tests (amaps_mj/engines/drake.py): the drake extra (drake 1.51.1 on
+# Python 3.11, about 220 MB with Mosek, under a minute to install), then the tests that
+# need it (about 1 min).
+.PHONY: test-drake
+test-drake: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[test,drake]"
+	$(BIN)/python -m pytest -p no:xdist -q tests/test_drake_engine.py tests/test_engines.py \
+	  tests/test_validate_drake.py -k "drake or contract"
 
 # The Warp engine's tests (amaps_mj/engines/warp.py): the warp extra (mujoco-warp,
 # warp-lang; CPU here), then the tests that need it. The first kernel compile takes 30 s to

@@ -56,6 +56,15 @@ class Threshold:
     reason: str
 
 
+@dataclasses.dataclass(frozen=True)
+class Band:
+    """An accepted range of a measured order (validate's ``*_order_*`` thresholds) and the
+    reason for it."""
+
+    band: tuple[float, float]
+    reason: str
+
+
 FLOAT64_ROUNDING_FLOOR = Threshold(
     1e-13, "relative rounding accumulated over 1e5..1e6 steps in double precision "
            "(1e-16 per step, random-walk); also the exact solution's accuracy.")
@@ -109,9 +118,10 @@ class ValidationPlan:
     floor of one error of one check above ``rounding_floor`` (in float32 the attitude and
     the damped model's state errors carry more rounding than the invariants); the reason
     is ``rounding_floor``'s."""
-    thresholds: tuple[tuple[str, Threshold], ...] = ()
-    """(name, threshold) pairs that replace validate's value thresholds of the same name
-    on this engine (e.g. ``damped_T_agreement`` in float32), or add the optional
+    thresholds: tuple[tuple[str, Threshold | Band], ...] = ()
+    """(name, threshold) pairs that replace validate's value thresholds (or, as a
+    :class:`Band`, its order bands) of the same name on this engine (e.g.
+    ``damped_T_agreement`` in float32), or add the optional
     ``damped_energy_balance`` (the damped run's energy balance at the finest step of the
     highest-order integrator); empty: validate's thresholds as they are."""
     full_grid: Mapping | None = None
@@ -231,10 +241,13 @@ def _coerce(engine: Engine, f: dataclasses.Field, value):
 
 
 def check_model(engine: Engine, model: str) -> None:
-    """Refuse a model the engine does not offer, in one line."""
+    """Refuse a model the engine does not offer, in one line (with the reason, for a model
+    name in the engine's optional ``refused_models``: name -> why it cannot be built)."""
     if model not in engine.models:
-        raise EngineError(f"--model {model!r} is not a model of the {engine.name} engine; "
-                          f"choose one of {', '.join(engine.models)}")
+        why = (getattr(engine, "refused_models", None) or {}).get(model)
+        raise EngineError(f"--model {model!r} is not a model of the {engine.name} engine"
+                          + (f" ({why})" if why else "")
+                          + f"; choose one of {', '.join(engine.models)}")
 
 
 def make_options(engine: Engine, **given: Any):
