@@ -65,12 +65,15 @@ def main(argv: list[str] | None = None) -> int:
     0 success; 2 a user error (one ``amaps-mj: error:`` line); 130 an interrupt (SIGINT,
     or SIGTERM, which is handled as SIGINT while a command runs): a command that stops
     cleanly says what it kept, else one ``amaps-mj: interrupted`` line. ``typer.Exit``
-    codes of the commands are returned as they are.
+    codes of the commands are returned as they are. ``argv`` None: the process's own
+    command line (the console script, ``python -m amaps_mj``), which ends after this call,
+    so a process that is stopping ignores further signals to its end (its status stays
+    130; :func:`amaps_mj.interrupts.terminate_as_interrupt`).
     """
     from amaps_mj.interrupts import forget_unhandled_interrupt, terminate_as_interrupt
 
     try:
-        with terminate_as_interrupt():
+        with terminate_as_interrupt(own_process=argv is None):
             register_commands()
             code = _invoke(sys.argv[1:] if argv is None else list(argv))
     except BaseException as exc:

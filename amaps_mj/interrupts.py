@@ -1,11 +1,18 @@
 """SIGINT and SIGTERM for long runs: a stop between blocks of output, never inside one.
 
-Two pieces, both acting only in the main thread (elsewhere they do nothing) and leaving
+Three pieces, all acting only in the main thread (elsewhere they do nothing) and leaving
 an ignored signal ignored (``nohup``, a shell's background job):
 
 - :func:`terminate_as_interrupt` (the command line's entry): SIGTERM, what a batch
   scheduler or ``timeout`` sends, raises KeyboardInterrupt as SIGINT does, so both end a
-  command the same way (exit status 130). The previous handler is restored after.
+  command the same way (exit status 130). Only the first signal raises: once a command
+  has taken its interrupt (here, or in :class:`HeldInterrupts` or a sweep's handler, each
+  of which calls :func:`note_stopping`) it is stopping, in a bounded time, and a later
+  signal must not cut that stop short (its line saying what was kept, exit 130). The
+  previous handlers are restored after, except in a process the command line owns that
+  is stopping: there they stay ignored until the interpreter has exited.
+- :func:`ignored`: no SIGINT/SIGTERM for the duration of a bounded stop (workers being
+  terminated), also from the Python API.
 - :class:`HeldInterrupts` (a run that streams samples to a file): while held, the first
   SIGINT/SIGTERM only sets :attr:`HeldInterrupts.signum`; the run checks it after writing
   each whole block and stops there, so that the file, and the summary computed from the
@@ -31,21 +38,66 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
+_stopping = False
+"""True once the running command has taken an interrupt (:func:`note_stopping`)."""
+
+
+def note_stopping() -> None:
+    """Record that this process has taken its interrupt and is stopping: the command
+    line's handler ignores the signals that follow (module docstring)."""
+    global _stopping
+    _stopping = True
+
+
+def stopping() -> bool:
+    """Whether an interrupt has been taken since the command line's handler was set."""
+    return _stopping
+
+
 def _raise_interrupt(signum, _frame):
+    """The command line's handler: the first signal raises KeyboardInterrupt; once the
+    command is stopping, a signal is ignored."""
+    if _stopping:
+        return
+    note_stopping()
     raise KeyboardInterrupt
 
 
 @contextlib.contextmanager
-def terminate_as_interrupt():
-    """SIGTERM raises KeyboardInterrupt for the duration (main thread only)."""
-    if not _main_thread() or signal.getsignal(signal.SIGTERM) is signal.SIG_IGN:
+def terminate_as_interrupt(own_process: bool = False):
+    """SIGINT and SIGTERM raise KeyboardInterrupt for the duration, the first one only
+    (main thread only; an ignored signal stays ignored). ``own_process``: the caller is
+    the process's entry point, which ends after the block: a process that is stopping
+    keeps ignoring the signals to the end (a signal during the interpreter's exit would
+    otherwise end it by that signal, not with its exit status)."""
+    global _stopping
+    if not _main_thread():
         yield
         return
-    old = signal.signal(signal.SIGTERM, _raise_interrupt)
+    _stopping = False
+    old = {s: signal.signal(s, _raise_interrupt) for s in SIGNALS
+           if signal.getsignal(s) is not signal.SIG_IGN}
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL if old is None else old)
+        for s, h in old.items():
+            signal.signal(s, signal.SIG_IGN if own_process and _stopping
+                          else signal.SIG_DFL if h is None else h)
+
+
+@contextlib.contextmanager
+def ignored():
+    """SIGINT and SIGTERM ignored for the duration (main thread only): for a stop that
+    is bounded in time, which a second signal must not cut short."""
+    if not _main_thread():
+        yield
+        return
+    old = {s: signal.signal(s, signal.SIG_IGN) for s in SIGNALS}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, signal.SIG_DFL if h is None else h)
 
 
 def forget_unhandled_interrupt() -> None:
@@ -88,6 +140,7 @@ class HeldInterrupts:
     def _handle(self, signum, _frame):
         if self.signum is None:
             self.signum = signum
+            note_stopping()
             return
         raise InterruptedAgain
 

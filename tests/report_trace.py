@@ -266,3 +266,10 @@ def check_causal(render, res: dict, modules, paths) -> tuple[list, list[str], li
         else:
             bad.append(f"{path}: perturbed to {seen}, which does not print the new value")
     return confirmed, bad, steering
+
+
+def whole_png(path) -> bool:
+    """A PNG file written to its end: the signature first, the IEND chunk last (a file cut
+    short, or a placeholder, fails)."""
+    b = path.read_bytes()
+    return b[:8] == b"\x89PNG\r\n\x1a\n" and b[-8:-4] == b"IEND" and len(b) > 100

@@ -349,28 +349,41 @@ def test_ambiguity_compare_smoke(capsys, tmp_path):
     assert len(list(tmp_path.glob("runs-*.jsonl"))) == 4
 
 
-def test_ambiguity_report_quick_smoke(monkeypatch, tmp_path, capsys):
-    """The whole report path (baselines, four maps, the rotor curve, certification, the
-    tolerance comparison, README and figures) at tiny sizes; MuJoCo left out (its compare
-    path has its own smoke test)."""
+def test_ambiguity_report_quick_runs_end_to_end(tmp_path, capsys):
+    """``amaps-mj ambiguity-report --quick`` as a user runs it: the whole report path
+    (baselines, four maps, the rotor curve, the tolerance and MuJoCo comparisons, the
+    MuJoCo rotor, README and figures) at the quick sizes. Its files are whole and the
+    README is its JSON rendered; the printed baseline rows are the JSON's counts. The quick
+    certification sample cannot reach the 0.999 bound, so it is not run and the README
+    says the size is not determined."""
+    import report_trace as rt
+
     from amaps_mj.ambiguity import report
 
-    monkeypatch.setattr(report, "QUICK_SIZES", {"n_base": 3, "n_rotor": 2, "n_cert": 2,
-                                                "grid": (2, 2), "mujoco_n": 0,
-                                                "mujoco_rotor_n": 0})
-    monkeypatch.setattr(report, "FRACTIONS", (0.0, 0.5))
+    q = report.QUICK_SIZES
     out = tmp_path / "rep"
-    assert main(["ambiguity-report", "--quick", "--out", str(out), "--workers", "1",
-                 "--mujoco-n", "0", "--mujoco-rotor-n", "0"]) == 0
+    assert main(["ambiguity-report", "--quick", "--out", str(out)]) == 0
     assert "report written to" in capsys.readouterr().out
     res = json.loads((out / "ambiguity.json").read_text())
-    assert res["quick"] is True and res["baseline"]["K"]["n"] == 3
-    assert len(res["maps"]) == 4 and all(m["n"] == 4 for m in res["maps"].values())
-    assert [p["rotor_fraction"] for p in res["rotor"]["K"]] == [0.0, 0.5]
-    # 2 runs cannot certify 0.999 (3838 needed): the lower Wilson bound of 2/2 is 0.34.
-    assert res["certification"]["K"]["smallest_certified_fraction"] is None
-    assert "engines" not in res["compare"] and res["mujoco_rotor"] == {}
     readme = (out / "README.md").read_text()
+    assert report.render(res) == readme  # whole, and of this JSON
+    assert json.loads((out / "timings.json").read_text()) == res["timings"]
+    assert res["quick"] is True and res["baseline"]["K"]["n"] == q["n_base"]
+    nx, ny = q["grid"]
+    assert len(res["maps"]) == 4 and all(m["n"] == nx * ny for m in res["maps"].values())
+    assert [p["rotor_fraction"] for p in res["rotor"]["K"]] == list(q["fractions"])
+    # 200 runs cannot certify 0.999 (3838 needed: the Wilson bound of 200/200 is 0.981).
+    for case in ("K", "J"):
+        cert = res["certification"][case]
+        assert cert["attempted"] is False and cert["tried"] == []
+        assert cert["smallest_certified_fraction"] is None
+        assert f"- case {case}: not attempted: a sample of {q['n_cert']} runs" in readme
+    assert res["compare"]["mujoco"]["n"] == q["mujoco_n"]
+    assert res["mujoco_rotor"]["mujoco"]["n"] == q["mujoco_rotor_n"]
+    for case, b in res["baseline"].items():  # the table row: the JSON's numbers
+        assert (f"| {case} | {b['n']} | {b['plus_z']} | {b['minus_z']} | {b['undecided']} | "
+                f"{b['p_plus']:.4f} [{b['ci95'][0]:.4f}, {b['ci95'][1]:.4f}] |") in readme
+        assert b["plus_z"] + b["minus_z"] + b["undecided"] == b["n"]
     assert readme.startswith("# The final-spin ambiguity") and "--quick" in readme
     for png in ("t_sep_hist.png", "rotor_p_plus.png", *res["maps"]):
-        assert (out / png).read_bytes()[:4] == b"\x89PNG"
+        assert rt.whole_png(out / png)

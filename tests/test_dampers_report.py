@@ -79,3 +79,31 @@ def test_committed_report_is_its_json_rendered_with_every_number_traced():
     assert problems == []
     assert {t.text for t in untraced} <= LABELS, [t for t in untraced if t.text not in LABELS]
     assert res["mode"] == "full" and res["settings"]["t_end_h"] == 24.0
+
+
+def test_quick_command_runs_end_to_end(tmp_path):
+    """``amaps-mj dampers --quick``: every configuration, 2 h analytic, MuJoCo over the
+    first 300 s; the files whole, the Markdown its JSON rendered with every number traced,
+    and MuJoCo's window stated (it ends before every first crossing, so no MuJoCo crossing
+    is claimed)."""
+    from amaps_mj.cli import main
+
+    out = tmp_path / "dampers"
+    assert main(["dampers", "--quick", "--out", str(out), "--no-progress"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["README.md", "nu_mean.png",
+                                                      "results.json"]
+    res = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    md = (out / "README.md").read_text(encoding="utf-8")
+    assert res["mode"] == "quick" and dr.render(res) == md
+    assert rt.whole_png(out / "nu_mean.png")
+    _, untraced, problems = rt.check_trace(dr.render, res, [dr, common])
+    assert problems == []
+    assert {t.text for t in untraced} <= LABELS, [t for t in untraced if t.text not in LABELS]
+    names = [n for n, _ in dr.study_configs()]
+    window = res["settings"]["mujoco_window_s"]
+    for n in names:
+        mj = res["runs"][f"mujoco/{n}"]
+        assert mj["t_end_s"] == window and mj["t_sep_h"] is None
+        assert res["runs"][f"analytic/{n}"]["t_sep_h"] * 3600.0 > window  # before crossing
+    assert md.count(f"none in {common.fmt(window, 4)} s") == len(names)
+    assert "its first 300 s, before every first crossing" in md

@@ -65,10 +65,10 @@ UNTRACED = [
 ]
 
 
-def _check(res: dict, stale_entries_fail: bool) -> None:
+def _check(res: dict, stale_entries_fail: bool, min_traced: int = 100) -> None:
     traced, untraced, problems = rt.check_trace(fl.render, res, (common, fl))
     assert not problems, problems[:10]
-    assert len(traced) > 100
+    assert len(traced) > min_traced  # the tables: a report without them lost its numbers
     loose, unused = rt.unexplained(untraced, UNTRACED)
     assert not loose, f"numbers not traced to a JSON value: {loose[:10]}"
     if stale_entries_fail:
@@ -85,3 +85,42 @@ def test_committed_report_is_its_json_rendered_with_every_number_traced():
     # error): 1e-6, the reproduce report's bar.
     for key, r in res["runs"].items():
         assert r["energy_balance_rel"] < 1e-6, key
+
+
+def test_quick_command_runs_end_to_end_and_says_what_it_cannot_determine(tmp_path):
+    """``amaps-mj friction-law --quick`` (case K, 2 h, one MuJoCo step): both files whole,
+    the Markdown its JSON rendered with every number traced; the stall window (from 6 h)
+    lies beyond the 2-h run, so its regime shares are reported as not determined, and the
+    single MuJoCo step as having no spread (not a spread of 0)."""
+    from amaps_mj.cli import main
+
+    out = tmp_path / "fl"
+    assert main(["friction-law", "--quick", "--out", str(out), "--no-progress"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == sorted([fl.JSON, fl.MARKDOWN])
+    res = json.loads((out / fl.JSON).read_text(encoding="utf-8"))
+    md = (out / fl.MARKDOWN).read_text(encoding="utf-8")
+    assert res["mode"] == "quick" and fl.render(res) == md
+    _check(res, stale_entries_fail=False, min_traced=50)  # one case: 69 numbers
+    s = res["settings"]
+    assert s["analytic_t_end_h"] < s["stall_from_h"]  # the case the report must state
+    lt = res["runs"][f"analytic/K/laminar-turbulent/{s['rtols'][-1]:g}"]
+    assert lt["regimes"]["stall"] is None
+    assert "| K | stall | not determined: the run ends at 2 h, before the window starts " \
+           "at 6 h |" in md
+    assert "whether the stall is turbulent is not determined here" in md
+    assert "(one step: no spread)" in md
+    mj = res["derived"]["K"]["drop_30min_pct"]["mujoco"]["blasius"]
+    assert mj["n"] == 1 and mj["spread"] is None
+
+
+def test_a_render_that_fails_writes_no_file(tmp_path, monkeypatch):
+    """Nothing half-written: the Markdown is rendered before either file is written."""
+    res = json.loads((FOLDER / fl.JSON).read_text(encoding="utf-8"))
+
+    def broken(_res):
+        raise KeyError("stall")
+
+    monkeypatch.setattr(fl, "render", broken)
+    with pytest.raises(KeyError):
+        fl.write_report(res, tmp_path / "out")
+    assert not (tmp_path / "out").exists()

@@ -1,6 +1,7 @@
 """The two public reports (``amaps-mj reproduce`` and ``amaps-mj validate``).
 
-One --quick run of each (module fixtures, both cores) for the structure (sections,
+One run of each command in quick mode (``amaps-mj reproduce --quick``, ``amaps-mj validate
+--quick --engine mujoco``; module fixtures, both cores) for the structure (sections,
 figures, JSON) and the facts the report states; for both the quick runs and the
 committed reports (reports/paper, reports/validation), every number printed in the
 Markdown is traced by key to the JSON value it renders (tests/report_trace.py), and the
@@ -15,6 +16,7 @@ from pathlib import Path
 import pytest
 import report_trace as rt
 
+from amaps_mj.cli import main
 from amaps_mj.reports import common, spreads
 from amaps_mj.reports import reproduce as rp
 from amaps_mj.reports import stall as stall_report
@@ -97,23 +99,31 @@ def test_the_trace_finds_a_typed_number_and_a_wrong_key():
     assert [t.text for t in untraced] == ["1.25"]
 
 
+def _run_quick(out: Path, *args: str) -> dict:
+    """The real command in quick mode (``amaps-mj ... --quick --out OUT``), exit 0; its
+    files as write_report names them."""
+    assert main([*args, "--quick", "--out", str(out), "--no-progress"]) == 0
+    return {"markdown": out / "README.md", "json": out / "results.json",
+            "figures": sorted(out.glob("*.png"))}
+
+
 @pytest.fixture(scope="module")
 def reproduce_out(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
-    res = rp.compute(quick=True, progress=False)
-    return out, rp.write_report(res, out)
+    return out, _run_quick(out, "reproduce")
 
 
 @pytest.fixture(scope="module")
 def validate_out(tmp_path_factory):
     out = tmp_path_factory.mktemp("validation")
-    res = va.compute(quick=True, progress=False, engines=["mujoco"])
-    return out, va.write_report(res, out)
+    return out, _run_quick(out, "validate", "--engine", "mujoco")
 
 
 def _check_provenance(out, name, render):
     md = (out / "README.md").read_text(encoding="utf-8")
     res = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    assert render(res) == md  # whole, and of this JSON
+    assert all(rt.whole_png(f) for f in out.glob("*.png"))
     _check_numbers(name, render, res, stale_entries_fail=False)
     for word in ("amaps-mj", "Regenerate", "Versions", res["versions"]["mujoco"]):
         assert word in md

@@ -49,7 +49,9 @@ N). Each finished run is appended, as one whole JSON line, to ``DIR/runs-<key>.j
 (one unbuffered write); an interrupted sweep started again skips the indices already in
 the file (a line cut off by a kill is dropped, with a note, and that run redone).
 SIGINT or SIGTERM stops a sweep cleanly: the finished runs are kept, the workers are
-terminated, and :class:`SweepInterrupted` says how many runs the file holds.
+terminated, and :class:`SweepInterrupted` says how many runs the file holds. A Dask
+sweep whose scheduler goes away, or that has had no worker for ``DASK_NO_WORKER_S``, stops
+the same way with :class:`SweepLost` (an AmapsError).
 
 Modules
 -------
@@ -71,7 +73,7 @@ from amaps_mj.ambiguity.execution import Execution, sweep_with_progress
 from amaps_mj.ambiguity.maps import MapOptions, make_map, neighbour_same_fraction
 from amaps_mj.ambiguity.plots import plot_map, plot_rotor, plot_tsep
 from amaps_mj.ambiguity.runner import run_block, run_engine, run_one
-from amaps_mj.ambiguity.scheduling import SweepInterrupted, run_sweep
+from amaps_mj.ambiguity.scheduling import SweepInterrupted, SweepLost, run_sweep
 from amaps_mj.ambiguity.spec import (
     ANALYTIC_CHUNK_S,
     CAP_S_DEFAULT,
@@ -101,7 +103,8 @@ from analytic.gyrostat import predicted_threshold
 __all__ = [
     "ANALYTIC_CHUNK_S", "CAP_S_DEFAULT", "DECIDE_CYCLES_DEFAULT", "ENGINES", "MODELS",
     "SAMPLES_PER_SPIN", "SENSE_CODE", "VARY_DEFAULTS", "Z95", "CompareOptions", "Execution",
-    "MapOptions", "RunStore", "SenseDecider", "SweepInterrupted", "SweepSpec", "VaryParam",
+    "MapOptions", "RunStore", "SenseDecider", "SweepInterrupted", "SweepLost", "SweepSpec",
+    "VaryParam",
     "agreement", "cap_s_from_minutes", "check_out_dir", "compare", "intervals_overlap",
     "make_map", "neighbour_same_fraction", "parse_vary", "plot_map", "plot_rotor",
     "plot_tsep", "predicted_threshold", "run_as_batches", "run_block", "run_engine", "run_one",

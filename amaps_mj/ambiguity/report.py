@@ -20,9 +20,12 @@ VARY = "tilt-direction,alpha0"
 SEED = 1
 FRACTIONS = (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.32, 0.34, 0.36, 0.38, 0.4, 0.45, 0.5)
 CERTIFY_P = 0.999
-QUICK_SIZES = {"n_base": 100, "n_rotor": 40, "n_cert": 200, "grid": (12, 8), "mujoco_n": 10,
-               "mujoco_rotor_n": 6}
-"""Sample sizes of ``--quick`` (the MuJoCo ones are upper bounds on the options)."""
+QUICK_SIZES = {"n_base": 40, "n_rotor": 12, "n_cert": 200, "grid": (8, 6), "mujoco_n": 2,
+               "mujoco_rotor_n": 2, "fractions": (0.0, 0.2, 0.3, 0.4, 0.5)}
+"""Sample sizes of ``--quick``, a smoke test of the whole report (about 500 analytic and 8
+MuJoCo runs; the MuJoCo sizes are upper bounds on the options). Its certification sample
+(``n_cert``) is below the :func:`amb.runs_needed_for` of :data:`CERTIFY_P`, so it cannot
+certify: the report says so instead of running it."""
 
 
 _TIMINGS_FILE: list[Path] = []
@@ -103,10 +106,12 @@ def build(out: Path, quick: bool = False, mujoco_n: int = 200, workers: int | No
 
     # 3. The rotor: P(+z) against h_r/|H|, then a certification run.
     rotor, cert, thresholds = {}, {}, {}
+    fractions = q["fractions"] if quick else FRACTIONS
+    needed = amb.runs_needed_for(CERTIFY_P)
     for case in ("K", "J"):
         thresholds[case] = predicted_threshold(case_config(case))
         pts = []
-        for f in FRACTIONS:
+        for f in fractions:
             r = sweep(case, f, n_rotor, f"rotor {case} {f:g} n={n_rotor}")
             pts.append({"rotor_fraction": f, **{k: r[k] for k in (
                 "n", "plus_z", "minus_z", "undecided", "p_plus", "ci95", "t_sep_median_s",
@@ -115,7 +120,9 @@ def build(out: Path, quick: bool = False, mujoco_n: int = 200, workers: int | No
         cands = [p["rotor_fraction"] for p in pts if p["plus_z"] == p["n"]]
         tried = []
         found = None
-        for f in cands:
+        # A sample below `needed` cannot certify (Wilson bound n/(n + z^2) < CERTIFY_P even
+        # without a failure): not run, and the report says the size is not determined.
+        for f in cands if n_cert >= needed else []:
             r = sweep(case, f, n_cert, f"certify {case} {f:g} n={n_cert}")
             ok = r["ci95"][0] >= CERTIFY_P
             tried.append({"rotor_fraction": f, **{k: r[k] for k in (
@@ -125,7 +132,8 @@ def build(out: Path, quick: bool = False, mujoco_n: int = 200, workers: int | No
                 found = f
                 break
         cert[case] = {"smallest_certified_fraction": found, "tried": tried,
-                      "grid": list(FRACTIONS), "runs_needed": n_cert}
+                      "grid": list(fractions), "runs_needed": n_cert,
+                      "attempted": n_cert >= needed}
     result.update(rotor=rotor, certification=cert, thresholds=thresholds)
     amb.plot_rotor(rotor, out / "rotor_p_plus.png", thresholds)
 
@@ -141,6 +149,8 @@ def build(out: Path, quick: bool = False, mujoco_n: int = 200, workers: int | No
                        {**cmp_res[key], "resumed_runs": cmp_res[key]["resumed_runs"]})
                 cmp_res[key]["wall_s_measured"] = timings.get(
                     f"compare {key} n={cmp_res[key]['n']}", {}).get("wall_s")
+    except amb.SweepLost:  # the cluster is gone: no other sweep can run either
+        raise
     except Exception as exc:  # the MuJoCo engine is being finished elsewhere: report it
         cmp_res = {"error": f"{type(exc).__name__}: {exc}"}
     result["compare"] = cmp_res
@@ -175,6 +185,8 @@ def _mujoco_rotor(f_m: float, n: int, run, timings: dict) -> dict:
         return {"rotor_fraction": f_m, "mujoco": amb.strip(mr), "analytic": amb.strip(ar),
                 "intervals_overlap": amb.intervals_overlap(mr, ar),
                 **amb.agreement(ar["records"], mr["records"])}
+    except amb.SweepLost:
+        raise
     except Exception as exc:  # report, do not hide, a failure of the other engine
         return {"error": f"{type(exc).__name__}: {exc}"}
 
@@ -272,9 +284,15 @@ def render(res: dict) -> str:
                      f"{tr['n']} +z, P(+z) = {_ci(tr)}: "
                      + ("**certified**" if tr["certified"] else "not certified"))
         f = cr["smallest_certified_fraction"]
+        if not cr.get("attempted", True):
+            L.append(f"- case {c}: not attempted: a sample of {cr['runs_needed']} runs "
+                     f"cannot reach the bound (it needs {amb.runs_needed_for(CERTIFY_P)}); "
+                     "the smallest certified size is not determined by this run")
+            continue
         L.append(f"- case {c}: smallest certified size on the grid "
                  f"{', '.join(f'{x:g}' for x in cr['grid'])}: "
-                 + (f"**h_r/|H| = {f:g}**" if f is not None else "none up to 0.5"))
+                 + (f"**h_r/|H| = {f:g}**" if f is not None else
+                    f"none up to {max(cr['grid']):g}"))
     th = res["thresholds"]
     L += ["", "## What the literature calls this, and where the result agrees", "",
           "A spinning body carrying a rotor of constant relative momentum is a *gyrostat* "

@@ -31,10 +31,26 @@ from amaps_mj.ambiguity.runner import prepare_workers, run_block
 from amaps_mj.ambiguity.spec import SweepSpec
 from amaps_mj.ambiguity.stats import summarize
 from amaps_mj.ambiguity.store import RunStore, check_out_dir
+from amaps_mj.interrupts import note_stopping
+from amaps_mj.pool import stop_workers, worker_init
 from analytic.errors import AmapsError
 
-STOP_WORKERS_WAIT_S = 2.0
-"""How long terminated workers get to exit before they are killed, s."""
+DASK_POLL_S = 1.0
+"""How often a Dask sweep without a finished block looks at its cluster, s."""
+DASK_NO_WORKER_S = 30.0
+"""How long a Dask sweep waits while its scheduler has no worker, s (a worker restarted by
+its nanny is back within seconds; a worker that is gone for good ends the sweep)."""
+
+
+class SweepLost(AmapsError):
+    """A Dask sweep whose cluster went away (the scheduler, or every worker); the store
+    keeps its finished runs. ``summary``: the sweep's result over them (``lost``)."""
+
+    def __init__(self, reason: str, kept: int, total: int, path: Path | None,
+                 summary: dict):
+        where = f"kept in {path}" if path else "finished (not kept: no --out)"
+        super().__init__(f"{reason}: {kept} of {total} runs {where}")
+        self.kept, self.total, self.path, self.summary = kept, total, path, summary
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -65,9 +81,14 @@ class _Interrupts:
         self._old: dict = {}
 
     def __enter__(self):
-        if threading.current_thread() is threading.main_thread():
+        import multiprocessing as mp
+
+        # Not in a worker process (a report's pool runs sweeps): the parent stops it.
+        if (threading.current_thread() is threading.main_thread()
+                and mp.parent_process() is None):
             for s in self.SIGNALS:
-                self._old[s] = signal.signal(s, self._handle)
+                if signal.getsignal(s) is not signal.SIG_IGN:  # a pool worker's SIGINT,
+                    self._old[s] = signal.signal(s, self._handle)  # nohup: stay ignored
         return self
 
     def __exit__(self, *exc):
@@ -78,6 +99,7 @@ class _Interrupts:
     def _handle(self, signum, _frame):
         if self.signum is None:
             self.signum = signum
+            note_stopping()  # the command line ignores the signals that follow
             if not self._held:
                 self._raised = True
                 raise KeyboardInterrupt
@@ -92,13 +114,6 @@ class _Interrupts:
         if not self._held and self.signum is not None and not self._raised:
             self._raised = True
             raise KeyboardInterrupt
-
-
-def _worker_init() -> None:
-    """Pool workers: SIGINT is the parent's business; SIGTERM ends the worker (the
-    parent's handler, inherited by fork, is reset)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _blocks(indices: list[int], n_workers: int) -> list[list[int]]:
@@ -119,29 +134,6 @@ def _connect(address: str):
         raise AmapsError(f"cannot reach the Dask scheduler at {address}: {msg}") from None
 
 
-def _stop_workers(pool) -> None:
-    """Terminate a ProcessPoolExecutor's workers now (cancelling is not enough: a block
-    already started runs to its end)."""
-    stop = getattr(pool, "terminate_workers", None)  # Python >= 3.14
-    if stop is not None:
-        stop()
-    else:  # no public API before 3.14: the executor's own table of its processes
-        procs = list((getattr(pool, "_processes", None) or {}).values())
-        for p in procs:
-            if p.is_alive():
-                p.terminate()
-        deadline = time.monotonic() + STOP_WORKERS_WAIT_S
-        for p in procs:
-            p.join(max(0.0, deadline - time.monotonic()))
-            if p.is_alive():
-                p.kill()
-                p.join(1.0)
-    # Wait for the executor's manager thread: it sees the dead workers, fails the pending
-    # futures and closes its pipes. Not waiting races its cleanup against the one at
-    # interpreter exit (a traceback seen once on a loaded machine).
-    pool.shutdown(wait=True)
-
-
 def _collect_finished(futs, taken: set, take) -> None:
     """Keep the blocks that finished but were not collected yet."""
     for f in futs:
@@ -160,7 +152,7 @@ def _run_local(spec: SweepSpec, todo: list[int], nw: int, take) -> None:
 
     prepare_workers(spec)
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-    pool = ProcessPoolExecutor(max_workers=nw, mp_context=ctx, initializer=_worker_init)
+    pool = ProcessPoolExecutor(max_workers=nw, mp_context=ctx, initializer=worker_init)
     futs, taken = [], set()
     try:
         futs = [pool.submit(run_block, spec, b) for b in _blocks(todo, nw)]
@@ -171,31 +163,109 @@ def _run_local(spec: SweepSpec, todo: list[int], nw: int, take) -> None:
         _collect_finished(futs, taken, take)
         # Not f.cancel(): the executor fails its pending futures itself once its workers
         # are gone (cancelling them first makes its manager thread raise in Python 3.11).
-        _stop_workers(pool)
+        stop_workers(pool)
         _collect_finished(futs, taken, take)  # a block that ended meanwhile
         raise
     pool.shutdown(wait=True)
 
 
-def _run_dask(client, spec: SweepSpec, todo: list[int], take) -> None:
-    from distributed import as_completed
+class _Lost(Exception):
+    """The Dask cluster stopped serving the sweep (the reason, without the counts)."""
+
+
+@contextlib.contextmanager
+def _dask_quiet():
+    """distributed's own log lines off for the duration (a lost connection logs tracebacks
+    from its background tasks); the sweep says in one line what happened instead. After a
+    lost cluster they stay off: the closed client's reconnect task still logs its end when
+    the event loop stops, after the sweep has returned."""
+    import logging
+
+    names = ["distributed"] + [n for n in logging.root.manager.loggerDict
+                               if n.startswith("distributed.")]
+    old = {n: logging.getLogger(n).level for n in names}
+    for n in names:
+        logging.getLogger(n).setLevel(logging.CRITICAL + 1)
+    lost = False
+    try:
+        yield
+    except _Lost:
+        lost = True
+        raise
+    finally:
+        if not lost:
+            for n, level in old.items():
+                logging.getLogger(n).setLevel(level)
+
+
+def _dask_health(client, address: str, no_worker_since: float | None) -> float | None:
+    """Raise :class:`_Lost` when the scheduler is gone or has had no worker for
+    :data:`DASK_NO_WORKER_S`; return when the scheduler last had none (None: it has)."""
+    if client.status != "running":
+        raise _Lost(f"lost the Dask scheduler at {address}")
+    try:
+        n = len(client.scheduler_info().get("workers", {}))
+    except (OSError, TimeoutError) as exc:
+        raise _Lost(f"lost the Dask scheduler at {address}") from exc
+    if n:
+        return None
+    now = time.monotonic()
+    if no_worker_since is None:
+        return now
+    if now - no_worker_since > DASK_NO_WORKER_S:
+        raise _Lost(f"the Dask scheduler at {address} has had no worker for "
+                    f"{DASK_NO_WORKER_S:g} s")
+    return no_worker_since
+
+
+def _run_dask(client, spec: SweepSpec, todo: list[int], take, address: str) -> None:
+    """The blocks on the Dask cluster, each kept as it finishes. A bounded wait: every
+    :data:`DASK_POLL_S` without a finished block, the scheduler is asked for its workers
+    (:func:`_dask_health`); a worker lost while running a block makes Dask run it again
+    elsewhere, until ``distributed.scheduler.allowed-failures`` such losses mark the block
+    KilledWorker, which ends the sweep like a lost cluster."""
+    from distributed import CancelledError, KilledWorker, wait
 
     futs, taken = [], set()
     try:
         nw = max(1, len(client.scheduler_info().get("workers", {})))
         futs = [client.submit(run_block, spec, b, pure=False) for b in _blocks(todo, nw)]
-        for fut in as_completed(futs):
-            taken.add(fut.key)
-            take(fut.result())
+        pending, no_worker_since = set(futs), None
+        while pending:
+            try:
+                done, _ = wait(list(pending), timeout=DASK_POLL_S,
+                               return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                done = set()
+            except CancelledError as exc:  # the client cancels them when the scheduler goes
+                raise _Lost(f"lost the Dask scheduler at {address}"
+                            if client.status != "running" else
+                            f"the Dask scheduler at {address} cancelled the sweep") from exc
+            for f in done:
+                pending.discard(f)
+                if f.status == "finished":
+                    taken.add(f.key)
+                    take(f.result())
+                elif f.status == "error" and not isinstance(f.exception(), KilledWorker):
+                    f.result()  # the run's own error: raised as it is
+                else:  # cancelled (the scheduler went away), lost, or KilledWorker
+                    raise _Lost(f"lost the Dask scheduler at {address}"
+                                if f.status != "error" else
+                                f"Dask workers died running a block of runs ({address})")
+            if not done:
+                no_worker_since = _dask_health(client, address, no_worker_since)
     except BaseException:
         for f in futs:  # finished but not collected yet: keep them
             if f.key not in taken and f.status == "finished":
                 taken.add(f.key)
-                take(f.result())
-        client.cancel(futs)
+                with contextlib.suppress(Exception):  # its data may be gone with a worker
+                    take(f.result(timeout=DASK_POLL_S))
+        with contextlib.suppress(Exception):  # nothing to cancel on a lost scheduler
+            client.cancel(futs)
         raise
     finally:
-        client.close()
+        with contextlib.suppress(Exception):
+            client.close(timeout=DASK_POLL_S)
 
 
 def run_sweep(spec: SweepSpec, n: int, workers: int | None = None,
@@ -257,13 +327,14 @@ def run_sweep(spec: SweepSpec, n: int, workers: int | None = None,
                 if on_record is not None:
                     on_record(r, done + resumed, n)
 
-    interrupted = False
+    interrupted, lost = False, None
     try:
         with interrupts:
             try:
                 if client is not None:
                     used = f"dask:{scheduler}"
-                    _run_dask(client, spec, todo, take)
+                    with _dask_quiet():
+                        _run_dask(client, spec, todo, take, scheduler)
                 elif threads:
                     from amaps_mj.ambiguity.threads import run_threads
 
@@ -282,6 +353,8 @@ def run_sweep(spec: SweepSpec, n: int, workers: int | None = None,
                     _run_local(spec, todo, nw, take)
             except KeyboardInterrupt:
                 interrupted = True
+            except _Lost as exc:
+                lost = str(exc)
             except Exception:
                 if interrupts.signum is None:
                     raise
@@ -301,4 +374,7 @@ def run_sweep(spec: SweepSpec, n: int, workers: int | None = None,
     if interrupted:
         out["interrupted"] = True
         raise SweepInterrupted(len(records), n, store.path, interrupts.signum, out)
+    if lost is not None:
+        out["lost"] = lost
+        raise SweepLost(lost, len(records), n, store.path, out)
     return out

@@ -239,8 +239,9 @@ def register(app: typer.Typer) -> None:
 @contextlib.contextmanager
 def _interrupt_exit(as_json: bool):
     """SIGINT/SIGTERM during a sweep: one line on stderr (how many runs are kept, where),
-    the partial summary with ``"interrupted": true`` under --json, exit status 130."""
-    from amaps_mj.ambiguity import SweepInterrupted
+    the partial summary with ``"interrupted": true`` under --json, exit status 130. A Dask
+    cluster lost mid-sweep: the same, with ``"lost"`` (the reason) and exit status 1."""
+    from amaps_mj.ambiguity import SweepInterrupted, SweepLost
 
     try:
         yield
@@ -251,6 +252,13 @@ def _interrupt_exit(as_json: bool):
             emit_json(summary)
         print(f"amaps-mj: {exc}", file=sys.stderr)
         raise typer.Exit(130) from None
+    except SweepLost as exc:  # the Dask cluster went away: the runs kept, exit status 1
+        if as_json:
+            summary = dict(exc.summary)
+            summary.pop("records", None)
+            emit_json(summary)
+        print(f"amaps-mj: error: {exc}", file=sys.stderr)
+        raise typer.Exit(1) from None
 
 
 def _notes(res: dict) -> None:

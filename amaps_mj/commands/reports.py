@@ -12,10 +12,12 @@ Each writes ``README.md`` (the report), PNG figures and ``results.json`` into
 ``--out``; ``--quick`` runs in well under 2 minutes (default folder
 ``out/reports-quick/<folder>``; a committed full-report folder is refused), the full sets
 use both cores. ``--json`` prints one summary object on stdout (human lines to stderr).
+SIGINT/SIGTERM while the runs go: one line (no report written), exit status 130.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import sys
 from pathlib import Path
@@ -44,6 +46,19 @@ COMMITTED = tuple(folder for _, folder, _ in REPORTS.values())
 """The committed full reports: a --quick run never writes into them."""
 
 
+@contextlib.contextmanager
+def _interrupted_report(name: str, out_dir: Path):
+    """SIGINT/SIGTERM while the runs go: one line saying that nothing was kept (a report
+    is written once every run is done; the workers are stopped at once, silently), exit
+    status 130."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        print(f"amaps-mj: interrupted: nothing written to {out_dir} (the {name} report is "
+              "written once all its runs are done)", file=sys.stderr)
+        raise typer.Exit(130) from None
+
+
 def _out_option(default_out: str):
     """The --out option of a report command (its default and its --quick folder)."""
     quick_out = QUICK_ROOT / Path(default_out).name
@@ -70,7 +85,9 @@ def _register_report(app: typer.Typer, name: str, module: str, default_out: str,
         out_dir = report_out_dir(out, quick, default_out, COMMITTED)
         con = out_console(as_json)
         report = importlib.import_module(f"amaps_mj.reports.{module}")
-        res = report.compute(quick=quick, workers=workers, progress=progress, console=con)
+        with _interrupted_report(name, out_dir):
+            res = report.compute(quick=quick, workers=workers, progress=progress,
+                                 console=con)
         files = report.write_report(res, out_dir)
         con.print(f"{name} ({res['mode']}): {res['wall_s']:.1f} s; report "
                   f"{files['markdown']}, data {files['json']}, "
@@ -110,8 +127,9 @@ def _register_validate(app: typer.Typer, default_out: str, help_text: str) -> No
         va.engines_under_test(engine)  # an unknown or unavailable engine: one line
         out_dir = report_out_dir(out, quick, default_out, COMMITTED)
         con = out_console(as_json)
-        res = va.compute(quick=quick, workers=workers, progress=progress, console=con,
-                         engines=engine)
+        with _interrupted_report("validate", out_dir):
+            res = va.compute(quick=quick, workers=workers, progress=progress, console=con,
+                             engines=engine)
         files = va.write_report(res, out_dir)
         con.print(f"validate ({res['mode']}): {res['wall_s']:.1f} s; report "
                   f"{files['markdown']}, data {files['json']}, "

@@ -48,10 +48,14 @@ def run_tasks(tasks: list[Task], workers: int | None = None, progress: bool = Tr
               description: str = "runs", console=None) -> dict:
     """Run the tasks (largest estimated cost first) and return {key: result}.
 
-    workers = 1 runs in this process (no pool), useful for debugging.
+    workers = 1 runs in this process (no pool), useful for debugging. On SIGINT/SIGTERM
+    the workers are stopped at once, without a word of theirs (:mod:`amaps_mj.pool`), and
+    the KeyboardInterrupt goes on to the caller: a report keeps nothing of an unfinished
+    run.
     """
-    from concurrent.futures import ProcessPoolExecutor, as_completed  # not at CLI start-up
+    from concurrent.futures import as_completed  # not at CLI start-up
 
+    from amaps_mj.pool import process_pool
     from amaps_mj.progress import progress_bar
 
     workers = default_workers() if workers is None else max(1, int(workers))
@@ -66,7 +70,7 @@ def run_tasks(tasks: list[Task], workers: int | None = None, progress: bool = Tr
                 out[t.key] = t.fn(**t.kwargs)
                 bar.update(tid, advance=t.cost, done=i + 1)
         else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
+            with process_pool(workers) as pool:  # an interrupt stops the workers at once
                 futs = {pool.submit(t.fn, **t.kwargs): t for t in order}
                 for i, fut in enumerate(as_completed(futs)):
                     t = futs[fut]
@@ -114,19 +118,35 @@ def clean_json(x):
     return x
 
 
+def json_text(obj) -> str:
+    """The JSON text a report writes (:func:`clean_json` of ``obj``)."""
+    return json.dumps(clean_json(obj), indent=1) + "\n"
+
+
+def write_text(path: Path, text: str) -> None:
+    path.write_text(text, encoding="utf-8")
+
+
 def write_json(path: Path, obj) -> None:
-    path.write_text(json.dumps(clean_json(obj), indent=1) + "\n", encoding="utf-8")
+    write_text(path, json_text(obj))
+
+
+def json_and_render(res: dict, render: Callable) -> tuple[str, str]:
+    """(the results' JSON text, the Markdown rendered from that text as read back): made
+    before any file is written, so that a render that fails leaves no half report."""
+    text = json_text(res)
+    return text, render(json.loads(text))
 
 
 # --------------------------------------------------------------------------- tables
 def write_report_files(res: dict, out_dir: Path, figures: Callable, render: Callable) -> dict:
     """Write the figures, results.json and README.md (rendered from the JSON as written,
     the exact values a reader can check) into out_dir; return the file paths."""
+    text, md = json_and_render(res, render)  # a render that fails writes nothing
     out_dir.mkdir(parents=True, exist_ok=True)
     names = figures(res, out_dir)
-    write_json(out_dir / "results.json", res)
-    loaded = json.loads((out_dir / "results.json").read_text(encoding="utf-8"))
-    (out_dir / "README.md").write_text(render(loaded), encoding="utf-8")
+    write_text(out_dir / "results.json", text)
+    write_text(out_dir / "README.md", md)
     return {"markdown": out_dir / "README.md", "json": out_dir / "results.json",
             "figures": [out_dir / n for n in names]}
 

@@ -61,8 +61,12 @@ from analytic.errors import AmapsError
 H = 3600.0
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs" / "dampers"
 """The study's configurations (the source checkout's ``configs/dampers``)."""
-FULL = {"t_end_h": 24.0, "mujoco": True, "sweep_n": 100}
-QUICK = {"t_end_h": 2.0, "mujoco": True, "sweep_n": 0}
+FULL = {"t_end_h": 24.0, "mujoco": True, "sweep_n": 100, "mujoco_window_s": None}
+QUICK = {"t_end_h": 2.0, "mujoco": True, "sweep_n": 0, "mujoco_window_s": 300.0}
+"""``mujoco_window_s``: MuJoCo's run, s of motion (None: to :data:`MUJOCO_WINDOW` times the
+analytic crossing). The quick study's 300 s lie before every configuration's first
+crossing (the earliest at 0.20 h): MuJoCo is held against the analytic runs within the
+deterministic horizon only, and the report says that its crossing is not in the window."""
 SWEEP_VARY = "tilt-direction,theta0"
 NU_THRESHOLDS_DEG = (10.0, 1.0)
 PAPER_PROJECTION_H = 4.5
@@ -238,14 +242,17 @@ def analytic_task(name: str, path: str, t_end_h: float, rtol: float = 1e-12) -> 
     return out
 
 
-def mujoco_task(name: str, path: str, t_sep_h: float | None) -> dict:
-    """MuJoCo over the deterministic part: to 1.25 t_sep (analytic) or 30 min."""
+def mujoco_task(name: str, path: str, t_sep_h: float | None,
+                window_s: float | None = None) -> dict:
+    """MuJoCo over the deterministic part: to 1.25 t_sep (analytic) or 30 min; over
+    ``window_s`` seconds of motion when given (the quick study)."""
     from amaps_mj.engines import mujoco_c
     from analytic.config import load_toml
     from analytic.integrate import integrate
 
     cfg = load_toml(path)
-    t_end = MUJOCO_WINDOW * t_sep_h * H if t_sep_h is not None else 1800.0
+    t_end = (window_s if window_s is not None else
+             MUJOCO_WINDOW * t_sep_h * H if t_sep_h is not None else 1800.0)
     with Timer() as tm:
         run = mujoco_c.simulate(cfg, "full", "RK4", None, t_end_s=t_end)
     refs = {rt: integrate(cfg, "full", t_end_s=t_end, rtol=rt) for rt in (1e-12, 1e-13, 1e-14)}
@@ -304,7 +311,8 @@ def compute(quick: bool = False, workers: int | None = None, progress: bool = Tr
         runs = run_tasks(tasks, workers, progress, "dampers analytic", console)
         if s["mujoco"]:
             tasks = [Task(f"mujoco/{n}", mujoco_task,
-                          dict(name=n, path=p, t_sep_h=runs[f"analytic/{n}"]["t_sep_h"]), 5.0)
+                          dict(name=n, path=p, t_sep_h=runs[f"analytic/{n}"]["t_sep_h"],
+                               window_s=s.get("mujoco_window_s")), 5.0)
                      for n, p in configs]
             runs.update(run_tasks(tasks, workers, progress, "dampers mujoco", console))
     res = {"report": "dampers", "mode": "quick" if quick else "full",
@@ -417,7 +425,11 @@ def render(res: dict) -> str:
              f"analytic `full` model (docs/model.md §15), {fmt(res['settings']['t_end_h'], 3)} "
              "h, rtol "
              f"{fmt(res['settings']['rtol'], 2)}; MuJoCo (ball joint, RK4) over the "
-             "deterministic part. The times and the final sense are those of one initial "
+             "deterministic part"
+             + (f" (**quick**: its first {fmt(res['settings']['mujoco_window_s'], 4)} s, "
+                "before every first crossing; MuJoCo's crossing is not compared)"
+                if res["settings"].get("mujoco_window_s") else "")
+             + ". The times and the final sense are those of one initial "
              "state per configuration (and of its twin run); P(+z) is from an ambiguity "
              "sweep over the tilt direction and theta0 (full mode). "
              "Configurations: `configs/dampers/*.toml` (edit or add one, run it alone with "
@@ -434,7 +446,7 @@ def render(res: dict) -> str:
     rows = []
     for r in d["ranking"]:
         rows.append([f"`{r['name']}`", fmt(r["fluid_mass_kg"], 4), fmt(r["t_sep_h"], 3),
-                     fmt(r["mujoco_t_sep_h"], 3), fmt(r["t10_h"], 3), r["t10_how"],
+                     _mujoco_crossing(runs, r), fmt(r["t10_h"], 3), r["t10_how"],
                      fmt(r["t1_h"], 3), r["t1_how"], str(r["final_sense"]),
                      f"{fmt(r.get('twin_t10_h'), 3)} / {fmt(r.get('twin_t1_h'), 3)} / "
                      f"{r.get('twin_final_sense')}",
@@ -512,10 +524,15 @@ def render(res: dict) -> str:
         if mj is not None:
             ts = mj["analytic_t_sep_h"]
             lines += [f"MuJoCo to {fmt(mj['t_end_s'], 4)} s (dt {fmt(mj['dt_s'], 3)} s, "
-                      f"{fmt(mj['steps'], 3)} steps, {fmt(mj['wall_s'], 3)} s wall): first "
-                      f"crossing {fmt(mj['t_sep_h'], 4)} h; analytic at rtol 1e-12, 1e-13, "
-                      f"1e-14: {', '.join(fmt(ts[k], 4) for k in ('1e-12', '1e-13', '1e-14'))}"
-                      " h. Deterministic horizon (rtol 1e-13 and 1e-14 within 1e-6 rad): "
+                      f"{fmt(mj['steps'], 3)} steps, {fmt(mj['wall_s'], 3)} s wall): "
+                      + (f"first crossing {fmt(mj['t_sep_h'], 4)} h" if mj["t_sep_h"]
+                         is not None else "no first crossing in the window")
+                      + "; analytic at rtol 1e-12, 1e-13, "
+                      + ("1e-14: none in the window either" if all(
+                          ts[k] is None for k in ('1e-12', '1e-13', '1e-14')) else
+                         "1e-14: " + ", ".join(fmt(ts[k], 4) for k in ('1e-12', '1e-13',
+                                                                      '1e-14')) + " h")
+                      + ". Deterministic horizon (rtol 1e-13 and 1e-14 within 1e-6 rad): "
                       f"{fmt(mj['horizon_s'], 4)} s, within which MuJoCo's theta differs from "
                       f"the rtol 1e-14 run by at most {fmt(mj['theta_diff_max_rad'], 2)} rad; "
                       "its momentum formula matches MuJoCo's own to "
@@ -540,6 +557,16 @@ def render(res: dict) -> str:
               "time and dissipation fall outside it.", "", "![nu](nu_mean.png)", ""]
     lines += provenance_lines(res, "amaps-mj dampers")
     return "\n".join(lines) + "\n"
+
+
+def _mujoco_crossing(runs: dict, row: dict) -> str:
+    """MuJoCo's first crossing, h; 'not run', or 'none in T s' when its window ended first."""
+    mj = runs.get(f"mujoco/{row['name']}")
+    if mj is None:
+        return "not run"
+    if mj["t_sep_h"] is None:
+        return f"none in {fmt(mj['t_end_s'], 4)} s"
+    return fmt(mj["t_sep_h"], 3)
 
 
 def write_report(res: dict, out_dir: Path) -> dict:

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
-import json
 import math
 from pathlib import Path
 
@@ -36,11 +35,12 @@ from amaps_mj.reports.common import (
     Timer,
     command_line,
     fmt,
+    json_and_render,
     md_table,
     provenance_lines,
     run_tasks,
     versions,
-    write_json,
+    write_text,
 )
 from analytic.run_metrics import H, run_metrics
 
@@ -51,6 +51,9 @@ the reproduce report's 0.1 rad the first crossing of case K moves by 25 s betwee
 laws and by 11 s between 0.1 and 0.05 rad with Blasius alone: not determined)."""
 STALL_FROM_H = 6.0
 """Start of the stall window (after every case's first crossing but F's and A's), h."""
+LAMINAR_SHARE_PCT = 1.0
+"""The share of the stall's dissipation (percent) from which the findings name a case's
+laminar regime (a stall below it, with the slug's rate above a_c, is called turbulent)."""
 MARKDOWN, JSON = "friction-law.md", "friction-law.json"
 
 FULL = {"cases": "ABCDEFGHIJK", "rtols": (1e-12, 1e-13, 1e-14), "analytic_t_end_s": 24 * H,
@@ -122,8 +125,10 @@ def _numbers(cfg, run) -> dict:
     out["envelope_30min"] = theta_envelope(t, c["theta_rad"], 1800.0)
     out["regimes"] = {"30min": regime_shares(t, rn, e, 0.0, 1800.0),
                       "run": regime_shares(t, rn, e, 0.0, float(t[-1]))}
-    if t[-1] > STALL_FROM_H * H:
-        out["regimes"]["stall"] = regime_shares(t, rn, e, STALL_FROM_H * H, float(t[-1]))
+    # None: the run ends before the stall window starts (a quick run), so the window's
+    # shares are not determined; the report says so rather than leaving the row out.
+    out["regimes"]["stall"] = (regime_shares(t, rn, e, STALL_FROM_H * H, float(t[-1]))
+                               if t[-1] > STALL_FROM_H * H else None)
     out["crossover_rate_rad_s"] = cfg.friction_crossover_rate_rad_s
     out["wall_s"], out["steps"] = run.wall_s, run.steps
     return out
@@ -209,12 +214,14 @@ def compute(quick: bool = False, workers: int | None = None, progress: bool = Tr
 
 
 def _spread(vals: list) -> dict:
-    """min, max and max - min of the non-None values (None when fewer than one)."""
+    """min, max and max - min of the non-None values: min and max None without a value,
+    the spread None (not determined) with fewer than two (a quick run's one MuJoCo step
+    has no spread, not a spread of zero)."""
     v = [x for x in vals if x is not None]
     if not v:
         return {"min": None, "max": None, "spread": None, "n": 0, "n_none": len(vals)}
-    return {"min": min(v), "max": max(v), "spread": max(v) - min(v), "n": len(v),
-            "n_none": len(vals) - len(v)}
+    return {"min": min(v), "max": max(v), "spread": max(v) - min(v) if len(v) > 1 else None,
+            "n": len(v), "n_none": len(vals) - len(v)}
 
 
 QUANTITIES = {
@@ -288,7 +295,8 @@ def render(res: dict) -> str:
           "A difference between the laws is called *resolved* when it exceeds the sum of "
           "the two laws' spreads over the tolerances (the part of the number the "
           "integration does not determine).", ""]
-    L += [*provenance_lines(res, "amaps-mj friction-law"), ""]
+    regen = "amaps-mj friction-law" + (" --quick" if res["mode"] == "quick" else "")
+    L += [*provenance_lines(res, regen), ""]
     L += ["## Findings", "", *findings(res), ""]
 
     L += [f"## 30-minute figures (analytic, rtol {fmt(tight, 1, 'e')})", ""]
@@ -349,9 +357,10 @@ def render(res: dict) -> str:
     for case in s["cases"]:
         r = _ar(res, case, "laminar-turbulent")["regimes"]
         for w in ("30min", "stall", "run"):
-            if w not in r or not r[w]:
+            g = r.get(w)
+            if not g:  # a window the run does not reach (or holds no interval of)
+                rows.append([case, w, _window_missing(s, w, g)] + ["-"] * len(REGIMES))
                 continue
-            g = r[w]
             rows.append([case, w, f"{fmt(g['rn_min'], 2, 'e')}..{fmt(g['rn_max'], 2, 'e')}"]
                         + [f"{fmt(g[f'{n}_time_pct'], 3)} ({fmt(g[f'{n}_diss_pct'], 2)})"
                            for n in REGIMES])
@@ -361,9 +370,20 @@ def render(res: dict) -> str:
     return "\n".join(L)
 
 
+def _window_missing(s: dict, window: str, shares) -> str:
+    """Why a regime window has no shares: the run ends before it starts (None) or it
+    holds fewer than two samples ({})."""
+    if shares is None and window == "stall":
+        return (f"not determined: the run ends at {fmt(s['analytic_t_end_h'], 3)} h, before "
+                f"the window starts at {fmt(s['stall_from_h'], 2)} h")
+    return "not determined: fewer than two samples in the window"
+
+
 def _mj_diff(mj: dict) -> str:
     if not mj:
         return "-"
+    if mj["blasius"]["n"] < 2 or mj["laminar-turbulent"]["n"] < 2:
+        return f"{fmt(mj['difference'], 3, 'e')} (one step: no spread)"
     return (f"{fmt(mj['difference'], 3, 'e')} ({fmt(mj['blasius']['spread'], 2, 'e')} / "
             f"{fmt(mj['laminar-turbulent']['spread'], 2, 'e')})")
 
@@ -379,6 +399,43 @@ def _range(q: dict, digits: int) -> str:
     if q["n"] == 0:
         return "-"
     return f"{fmt(q['min'], digits)}..{fmt(q['max'], digits)}"
+
+
+def _k_resolved(k: dict, s: dict) -> str:
+    """Which of case K's three changes exceed the integration's spread (from ``resolved``:
+    True, False, or None when a spread is not determined)."""
+    names = {"drop_30min_pct": "the energy drop at 30 min", "t_sep_s": "the first crossing",
+             "nu_mean_end_deg": f"nu at {fmt(s['analytic_t_end_h'], 3)} h"}
+    flags = {q: k[q]["resolved"] for q in names}
+    if all(f is False for f in flags.values()):
+        return ("None of the three is resolved: the law does not change case K's figures, "
+                "its transition or its stall by more than the integration leaves "
+                "undetermined.")
+    word = {True: "resolved", False: "not resolved", None: "not determined (no spread)"}
+    parts = [f"{word[flags[q]]}: {n}" for q, n in names.items()]
+    return "Against the two spreads, " + "; ".join(parts) + "."
+
+
+def _k_stall(res: dict) -> str:
+    """Case K's stall: turbulent or not, from the slug's rate over the last hour against
+    a_c and the laminar share of the stall window's dissipation; not determined when the
+    run ends before the window starts."""
+    s, k = res["settings"], res["derived"]["K"]
+    lt = _ar(res, "K", "laminar-turbulent")
+    rate = k["adot_rms_last_hour_rad_s"]["laminar-turbulent"]["values"][-1]
+    rates = (f"the slug's rms rate over the last hour is {fmt(rate, 3)} rad/s, against a "
+             f"crossover rate a_c of {fmt(lt['crossover_rate_rad_s'], 3)} rad/s")
+    stall = lt["regimes"].get("stall")
+    if not stall:
+        return (f"The stall window (from {fmt(s['stall_from_h'], 2)} h) lies beyond this "
+                f"{fmt(s['analytic_t_end_h'], 3)}-h run: whether the stall is turbulent is "
+                f"not determined here; {rates}.")
+    lam = stall["laminar_diss_pct"]
+    turbulent = (rate is not None and rate > lt["crossover_rate_rad_s"]
+                 and lam is not None and lam < LAMINAR_SHARE_PCT)
+    return (f"The stall is {'turbulent' if turbulent else 'not turbulent throughout'}: "
+            f"{rates}, and the laminar regime takes {fmt(lam, 2)} % of the stall's "
+            "dissipation.")
 
 
 def findings(res: dict) -> list[str]:
@@ -399,15 +456,7 @@ def findings(res: dict) -> list[str]:
             f"({fmt(nu['blasius']['values'][-1], 5)} -> "
             f"{fmt(nu['laminar-turbulent']['values'][-1], 5)} deg; spreads "
             f"{fmt(nu['blasius']['spread'], 2)} and {fmt(nu['laminar-turbulent']['spread'], 2)}"
-            " deg). None of the three is resolved: the law does not change case K's "
-            "figures, its transition or its stall by more than the integration leaves "
-            "undetermined. The stall is turbulent: the slug's rms rate over the last hour "
-            f"is {fmt(k['adot_rms_last_hour_rad_s']['laminar-turbulent']['values'][-1], 3)} "
-            "rad/s, against a crossover rate a_c of "
-            f"{fmt(_ar(res, 'K', 'laminar-turbulent')['crossover_rate_rad_s'], 3)} rad/s, "
-            "and the laminar regime takes "
-            f"{fmt(_ar(res, 'K', 'laminar-turbulent')['regimes']['stall']['laminar_diss_pct'], 2)}"
-            " % of the stall's dissipation.")
+            " deg). " + _k_resolved(k, s) + " " + _k_stall(res))
     res_drop = [c for c in s["cases"] if d[c]["drop_30min_pct"]["resolved"]]
     if res_drop:
         big = max(res_drop, key=lambda c: abs(d[c]["drop_30min_pct"]["difference"]))
@@ -423,10 +472,13 @@ def findings(res: dict) -> list[str]:
         out.append(f"- Case {c}: the first crossing moves from {_range_h(sep['blasius'])} h "
                    f"to {_range_h(sep['laminar-turbulent'])} h "
                    f"({fmt(d[c]['t_sep_s']['difference'], 4)} s).")
-    lam = []
+    lam, undetermined = [], []
     for c in s["cases"]:
-        st = _ar(res, c, "laminar-turbulent")["regimes"].get("stall", {})
-        if (st.get("laminar_diss_pct") or 0.0) >= 1.0:
+        st = _ar(res, c, "laminar-turbulent")["regimes"].get("stall")
+        if not st:
+            undetermined.append(c)
+            continue
+        if (st.get("laminar_diss_pct") or 0.0) >= LAMINAR_SHARE_PCT:
             pw = d[c]["power_last_hour_W"]
             lam.append(f"{c} ({fmt(st['laminar_diss_pct'], 2)} % of the stall's "
                        f"dissipation laminar; power over the last hour "
@@ -434,7 +486,10 @@ def findings(res: dict) -> list[str]:
                        f"{fmt(pw['laminar-turbulent']['values'][-1], 3)} W)")
     out.append("- Where the laminar regime carries at least 1 % of the stall's dissipation "
                "(below a_c the laminar torque is larger than Blasius' by (a_c/|a'|)^(3/4)): "
-               + ("; ".join(lam) if lam else "no case") + ".")
+               + ("; ".join(lam) if lam else "no case")
+               + (f" (not determined for {', '.join(undetermined)}: the run ends at "
+                  f"{fmt(s['analytic_t_end_h'], 3)} h, before the stall window starts at "
+                  f"{fmt(s['stall_from_h'], 2)} h)" if undetermined else "") + ".")
     res_nu = [c for c in s["cases"] if d[c]["nu_mean_end_deg"]["resolved"]]
     out.append(f"- nu at {fmt(s['analytic_t_end_h'], 3)} h changed by more than the "
                "spread in: " + (", ".join(
@@ -444,11 +499,12 @@ def findings(res: dict) -> list[str]:
 
 
 def write_report(res: dict, out_dir: Path) -> dict:
-    """friction-law.json and friction-law.md (rendered from the JSON as written)."""
+    """friction-law.json and friction-law.md (rendered from the JSON text); both are made
+    in memory first, so that a failure to render writes neither."""
+    text, md = json_and_render(res, render)
     out_dir.mkdir(parents=True, exist_ok=True)
-    write_json(out_dir / JSON, res)
-    loaded = json.loads((out_dir / JSON).read_text(encoding="utf-8"))
-    (out_dir / MARKDOWN).write_text(render(loaded), encoding="utf-8")
+    write_text(out_dir / JSON, text)
+    write_text(out_dir / MARKDOWN, md)
     return {"markdown": out_dir / MARKDOWN, "json": out_dir / JSON, "figures": []}
 
 
