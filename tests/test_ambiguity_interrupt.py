@@ -48,12 +48,18 @@ def _wait_for_records(proc, out):
     pytest.fail("no record within the start timeout")
 
 
-@pytest.mark.parametrize("signum, to_group, workers", [
-    (signal.SIGINT, True, 2),    # Ctrl-C: the terminal signals the whole process group
-    (signal.SIGTERM, False, 2),  # a batch scheduler or `timeout`: the parent only
-    (signal.SIGTERM, False, 1),  # in-process runs: an engine stopped mid-run is not kept
+SECOND_AFTER_S = 0.05
+"""A second signal this long after the first: within its stop (0.4-1 s measured)."""
+
+
+@pytest.mark.parametrize("signum, to_group, workers, again", [
+    (signal.SIGINT, True, 2, False),    # Ctrl-C: the terminal signals the process group
+    (signal.SIGTERM, False, 2, False),  # a batch scheduler or `timeout`: the parent only
+    (signal.SIGTERM, False, 1, False),  # in-process runs: a run stopped mid-way not kept
+    (signal.SIGTERM, False, 2, True),   # a second SIGTERM during the stop (was exit -15)
 ])
-def test_signal_stops_the_sweep_and_keeps_whole_records(tmp_path, signum, to_group, workers):
+def test_signal_stops_the_sweep_and_keeps_whole_records(tmp_path, signum, to_group, workers,
+                                                        again):
     out = tmp_path / "d"
     proc = _start(out, workers)
     try:
@@ -63,6 +69,9 @@ def test_signal_stops_the_sweep_and_keeps_whole_records(tmp_path, signum, to_gro
         else:
             proc.send_signal(signum)
         t0 = time.monotonic()
+        if again:
+            time.sleep(SECOND_AFTER_S)
+            proc.send_signal(signum)
         _, err = proc.communicate(timeout=STOP_TIMEOUT_S)
         stop_s = time.monotonic() - t0
     finally:
