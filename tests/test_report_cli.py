@@ -200,3 +200,71 @@ def test_every_figure_axis_has_a_quantity_and_unit_and_a_legend(name, tmp_path,
                 if len(ln.get_xdata()) == 2 and ln.get_transform() is not ln.axes.transData:
                     assert not ln.get_label().startswith("_"), (fname, "unnamed line")
                     assert ln.get_label() in ax["legend"], (fname, ln.get_label())
+
+
+def _drawn_figure(monkeypatch, module, res, tmp_path, name):
+    """The figure ``name`` of the module's figures(res), laid out as saved (savefig
+    replaced by tight_layout and a draw; nothing written; the others closed undrawn)."""
+    import matplotlib.pyplot as plt
+
+    figs = {}
+
+    def keep(fig, path, *a, tight=True, **kw):
+        if Path(path).name != name:
+            plt.close(fig)
+            return
+        if tight:
+            fig.tight_layout()
+        fig.canvas.draw()
+        figs[name] = fig
+
+    monkeypatch.setattr(module, "savefig", keep)
+    module.figures(res, tmp_path)
+    return figs[name]
+
+
+def _line_look(ln) -> tuple:
+    return (str(ln.get_linestyle()), str(ln.get_marker()), ln.get_fillstyle(),
+            ln.get_markerfacecolor() == "none", str(ln.get_color()))
+
+
+def test_figures_say_what_they_show(monkeypatch, tmp_path):
+    """cost.png: each engine's series its own look (MJX and Warp shared one); the
+    transition figure's title inside the figure (it was cut on the left); nu_mean.png:
+    the legend beside the curves, not over them, and its three reference lines unlike
+    one another (all three were dotted black)."""
+    import matplotlib.pyplot as plt
+
+    from amaps_mj.reports import dampers as dr
+
+    res = _committed("validate")
+    fig = _drawn_figure(monkeypatch, va, res, tmp_path, "cost.png")
+    series = [ln for ln in fig.axes[0].get_lines() if len(ln.get_xdata()) > 2
+              and not ln.get_label().startswith("target")]
+    engines = {ln.get_label().split()[0] for ln in series}
+    assert len(engines) >= 2  # the committed validation has several engines
+    looks = {}
+    for ln in series:
+        looks.setdefault(ln.get_label().split()[0], set()).add(
+            (str(ln.get_linestyle()), str(ln.get_marker()), ln.get_markerfacecolor() == "none"))
+    for a in engines:  # no look of one engine is a look of another
+        for b in engines - {a}:
+            assert not looks[a] & looks[b], (a, b, looks[a] & looks[b])
+    plt.close("all")
+
+    res = _committed("reproduce")
+    res["derived"] = rp.derive(res)
+    fig = _drawn_figure(monkeypatch, rp, res, tmp_path, "transition.png")
+    box = fig.axes[0].title.get_window_extent()
+    frame = fig.bbox
+    assert frame.x0 <= box.x0 and box.x1 <= frame.x1 and box.y1 <= frame.y1, (box, frame)
+    plt.close("all")
+
+    res = json.loads((REPO / "reports/dampers/results.json").read_text(encoding="utf-8"))
+    fig = _drawn_figure(monkeypatch, dr, res, tmp_path, "nu_mean.png")
+    ax = fig.axes[0]
+    legend = ax.get_legend().get_window_extent()
+    assert not legend.overlaps(ax.get_window_extent())  # beside the axes
+    refs = [ln for ln in ax.get_lines() if len(ln.get_xdata()) == 2]
+    assert len(refs) == 3 and len({_line_look(ln) for ln in refs}) == 3
+    plt.close("all")

@@ -395,7 +395,7 @@ def figures(res: dict, out_dir: Path) -> list[str]:
     plt = pyplot()
     from amaps_mj.reports import style
 
-    fig, ax = plt.subplots(figsize=style.SIZE_ONE)
+    fig, ax = plt.subplots(figsize=(style.SIZE_ONE[0] + 2.3, style.SIZE_ONE[1]))
     names = []
     for i, (key, r) in enumerate(sorted(res["runs"].items())):
         if not key.startswith("analytic/"):
@@ -403,14 +403,20 @@ def figures(res: dict, out_dir: Path) -> list[str]:
         ser = r["series"]
         ax.plot(ser["t_h"], ser["nu_mean_deg"], label=r["name"], **style.case_style(
             "ABCDEFGHIJK"[i % 11], i), lw=1.2)
-    for thr in NU_THRESHOLDS_DEG:
-        style.reference_line(ax, f"{thr:g} deg", y=thr)
-    style.reference_line(ax, "paper's 4.5 h", x=PAPER_PROJECTION_H)
+    # Each reference line its own look (style.REFERENCE_LOOKS), the legend beside the
+    # axes: inside it covered the curves' ends.
+    for i, thr in enumerate(NU_THRESHOLDS_DEG):
+        style.reference_line(ax, f"threshold nu = {thr:g} deg", y=thr,
+                             **style.REFERENCE_LOOKS[i])
+    style.reference_line(ax, "the paper's projected stabilization at w0 = 60 rad/min, "
+                         f"{PAPER_PROJECTION_H:g} h", x=PAPER_PROJECTION_H,
+                         **style.REFERENCE_LOOKS[len(NU_THRESHOLDS_DEG)])
     ax.set_yscale("log")
     ax.set_xlabel("time (h)")
     ax.set_ylabel("cycle-mean nu (deg)")
     ax.set_title("Angle of body z to its final direction, cycle means")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+              title="configuration / reference")
     savefig(fig, out_dir / "nu_mean.png")
     names.append("nu_mean.png")
     return names

@@ -982,9 +982,11 @@ def figures(res: dict, out_dir: Path) -> list[str]:
                 **style.case_style(c))
     style.reference_line(ax, done_label.replace(": ", ":\n"), y=done)
     ax.set_xlabel("time t (h)"), ax.set_ylabel("cycle-mean nutation angle theta (deg)")
-    ax.set_title(f"Spin-axis transition, analytic full model, theta0 = {th0} deg; theta = "
-                 "90 deg: spin about the minor axis,\ntowards 0 deg: about the major axis "
-                 "+z (intended), towards 180 deg: about -z (reversed)")
+    # Three short lines: the axes is narrowed by the legend beside it, and a centred
+    # title wider than the axes is cut at the figure's edge.
+    ax.set_title(f"Spin-axis transition, analytic full model, theta0 = {th0} deg\n"
+                 "theta = 90 deg: spin about the minor axis; towards 0 deg: about the\n"
+                 "major axis +z (intended); towards 180 deg: about -z (reversed)")
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
     savefig(fig, out_dir / "transition.png")

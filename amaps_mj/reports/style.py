@@ -70,6 +70,29 @@ INTEGRATOR_STYLE = {
 """Per MuJoCo integrator: Euler drawn wide with open markers underneath, implicitfast thin
 on top (the two give bitwise-equal states on this model)."""
 
+ENGINE_MARKS = {
+    "mujoco": {},
+    "mjx": {"ls": "--", "marker": "D", "ms": 6, "mfc": "none", "mew": 1.2, "lw": 1.2},
+    "warp": {"ls": ":", "marker": "v", "ms": 6, "lw": 1.6},
+    "basilisk": {"ls": "-.", "marker": "P", "ms": 6, "lw": 1.2},
+}
+"""Per engine, over an integrator's style (colour = integrator): the C engine keeps the
+integrator's own line and marker; every other engine has its own line style and marker,
+so that two engines with the same integrator never look alike (:func:`engine_mark`)."""
+_OTHER_MARKS = ({"ls": (0, (5, 1, 1, 1)), "marker": "p", "ms": 6},
+                {"ls": (0, (1, 3)), "marker": "h", "ms": 6, "mfc": "none"})
+
+
+def engine_mark(engine: str, integrator_style: dict) -> dict:
+    """Plot keywords of one (engine, integrator) series: the integrator's colour, the
+    engine's line style and marker (:data:`ENGINE_MARKS`; an engine not listed gets one
+    of two spare looks, by its name's hash)."""
+    extra = ENGINE_MARKS.get(engine)
+    if extra is None:
+        extra = _OTHER_MARKS[sum(map(ord, engine)) % len(_OTHER_MARKS)]
+    return {**integrator_style, **extra}
+
+
 REFERENCE_STYLE = {"color": "k", "lw": 0.9, "zorder": 1.5}
 BAND_STYLE = {"color": "0.85", "zorder": 0}
 
@@ -106,6 +129,12 @@ def engine_style(engine: tuple[str, str], case: str, k: int = 0, markers: int = 
         out.update(marker=st["marker"], ms=6, mew=1.3,
                    markevery=(step * ((k % 3) / 3.0 + 0.2), step))
     return out
+
+
+REFERENCE_LOOKS = ({"ls": ":", "color": "k"}, {"ls": "--", "color": "0.45"},
+                   {"ls": "-.", "color": "#b2182b"}, {"ls": (0, (1, 4)), "color": "#2166ac"})
+"""Distinct looks for several reference lines on one axes (pass ``**REFERENCE_LOOKS[i]``
+to :func:`reference_line`): line style and colour both differ."""
 
 
 def reference_line(ax, label: str, y: float | None = None, x: float | None = None,

@@ -1152,15 +1152,14 @@ def figures(res: dict, out_dir: Path) -> list[str]:
                 savefig(fig, out_dir / name, tight=False)
             names.append(name)
     fig, ax = plt.subplots(figsize=(style.SIZE_ONE[0] + 2.5, style.SIZE_ONE[1]))
-    for k, eng in enumerate(engine_names(res)):
+    for eng in engine_names(res):
         labels = _integrator_labels(res, eng)
         for integ, _ in integrators(res, eng):
             rr = _rows(res, eng, "damped", integ)
             if not rr:
                 continue
-            st = dict(style_for(integ))
-            if k:  # another engine: the same colour and marker, dotted, filled smaller
-                st.update(ls=":", ms=4, mfc=st.get("color"), lw=1.2)
+            # Colour from the integrator, line style and marker from the engine.
+            st = style.engine_mark(eng, style_for(integ))
             scale = _window_scale(s["damped_window_s"], rr[0]["t_end_s"])
             note = "" if scale == 1.0 else f" (wall x {fmt(scale, 3)}: own window)"
             ax.loglog([r["wall_s"] * scale for r in rr],
