@@ -9,7 +9,8 @@ compares every metric with a committed result. Exit status 1 (one line naming th
 check fails or a metric regressed against the baseline; 2 for bad input (an unreadable
 baseline, an unknown engine).
 Each writes ``README.md`` (the report), PNG figures and ``results.json`` into
-``--out``; ``--quick`` runs in well under 2 minutes (default folder
+``--out``; ``--quick`` is a smaller study (minutes, not hours) that says what it cannot
+determine (default folder
 ``out/reports-quick/<folder>``; a committed full-report folder is refused), the full sets
 use both cores. ``--json`` prints one summary object on stdout (human lines to stderr).
 SIGINT/SIGTERM while the runs go: one line (no report written), exit status 130.
