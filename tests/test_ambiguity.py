@@ -349,11 +349,89 @@ def test_ambiguity_compare_smoke(capsys, tmp_path):
     assert len(list(tmp_path.glob("runs-*.jsonl"))) == 4
 
 
+# Numbers the ambiguity README prints that are not a JSON value, each with its reason:
+# (pattern over the printed line that covers the number, reason); tests/report_trace.py.
+AMB_TYPED = ("typed into render although a constant of the code has it (a defect: put it "
+             "in the JSON)")
+AMB_UNTRACED = [
+    (r"\(2 x \d+ hy zeros\)", "two zeros of hy per nutation cycle, a definition"),
+    (r"on 500 runs of J and K followed to 5 h.*?393 hy zeros\)",
+     "measurements of an earlier study behind the decision rule, quoted in prose"),
+    (r"Time cap: \d+ h", "cap_s / 3600: the JSON's cap in hours, computed in render"),
+    (r"95 %", "the intervals' confidence level (Z95), " + AMB_TYPED),
+    (r"theta0 = 89 deg", "paper.DEFAULT_THETA0_DEG, " + AMB_TYPED),
+    (r"\[0, 360\) deg", "the range of the drawn angles, " + AMB_TYPED),
+    (r"rtol 1e-10(, restart every 150 s)?", "the sweep's tolerance and restart interval, "
+     + AMB_TYPED),
+    (r"t_sep 5-95 %", "percentiles named in a header"),
+    (r"\| [\d.]+ \| [\d.]+-[\d.]+ \| ([\d.]+|-) \|$",
+     "t_sep in minutes (the JSON's seconds / 60, computed in render)"),
+    (r"\b1/2\b", "one half: the fair coin"),
+    (r"alpha0 = 0 unless|covers 5 deg x 0\.5 deg|72 and 19 times finer",
+     "the zoom map's geometry, " + AMB_TYPED),
+    (r"near 1 for smooth", "the limit of a fraction, prose"),
+    (r">= 0\.999", "CERTIFY_P, " + AMB_TYPED),
+    (r"at least \d+ runs|it needs \d+\)", "runs_needed_for(CERTIFY_P), computed in render"),
+    (r"\((1967|1976)", "years of the papers cited"),
+    (r"\(\|H\| -\+ h_r\)\^2 / \(2\(A\+Iz\)\)|\(A\+Iz\)/J_max - 1|A/B - 1|J_r = 0\.8 \(B \+ C - A\)"
+     r"|\(B - J_r/2, C - J_r/2, A\)|h_r > 0", "formulas"),
+    (r"from about 0\.1, steeply from 0\.2.*?known to 0\.02\)",
+     "the full study's reading of its rotor curve, typed prose (a quick run's curve is "
+     "coarser)"),
+    (r"\([\d.]+ %\)", "a fraction of the JSON in percent, computed in render"),
+    (r"Over 60 s it follows the analytic gyrostat to 4e-9",
+     "a measurement of tests/test_ambiguity.py, quoted"),
+    (r"took [\d.]+ min", "the sum of the timings in minutes, computed in render"),
+    (r"Targets: 1000 analytic runs of case K in under 2 min, 200 MuJoCo runs in under 10 min",
+     "the speed targets, prose"),
+    (r"^- [^:]+: ", "the name of a timed sweep (a JSON key: its label with n)"),
+    (r"on local:\d+$", "the worker string recorded with a timing (a JSON string)"),
+]
+
+
+def _check_ambiguity_numbers(res: dict, stale_entries_fail: bool) -> None:
+    """Every number of the README traced by key to its JSON value (through fmt or str of
+    the value), or covered by AMB_UNTRACED; a sample re-rendered with that one value
+    perturbed prints the perturbed value."""
+    import report_trace as rt
+
+    from amaps_mj.ambiguity import report
+    from amaps_mj.reports import common
+
+    modules = (common, report)
+    traced, untraced, problems = rt.check_trace(report.render, res, modules)
+    assert not problems, problems[:10]
+    assert len(traced) > 100
+    loose, unused = rt.unexplained(untraced, AMB_UNTRACED)
+    assert not loose, f"numbers not traced to a JSON value: {loose[:10]}"
+    if stale_entries_fail:
+        stale = [AMB_UNTRACED[i][0] for i in unused]
+        assert not stale, f"AMB_UNTRACED entries that match nothing any more: {stale}"
+    _, calls = rt.traced_render(report.render, res, modules)
+    paths = sorted({calls[t.call].path for t in traced}, key=str)
+    sample = paths[::max(1, len(paths) // 30)]
+    confirmed, bad, _ = rt.check_causal(report.render, res, modules, sample)
+    assert not bad, bad[:10]
+    assert len(confirmed) >= 0.8 * len(sample)
+
+
+def test_committed_ambiguity_report_is_its_json_rendered_with_every_number_traced():
+    from pathlib import Path
+
+    from amaps_mj.ambiguity import report
+
+    folder = Path(__file__).resolve().parents[1] / "reports" / "ambiguity"
+    res = json.loads((folder / "ambiguity.json").read_text())
+    assert report.render(res) == (folder / "README.md").read_text()
+    _check_ambiguity_numbers(res, stale_entries_fail=True)
+
+
 def test_ambiguity_report_quick_runs_end_to_end(tmp_path, capsys):
     """``amaps-mj ambiguity-report --quick`` as a user runs it: the whole report path
     (baselines, four maps, the rotor curve, the tolerance and MuJoCo comparisons, the
-    MuJoCo rotor, README and figures) at the quick sizes. Its files are whole and the
-    README is its JSON rendered; the printed baseline rows are the JSON's counts. The quick
+    MuJoCo rotor, README and figures) at the quick sizes. Its files are whole, the README
+    is its JSON rendered with every number traced (AMB_UNTRACED aside), and the printed
+    baseline rows are the JSON's counts. The quick
     certification sample cannot reach the 0.999 bound, so it is not run and the README
     says the size is not determined."""
     import report_trace as rt
@@ -367,6 +445,7 @@ def test_ambiguity_report_quick_runs_end_to_end(tmp_path, capsys):
     res = json.loads((out / "ambiguity.json").read_text())
     readme = (out / "README.md").read_text()
     assert report.render(res) == readme  # whole, and of this JSON
+    _check_ambiguity_numbers(res, stale_entries_fail=False)
     assert json.loads((out / "timings.json").read_text()) == res["timings"]
     assert res["quick"] is True and res["baseline"]["K"]["n"] == q["n_base"]
     nx, ny = q["grid"]

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 from amaps_mj import ambiguity as amb
+from amaps_mj.reports.common import fmt
 from analytic.config import case_config
 from analytic.errors import AmapsError
 from analytic.gyrostat import predicted_threshold
@@ -204,7 +205,8 @@ def _j(x):
 
 
 def _ci(r) -> str:
-    return f"{r['p_plus']:.4f} [{r['ci95'][0]:.4f}, {r['ci95'][1]:.4f}]"
+    return (f"{fmt(r['p_plus'], 4, 'f')} [{fmt(r['ci95'][0], 4, 'f')}, "
+            f"{fmt(r['ci95'][1], 4, 'f')}]")
 
 
 def render(res: dict) -> str:
@@ -215,8 +217,8 @@ def render(res: dict) -> str:
          + ("(**--quick**: small samples) " if res["quick"] else "")
          + "(results stream to `runs/`; a second call resumes and only redoes missing runs). "
          f"Machine: {res['machine']['cpus']} cores, Python {res['machine']['python']}. "
-         f"This call took {res['total_wall_s_this_call']:.0f} s; the measured wall time of "
-         "each sweep when its runs were made is in `timings.json` and below.",
+         f"This call took {fmt(res['total_wall_s_this_call'], 0, 'f')} s; the measured wall "
+         "time of each sweep when its runs were made is in `timings.json` and below.",
          "",
          "## Decision rule and time cap",
          "",
@@ -262,7 +264,7 @@ def render(res: dict) -> str:
           ""]
     for name, m in res["maps"].items():
         L.append(f"- `{name}`: {m['n']} runs, P(+z) = {_ci(m)}, same = "
-                 f"{m['neighbour_same_fraction']:.3f}, "
+                 f"{fmt(m['neighbour_same_fraction'], 3, 'f')}, "
                  f"wall {_fmt(m.get('wall_s_measured'))} s  \n  ![{name}]({name})")
     L += ["", "## The measure: a gyrostat rotor", "",
           "An axisymmetric rotor on a frictionless hinge about body z with constant axial "
@@ -272,7 +274,7 @@ def render(res: dict) -> str:
           + " |", "|---|" + "---|" * len(res["rotor"])]
     cases = list(res["rotor"])
     for k, f in enumerate(p["rotor_fraction"] for p in res["rotor"][cases[0]]):
-        L.append(f"| {f:g} | " + " | ".join(
+        L.append(f"| {fmt(f, 6)} | " + " | ".join(
             f"{_ci(res['rotor'][c][k])} ({res['rotor'][c][k]['n']})" for c in cases) + " |")
     L += ["", f"Certification: P(+z) >= {CERTIFY_P} at 95 % confidence means a Wilson lower "
           f"bound >= {CERTIFY_P}, i.e. at least "
@@ -280,7 +282,7 @@ def render(res: dict) -> str:
           "Tried, from the smallest grid size at which the sweep above saw no failure:", ""]
     for c, cr in res["certification"].items():
         for tr in cr["tried"]:
-            L.append(f"- case {c}, h_r/|H| = {tr['rotor_fraction']:g}: {tr['plus_z']}/"
+            L.append(f"- case {c}, h_r/|H| = {fmt(tr['rotor_fraction'], 6)}: {tr['plus_z']}/"
                      f"{tr['n']} +z, P(+z) = {_ci(tr)}: "
                      + ("**certified**" if tr["certified"] else "not certified"))
         f = cr["smallest_certified_fraction"]
@@ -290,9 +292,9 @@ def render(res: dict) -> str:
                      "the smallest certified size is not determined by this run")
             continue
         L.append(f"- case {c}: smallest certified size on the grid "
-                 f"{', '.join(f'{x:g}' for x in cr['grid'])}: "
-                 + (f"**h_r/|H| = {f:g}**" if f is not None else
-                    f"none up to {max(cr['grid']):g}"))
+                 f"{', '.join(fmt(x, 6) for x in cr['grid'])}: "
+                 + (f"**h_r/|H| = {fmt(f, 6)}**" if f is not None else
+                    f"none up to {fmt(max(cr['grid']), 6)}"))
     th = res["thresholds"]
     L += ["", "## What the literature calls this, and where the result agrees", "",
           "A spinning body carrying a rotor of constant relative momentum is a *gyrostat* "
@@ -311,8 +313,10 @@ def render(res: dict) -> str:
           "reversed state is an energy minimum, hence a possible end state under "
           "dissipation, only while h_r/|H| < (A+Iz)/J_max - 1 with J_max the larger "
           "transverse moment (slug included); rigid: A/B - 1 = "
-          f"{th['K']['rigid_A_over_B_minus_1']:.3f}; with the slug, over its positions: "
-          f"{th['K']['with_slug_min']:.3f} to {th['K']['with_slug_max']:.3f} (cases J and K "
+          f"{fmt(th['K']['rigid_A_over_B_minus_1'], 3, 'f')}; with the slug, over its "
+          f"positions: "
+          f"{fmt(th['K']['with_slug_min'], 3, 'f')} to {fmt(th['K']['with_slug_max'], 3, 'f')} "
+          "(cases J and K "
           "share R and beta). The Monte Carlo agrees: P(+z) stays near 1/2 for small rotors "
           "(a small bias in final energy does not bias the capture much), climbs slowly "
           "from about 0.1, steeply from 0.2, and has no failure left in 3838 runs at the "
@@ -331,18 +335,19 @@ def render(res: dict) -> str:
         s = cmp_res["sensitivity_rtol"]
         a = cmp_res["analytic"]
         L += [f"- analytic, rtol 1e-10: P(+z) = {_ci(a)} (n = {a['n']}); tolerance changed "
-              f"to {s['rtol'][1]:g}: the sense changed on {s['changed']} of "
+              f"to {fmt(s['rtol'][1], 1, 'e')}: the sense changed on {s['changed']} of "
               f"{s['both_decided']} runs ({_pct(s['changed_fraction'])})."]
         if "engines" in cmp_res:
             e, d, m = cmp_res["engines"], cmp_res["sensitivity_dt"], cmp_res["mujoco"]
-            L += [f"- MuJoCo full (ball joint), RK4 dt = {cmp_res['mujoco_dt_s'][0]:.4g} s: "
+            L += [f"- MuJoCo full (ball joint), RK4 dt = {fmt(cmp_res['mujoco_dt_s'][0], 4)} s: "
                   f"P(+z) = {_ci(m)} (n = {m['n']}, wall "
                   f"{_fmt(m.get('wall_s_measured'))} s); analytic on the same "
-                  f"{e['n']}: {e['analytic_p_plus']:.4f} [{e['analytic_ci95'][0]:.4f}, "
-                  f"{e['analytic_ci95'][1]:.4f}]; intervals overlap: "
+                  f"{e['n']}: {fmt(e['analytic_p_plus'], 4, 'f')} "
+                  f"[{fmt(e['analytic_ci95'][0], 4, 'f')}, "
+                  f"{fmt(e['analytic_ci95'][1], 4, 'f')}]; intervals overlap: "
                   f"**{e['intervals_overlap']}**; the engines agree run by run on "
                   f"{e['agree']} of {e['both_decided']} ({_pct(e['agree_fraction'])}).",
-                  f"- MuJoCo step halved ({cmp_res['mujoco_dt_s'][1]:.4g} s): the sense "
+                  f"- MuJoCo step halved ({fmt(cmp_res['mujoco_dt_s'][1], 4)} s): the sense "
                   f"changed on {d['changed']} of {d['both_decided']} runs "
                   f"({_pct(d['changed_fraction'])})."]
         L += ["", "Run-by-run agreement near 1/2 and sense changes under a change of step "
@@ -361,7 +366,7 @@ def render(res: dict) -> str:
               "(B - J_r/2, C - J_r/2, A) so that the assembly's moments are the "
               "analytic ones), started with the relative spin h_r/J_r - wz. Over 60 s it "
               "follows the analytic gyrostat to 4e-9 of |H| (tests/test_ambiguity.py).", "",
-              f"Case K, h_r/|H| = {mr['rotor_fraction']:g}, the first {m['n']} initial "
+              f"Case K, h_r/|H| = {fmt(mr['rotor_fraction'], 6)}, the first {m['n']} initial "
               f"conditions: MuJoCo P(+z) = {_ci(m)}, analytic {_ci(a)}; intervals overlap: "
               f"**{mr['intervals_overlap']}**; run-by-run agreement {mr['agree']} of "
               f"{mr['both_decided']}. MuJoCo wall {_fmt(m.get('wall_s_measured'))} s."]
@@ -372,7 +377,7 @@ def render(res: dict) -> str:
           "Targets: 1000 analytic runs of case K in under 2 min, 200 MuJoCo runs in under "
           "10 min.", ""]
     for k, v in res["timings"].items():
-        L.append(f"- {k}: {v['n']} runs in {v['wall_s']:.1f} s on {v['workers']}")
+        L.append(f"- {k}: {v['n']} runs in {fmt(v['wall_s'], 1, 'f')} s on {v['workers']}")
     L += ["", "## Regenerate", "", "```", "amaps-mj ambiguity-report --out reports/ambiguity"
           "          # resumes from runs/; delete runs/ and timings.json to measure afresh",
           "amaps-mj ambiguity --case K --n 1000 --seed 1 --vary tilt-direction,alpha0 --json",
@@ -381,7 +386,7 @@ def render(res: dict) -> str:
 
 
 def _fmt(x):
-    return "-" if x is None else f"{x:.1f}"
+    return fmt(x, 1, "f")
 
 
 def _pct(x):
