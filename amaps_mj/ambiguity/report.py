@@ -166,9 +166,11 @@ def build(out: Path, quick: bool = False, mujoco_n: int = 200, workers: int | No
     result["timings"] = timings
     result["machine"] = {"python": platform.python_version(), "cpus": _cpus()}
     tfile.write_text(json.dumps(timings, indent=2) + "\n")
-    (out / "ambiguity.json").write_text(json.dumps(result, indent=2, default=_j) + "\n")
+    text = json.dumps(result, indent=2, default=_j) + "\n"
+    md = render(json.loads(text))  # before either file: a render that fails writes neither
+    (out / "ambiguity.json").write_text(text)
     readme = out / "README.md"
-    readme.write_text(render(result))
+    readme.write_text(md)
     return readme
 
 
