@@ -219,7 +219,7 @@ def _drawn_figure(monkeypatch, module, res, tmp_path, name):
         figs[name] = fig
 
     monkeypatch.setattr(module, "savefig", keep)
-    module.figures(res, tmp_path)
+    (module.cost_figure if name == "cost.png" else module.figures)(res, tmp_path)
     return figs[name]
 
 

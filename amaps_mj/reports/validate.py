@@ -1076,7 +1076,6 @@ def figures(res: dict, out_dir: Path) -> list[str]:
     plt = pyplot()
     names = []
     s = res["settings"]
-    th = res["thresholds"]
     for eng in engine_names(res):
         eth = engine_thresholds(res, eng)
         rounding = fmt(eth["rounding_floor"]["value"], 1, "e")
@@ -1151,6 +1150,19 @@ def figures(res: dict, out_dir: Path) -> list[str]:
                 fig.tight_layout(rect=(0, 0.07, 1, 1))
                 savefig(fig, out_dir / name, tight=False)
             names.append(name)
+    names.append(cost_figure(res, out_dir))
+    return names
+
+
+def cost_figure(res: dict, out_dir: Path) -> str:
+    """cost.png: the energy-balance error against the wall time of the damped window, one
+    point per step, every engine and integrator (colour from the integrator, line style
+    and marker from the engine: :func:`amaps_mj.reports.style.engine_mark`)."""
+    from amaps_mj.reports import style
+
+    plt = pyplot()
+    s = res["settings"]
+    th = res["thresholds"]
     fig, ax = plt.subplots(figsize=(style.SIZE_ONE[0] + 2.5, style.SIZE_ONE[1]))
     for eng in engine_names(res):
         labels = _integrator_labels(res, eng)
@@ -1177,8 +1189,7 @@ def figures(res: dict, out_dir: Path) -> list[str]:
     ax.legend(title="engine, integrator / reference", loc="upper left",
               bbox_to_anchor=(1.01, 1.0), fontsize=8)
     savefig(fig, out_dir / "cost.png")
-    names.append("cost.png")
-    return names
+    return "cost.png"
 
 
 def write_report(res: dict, out_dir: Path) -> dict:
