@@ -1072,7 +1072,6 @@ def figures(res: dict, out_dir: Path) -> list[str]:
     plt = pyplot()
     names = []
     s = res["settings"]
-    th = res["thresholds"]
     for eng in engine_names(res):
         eth = engine_thresholds(res, eng)
         rounding = fmt(eth["rounding_floor"]["value"], 1, "e")
@@ -1147,16 +1146,28 @@ def figures(res: dict, out_dir: Path) -> list[str]:
                 fig.tight_layout(rect=(0, 0.07, 1, 1))
                 savefig(fig, out_dir / name, tight=False)
             names.append(name)
+    names.append(cost_figure(res, out_dir))
+    return names
+
+
+def cost_figure(res: dict, out_dir: Path) -> str:
+    """cost.png: the energy-balance error against the wall time of the damped window, one
+    point per step, every engine and integrator (colour from the integrator, line style
+    and marker from the engine: :func:`amaps_mj.reports.style.engine_mark`)."""
+    from amaps_mj.reports import style
+
+    plt = pyplot()
+    s = res["settings"]
+    th = res["thresholds"]
     fig, ax = plt.subplots(figsize=(style.SIZE_ONE[0] + 2.5, style.SIZE_ONE[1]))
-    for k, eng in enumerate(engine_names(res)):
+    for eng in engine_names(res):
         labels = _integrator_labels(res, eng)
         for integ, _ in integrators(res, eng):
             rr = _rows(res, eng, "damped", integ)
             if not rr:
                 continue
-            st = dict(style_for(integ))
-            if k:  # another engine: the same colour and marker, dotted, filled smaller
-                st.update(ls=":", ms=4, mfc=st.get("color"), lw=1.2)
+            # Colour from the integrator, line style and marker from the engine.
+            st = style.engine_mark(eng, style_for(integ))
             scale = _window_scale(s["damped_window_s"], rr[0]["t_end_s"])
             note = "" if scale == 1.0 else f" (wall x {fmt(scale, 3)}: own window)"
             ax.loglog([r["wall_s"] * scale for r in rr],
@@ -1174,8 +1185,7 @@ def figures(res: dict, out_dir: Path) -> list[str]:
     ax.legend(title="engine, integrator / reference", loc="upper left",
               bbox_to_anchor=(1.01, 1.0), fontsize=8)
     savefig(fig, out_dir / "cost.png")
-    names.append("cost.png")
-    return names
+    return "cost.png"
 
 
 def write_report(res: dict, out_dir: Path) -> dict:
