@@ -56,6 +56,14 @@ FLOOR_FACTOR = 10.0
 a random walk over 1e4..1e6 steps, a factor of a few above the per-step level)."""
 
 QUICK_ENGINES = ("analytic", "mujoco")
+C_STEP_S = 2e-5
+"""Wall time of one MuJoCo C RK4 step of the pinned model with the native callback, s
+(measured 1.2e-5 to 3e-5 on this 2-core machine, idle to loaded); an engine's step costs
+its validation plan's ``cost_factor`` times this."""
+RUN_BUDGET_S = {"full": 120.0, "quick": 15.0}
+"""The longest run a ladder asks of an engine, s (estimated from C_STEP_S and the engine's
+cost factor): a slower rung is not run and says so (Drake's and Warp's steps cost 15 and 400
+times the C engine's)."""
 
 
 # ================================================================== workers (picklable)
@@ -119,15 +127,30 @@ def ladders(engine, problem, quick: bool) -> list[dict]:
     plan = engine.validation
     if plan is not None:
         seen = set()
+        budget = RUN_BUDGET_S["quick" if quick else "full"]
         for integ, order in plan.integrators:
             steps = problem.steps.get(order)
             if not steps or (quick and order in seen):
                 continue
             seen.add(order)
             values = steps[-2:] if quick else steps
+            cost = {v: problem.t_end_s / v * C_STEP_S * plan.cost_factor for v in values}
+            kept = [v for v in values if cost[v] <= budget]
             out.append({"label": integ, "order": order, "option": plan.step_option,
-                        "values": list(values), "fixed": {plan.integrator_option: integ}})
+                        "values": kept, "fixed": {plan.integrator_option: integ},
+                        "over_budget": {repr(v): cost[v] for v in values if v not in kept}})
     return out
+
+
+def default_run_cost_s(engine, problem) -> float:
+    """Estimated wall time of the engine's default run on the problem, s: a fixed-step
+    engine at the finest step of the problem's highest-order ladder (the default steps lie
+    near it: Omega dt 0.01 to 0.05 rad) at its cost factor; an adaptive one at no cost."""
+    plan = engine.validation
+    if plan is None or not problem.steps:
+        return 0.0
+    finest = problem.steps[max(problem.steps)][-1]
+    return problem.t_end_s / finest * C_STEP_S * plan.cost_factor
 
 
 def _sample_for(problem, option: str, value: float) -> float:
@@ -161,9 +184,11 @@ def plan(quick: bool, engines: list[str] | None = None):
             eng = registry[name]
             if p.model not in eng.models:
                 continue
-            tasks.append(Task(f"run/{p.name}/{name}/default", measure_task,
-                              {"problems": group, "engine": name, "options": {},
-                               "sample_dt_s": p.sample_dt_s}, 1.0))
+            default_cost = default_run_cost_s(eng, p)
+            if default_cost <= RUN_BUDGET_S["quick" if quick else "full"]:
+                tasks.append(Task(f"run/{p.name}/{name}/default", measure_task,
+                                  {"problems": group, "engine": name, "options": {},
+                                   "sample_dt_s": p.sample_dt_s}, default_cost))
             for lad in ladders(eng, p, quick):
                 for v in lad["values"]:
                     opts = {**lad["fixed"], lad["option"]: v}
@@ -211,7 +236,7 @@ def derive(res: dict) -> dict:
                  "crosschecks": {}}
     # Ladders by regime; "unsupported" counts engine-problem pairs and the ladders an
     # engine refused (fewer than two rungs it accepts).
-    counts = {"truncation": 0, "floor": 0, "disagrees": 0, "unsupported": 0}
+    counts = {"truncation": 0, "floor": 0, "disagrees": 0, "unsupported": 0, "not run": 0}
     for p in res["problems"]:
         name = p["name"]
         method_floor = runs[f"floor/{name}"]["floor"]
@@ -230,7 +255,10 @@ def derive(res: dict) -> dict:
                 counts["unsupported"] += 1
                 continue
             key = p["run_of"]
-            default = runs[f"run/{key}/{eng_name}/default"][name]
+            default_key = f"run/{key}/{eng_name}/default"
+            default = (runs[default_key][name] if default_key in runs else
+                       {"not_run": "the default run is over the run budget at the engine's "
+                                   "cost"})
             if "unsupported" in default:
                 per_engine[eng_name] = {"unsupported": default["unsupported"]}
                 counts["unsupported"] += 1
@@ -246,7 +274,15 @@ def derive(res: dict) -> dict:
                 refused = [r for r in rows if "unsupported" in r]
                 rows = [r for r in rows if "unsupported" not in r]
                 errors = [r.get("error") for r in rows]
-                if len(rows) < 2:
+                over = lad.get("over_budget", {})
+                if len(rows) < 2 and not refused and over:
+                    cls = {"regime": "not run", "orders": [], "finest_error": None,
+                           "normalized": None, "within_tolerance": False,
+                           "reason": (f"{len(over)} of its rungs would take "
+                                      f"{fmt(min(over.values()), 2)} s or more a run at "
+                                      f"the engine's cost (budget "
+                                      f"{fmt(RUN_BUDGET_S[res['mode']], 3)} s)")}
+                elif len(rows) < 2:
                     cls = {"regime": "unsupported", "orders": [], "finest_error": None,
                            "normalized": None, "within_tolerance": False,
                            "reason": refused[0]["unsupported"] if refused else "no rung"}
@@ -340,7 +376,7 @@ def _cell(entry: dict) -> str:
     if "unsupported" in entry:
         return "n/a"
     if entry["default_normalized"] is None:
-        return "failed"
+        return "not run" if "not_run" in entry["default"] else "failed"
     regimes = "/".join(sorted({lad["regime"] for lad in entry["ladders"]})) or "-"
     return f"{fmt(entry['default_normalized'], 2)} ({regimes})"
 
@@ -366,8 +402,9 @@ def render(res: dict) -> str:
         "",
         f"Ladders: {fmt(c['truncation'], 3)} converge at their order (truncation), "
         f"{fmt(c['floor'], 3)} reach a floor, {fmt(c['disagrees'], 3)} disagree with the "
-        f"closed form; {fmt(c['unsupported'], 3)} engine-problem pairs lie outside what the "
-        "engine supports.",
+        f"closed form; {fmt(c['unsupported'], 3)} engine-problem pairs or ladders lie outside "
+        f"what the engine supports, {fmt(c['not run'], 3)} ladders were not run (over the "
+        "run budget at the engine's cost).",
         "",
         "## Error at each engine's defaults / tolerance (regimes of its ladders)",
         "",
@@ -384,7 +421,7 @@ def render(res: dict) -> str:
     unsupported += [(p["name"], f"{e} {lad['label']}", lad["reason"])
                     for p in res["problems"] for e in engines
                     for lad in der["problems"][p["name"]][e].get("ladders", [])
-                    if lad["regime"] == "unsupported"]
+                    if lad["regime"] in ("unsupported", "not run")]
     if unsupported:
         lines += ["Outside what the engine supports (its own reason):", ""]
         lines += [f"- {p} on {e}: {why}" for p, e, why in unsupported]
