@@ -120,10 +120,19 @@ def rate_bound_rad_s(kinetic_energy_J: float, lambda_kg_m2: float) -> float:
 def default_dt_s(integrator: str, rate_bound: float, sample_dt_s: float | None = None,
                  omega_dt_rad: float | None = None) -> float:
     """The default step, s: Omega dt = DT_DEFAULT_RAD (or ``omega_dt_rad``), shortened to
-    an integer divisor of sample_dt."""
+    an integer divisor of sample_dt.
+
+    ``omega_dt_rad`` above DT_LIMIT_RAD is refused (:class:`StepSizeError`), as
+    :func:`check_dt` refuses such a ``--dt``: shortening it to the sampling interval
+    would run a step the user did not ask for while the run records the one asked for."""
     rad = DT_DEFAULT_RAD[integrator] if omega_dt_rad is None else float(omega_dt_rad)
     if not (rad > 0.0 and math.isfinite(rad)):
         raise StepSizeError(f"--omega-dt must be positive, got {omega_dt_rad!r} rad")
+    if rad > DT_LIMIT_RAD[integrator] * (1.0 + 1e-12):
+        raise StepSizeError(
+            f"--omega-dt {rad:g} rad is too large: {integrator} needs Omega dt <= "
+            f"{DT_LIMIT_RAD[integrator]:g} rad (the step-size rule); give a smaller "
+            "--omega-dt or omit it for the default")
     dt = rad / rate_bound
     if sample_dt_s is not None and sample_dt_s > 0.0:
         dt = sample_dt_s / math.ceil(sample_dt_s / dt * (1.0 - 1e-12))

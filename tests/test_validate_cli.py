@@ -238,13 +238,166 @@ def test_errors_at_the_floor_are_not_compared():
     assert bl.compare(res, base)["moved"] == []
 
 
+def _quick_subset(res: dict) -> dict:
+    """A quick result made of the committed full runs on the quick grid (each quick run
+    is a full run at the same step: the quick grid is the finest part of the full one)."""
+    q = copy.deepcopy(res)
+    q["mode"] = "quick"
+    keep = {}
+    for k, r in q["runs"].items():
+        parts = va.run_key(k).split("/")
+        if len(parts) == 4:
+            order = 4 if parts[2] == "RK4" else 1
+            if r["dt_s"] not in va.grid(True, parts[0])[f"{parts[1]}_steps"][order]:
+                continue
+        keep[k] = r
+    q["runs"] = keep
+    q["derived"] = va.derive(q)
+    return q
+
+
+def _verdict(err: str) -> list[str]:
+    return [ln for ln in err.splitlines() if ln.startswith("amaps-mj: validate:")]
+
+
+def _n_metrics(res: dict) -> int:
+    """The metrics of a result counted by hand: per run its errors and digest, per
+    engine, kind, integrator and error key one order per adjacent step pair, one per
+    check."""
+    rows: dict[tuple, int] = {}
+    for k in res["runs"]:
+        parts = va.run_key(k).split("/")
+        if len(parts) == 4:
+            rows[tuple(parts[:3])] = rows.get(tuple(parts[:3]), 0) + 1
+    n = 0
+    for (_, kind, _), m in rows.items():
+        keys = len(va.RIGID_KEYS if kind == "rigid" else va.DAMPED_KEYS)
+        n += m * (keys + 1) + (m - 1) * keys
+    return n + len(va.derive(res)["checks"])
+
+
+def test_the_baseline_line_says_how_many_of_each_side_were_compared(tmp_path, stub, capsys):
+    """A quick run against the full committed baseline: every metric of the run has its
+    partner; the baseline's metrics of steps outside the quick grid are counted as left
+    out, not as unmatched."""
+    stub.res = _quick_subset(committed())
+    assert _validate(tmp_path, "--json", "--baseline", str(COMMITTED)) == 0
+    cap = capsys.readouterr()
+    b = json.loads(cap.out)["results"]["baseline"]
+    n_run, n_base = _n_metrics(stub.res), _n_metrics(committed())
+    assert n_run < n_base
+    assert b["counts"]["run"] == n_run and b["counts"]["baseline"] == n_base
+    assert b["counts"]["paired"] == n_run
+    assert b["counts"]["left_out_by_quick"] == n_base - n_run
+    assert b["unmatched"] == {"run": [], "baseline": []} and b["cannot_compare"] == []
+    assert f"metrics compared of {n_run} in the run and {n_base} in the baseline" in cap.err
+    assert f"left out: {n_base - n_run} metrics of steps outside the quick grid" in cap.err
+
+
+def _scaled(x):
+    """Every float x -> 1.5 x + 1e-3 (steps included): a baseline that shares no run."""
+    if isinstance(x, dict):
+        return {k: _scaled(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_scaled(v) for v in x]
+    if isinstance(x, float):
+        return 1.5 * x + 1e-3
+    return x
+
+
+def test_a_baseline_that_shares_no_run_exits_1_with_the_counts(tmp_path, stub, capsys):
+    stub.res = _quick_subset(committed())
+    path = _write(tmp_path, _scaled(committed()))
+    assert _validate(tmp_path, "--json", "--baseline", str(path)) == 1
+    cap = capsys.readouterr()
+    b = json.loads(cap.out)["results"]["baseline"]
+    # A run of the quick grid pairs only where a full step maps onto it (2 ms -> 4 ms);
+    # every other run's digest has no partner (the checks of no one step still pair).
+    scaled = {(*va.run_key(k).split("/")[:3], 1.5 * r["dt_s"] + 1e-3)
+              for k, r in committed()["runs"].items() if "dt_s" in r}
+    lone = [va.run_key(k) for k, r in stub.res["runs"].items() if "dt_s" in r
+            and (*va.run_key(k).split("/")[:3], r["dt_s"]) not in scaled]
+    assert len(lone) > 30
+    assert all(f"{k}/digest" in b["unmatched"]["run"] for k in lone)
+    assert len([m for m in b["unmatched"]["run"] if m.endswith("/digest")]) == len(lone)
+    verdict = _verdict(cap.err)
+    assert len(verdict) == 1 and "cannot be compared" in verdict[0]
+    assert f"{len(b['unmatched']['run'])} of the {_n_metrics(stub.res)} metrics of the run " \
+           "have no partner in the baseline" in verdict[0]
+
+
+def test_a_baseline_from_another_grid_exits_1(tmp_path, stub, capsys):
+    """The committed runs at twice their steps (keys and dt_s): a full result of another
+    grid, against a full run: nothing shared but the checks of no one step."""
+    base = committed()
+    runs = {}
+    for k, r in base["runs"].items():
+        parts = k.split("/")
+        if len(parts) == 4 or (len(parts) == 3 and parts[0] in ("rigid", "damped")):
+            r = {**r, "dt_s": 2 * r["dt_s"]}
+            k = "/".join([*parts[:-1], f"{r['dt_s']:g}"])
+        runs[k] = r
+    base["runs"] = runs
+    assert main(["validate", "--out", str(tmp_path / "v"), "--no-progress", "--json",
+                 "--baseline", str(_write(tmp_path, base))]) == 1
+    cap = capsys.readouterr()
+    b = json.loads(cap.out)["results"]["baseline"]
+    assert b["unmatched"]["run"] and b["unmatched"]["baseline"]
+    verdict = _verdict(cap.err)
+    assert len(verdict) == 1 and "have no partner in the run" in verdict[0]
+
+
+@pytest.mark.parametrize("bad", [float("nan"), None, float("inf")])
+def test_a_non_finite_baseline_exits_1(tmp_path, stub, capsys, bad):
+    """Every error of the baseline NaN (or null, as a results.json records a NaN, or
+    infinite): no error can move beyond a tolerance, so the comparison fails."""
+    base = committed()
+    n = 0
+    for key, r in base["runs"].items():
+        if "dt_s" not in r:
+            continue
+        errs = r.get("errors", r)
+        for k in va.RIGID_KEYS if "/rigid/" in va.run_key(key) else va.DAMPED_KEYS:
+            errs[k] = bad
+            n += 1
+    assert _validate(tmp_path, "--json", "--baseline", str(_write(tmp_path, base))) == 1
+    cap = capsys.readouterr()
+    b = json.loads(cap.out)["results"]["baseline"]
+    errors = [m for m in b["non_finite"] if m["class"] == "error"]
+    assert len(errors) == n and all(m["in"] == ["baseline"] for m in errors)
+    # inf / inf makes an order NaN too: those count beside the errors
+    verdict = _verdict(cap.err)
+    assert len(verdict) == 1 and f"{len(b['non_finite'])} error(s) or order(s) are not " \
+        "finite" in verdict[0] and "cannot be compared" in verdict[0]
+
+
+def test_errors_divided_by_10_are_regressions(tmp_path, stub, capsys):
+    """A baseline ten times more accurate: each error above the floor now is 900 % larger
+    (beyond 10 %): every one a regression, and the comparison itself stands."""
+    base = committed()
+    for key, r in base["runs"].items():
+        if "dt_s" in r:
+            errs = r.get("errors", r)
+            for k in va.RIGID_KEYS if "/rigid/" in va.run_key(key) else va.DAMPED_KEYS:
+                errs[k] /= 10
+    assert _validate(tmp_path, "--json", "--baseline", str(_write(tmp_path, base))) == 1
+    cap = capsys.readouterr()
+    b = json.loads(cap.out)["results"]["baseline"]
+    assert b["cannot_compare"] == [] and len(b["regressions"]) > 100
+    assert all(m["change"] == "+900.0 %" for m in b["moved"] if m["class"] == "error")
+    assert "regression(s)" in _verdict(cap.err)[0]
+
+
 @pytest.mark.parametrize("content", [None, "{not json", '{"report": "reproduce"}',
+                                     b'{"report": "\xff\xfe validate"}',
                                      '{"report": "validate", "runs": {"reference_floor": '
                                      '{}}, "thresholds": {}}'])
 def test_an_unreadable_or_malformed_baseline_is_one_line_exit_2(tmp_path, stub, capsys,
                                                                  content):
     path = tmp_path / "b.json"
-    if content is not None:
+    if isinstance(content, bytes):  # not UTF-8
+        path.write_bytes(content)
+    elif content is not None:
         path.write_text(content, encoding="utf-8")
     assert _validate(tmp_path, "--baseline", str(path)) == 2
     err = capsys.readouterr().err.strip()

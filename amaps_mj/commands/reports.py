@@ -6,7 +6,8 @@ validate: every available engine's integrators against exact and analytic refere
 (default ``reports/validation``; ``--quick``: the finest steps of the full grid, the same
 windows and thresholds); ``--engine NAME`` (repeatable) restricts it; ``--baseline FILE``
 compares every metric with a committed result. Exit status 1 (one line naming them) when a
-check fails or a metric regressed against the baseline; 2 for bad input (an unreadable
+check fails, a metric regressed against the baseline or the baseline cannot be compared
+(metrics without a partner, non-finite values, nothing compared); 2 for bad input (an unreadable
 baseline, an unknown engine).
 Each writes ``README.md`` (the report), PNG figures and ``results.json`` into
 ``--out``; ``--quick`` runs in well under 2 minutes (default folder
@@ -95,7 +96,9 @@ def _register_validate(app: typer.Typer, default_out: str, help_text: str) -> No
         baseline: Annotated[Path | None, typer.Option(
             "--baseline", help="A validate results.json to compare every metric with "
                                "(e.g. reports/validation/results.json); exit 1 on a "
-                               "regression.", show_default=False)] = None,
+                               "regression or when it cannot be compared (metrics "
+                               "without a partner, non-finite values).",
+            show_default=False)] = None,
         workers: Annotated[int | None, typer.Option(
             help="Worker processes (default: 2, both cores).")] = None,
         progress: Annotated[bool, typer.Option(help="Show progress bars.")] = True,
@@ -132,6 +135,10 @@ def _register_validate(app: typer.Typer, default_out: str, help_text: str) -> No
         if cmp is not None and cmp["regressions"]:
             problems.append(f"{len(cmp['regressions'])} regression(s) against {baseline}: "
                             f"{', '.join(cmp['regressions'])}")
+        if cmp is not None and cmp["cannot_compare"]:
+            problems.append(f"the baseline {baseline} cannot be compared "
+                            f"({cmp['compared']} metrics compared): "
+                            f"{'; '.join(cmp['cannot_compare'])}")
         if problems:
             print(f"amaps-mj: validate: {'; '.join(problems)}", file=sys.stderr)
             raise typer.Exit(1)
