@@ -67,6 +67,10 @@ BAD = [
     pytest.param([*MJ, "--dt", "nan"], "--dt must be positive", marks=MUJOCO),
     pytest.param([*MJ, "--dt", "inf"], "--dt must be positive", marks=MUJOCO),
     pytest.param([*MJ, "--dt", "-1"], "--dt must be positive", marks=MUJOCO),
+    pytest.param([*MJ, "--omega-dt", "1e300"], r"--omega-dt 1e\+300 rad is too large: RK4 "
+                 r"needs Omega dt <= 1 rad", marks=MUJOCO),
+    pytest.param([*MJ, "--integrator", "Euler", "--omega-dt", "0.02"],
+                 "Euler needs Omega dt <= 0.01 rad", marks=MUJOCO),
     pytest.param([*MJ, "--omega-dt", "nan"], "--omega-dt must be positive", marks=MUJOCO),
     pytest.param([*MJ, "--omega-dt", "inf"], "--omega-dt must be positive", marks=MUJOCO),
     pytest.param([*MJ, "-O", "dt_s=nan"], "--dt must be positive", marks=MUJOCO),

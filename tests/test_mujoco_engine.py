@@ -185,6 +185,37 @@ def test_too_large_a_step_is_refused_with_the_limit(integrator):
         physics.AmapsPhysics(CFG, integrator=integrator, dt_s=0.0)
 
 
+@pytest.mark.parametrize("integrator", step_size.INTEGRATORS)
+def test_an_omega_dt_beyond_the_limit_is_refused(integrator):
+    """As a --dt beyond the limit: shortening 1e300 rad to the sampling interval would run
+    a step nobody asked for (and the file recorded 1e300)."""
+    limit = step_size.DT_LIMIT_RAD[integrator]
+    physics.AmapsPhysics(CFG, integrator=integrator, omega_dt_rad=limit)  # accepted
+    for rad in (1.01 * limit, 1e300):
+        with pytest.raises(AmapsError, match=rf"--omega-dt .* too large: {integrator} needs "
+                                             rf"Omega dt <= {limit:g} rad"):
+            physics.AmapsPhysics(CFG, integrator=integrator, omega_dt_rad=rad)
+
+
+def test_the_omega_dt_a_run_records_is_the_one_it_used(tmp_path):
+    """--omega-dt 0.9 rad on case K: dt = 0.9 / Omega is longer than the sampling interval
+    (2 pi / 20 w0), so the step is shortened to it. The file records the step's own
+    Omega dt (dt times the rate bound: a product of two recorded numbers, so 1e-12), not
+    0.9."""
+    out = tmp_path / "k.parquet"
+    assert main(["simulate", "--case", "K", "--engine", "mujoco", "--omega-dt", "0.9",
+                 "--minutes", "0.1", "--out", str(out), "--no-progress"]) == 0
+    from amaps_mj.output import read_metadata
+
+    meta = read_metadata(out)
+    sample = integrate.default_sample_dt(CFG)
+    omega = physics.AmapsPhysics(CFG, sample_dt_s=sample).rate_bound
+    assert 0.9 / omega > sample  # the step is clamped
+    assert float(meta["dt_s"]) == pytest.approx(sample, rel=1e-12)
+    assert float(meta["omega_dt_rad"]) == pytest.approx(sample * omega, rel=1e-12)
+    assert float(meta["omega_dt_rad"]) < 0.9
+
+
 def test_bad_options_are_refused():
     with pytest.raises(AmapsError, match="unknown integrator"):
         mujoco_c.simulate(CFG, "full", "rk4", t_end_s=1.0)

@@ -84,8 +84,9 @@ class MujocoOptions:
     dt_s: float | None = _option(None, "--dt", "time step, s (default: the step-size rule, "
                                  "an integer divisor of the sampling interval)")
     omega_dt_rad: float | None = _option(
-        None, "--omega-dt", "time step as Omega dt, rad (Omega the rate bound), shortened "
-        "to an integer divisor of the sampling interval; instead of --dt")
+        None, "--omega-dt", "time step as Omega dt, rad (Omega the rate bound; at most the "
+        "integrator's limit, RK4 1 rad), shortened to an integer divisor of the sampling "
+        "interval (the run records the Omega dt used); instead of --dt")
     inertia: str = _option("paper", "--inertia",
                            "bus inertia: paper (A, B, C set) or geometry")
 
@@ -401,7 +402,11 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
                   "initial_state_mujoco": _initial_note(physics)})
     return Run(engine=ENGINE.name, model=model, cfg=physics.cfg, columns=raw.columns,
                steps=raw.steps, wall_s=raw.wall_s, interrupted=raw.interrupted,
-               options={"integrator": integrator, "dt_s": physics.dt, "inertia": inertia},
+               options={"integrator": integrator, "dt_s": physics.dt, "inertia": inertia,
+                        # the Omega dt the step has (shortened to a divisor of the
+                        # sampling interval), not the one asked for
+                        **({} if omega_dt_rad is None else
+                           {"omega_dt_rad": physics.dt * physics.rate_bound})},
                extra_summary=extra, kept=keep,
                streamed_summary=None if keep else streams[0].result())
 
