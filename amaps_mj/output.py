@@ -5,11 +5,14 @@ Three parts:
 - :func:`prepare_outputs` checks every output path of a command before the first step
   (suffix, not a folder, a writable folder, not held by another run, not an existing file
   unless ``force``) and creates nothing, so a command that fails later leaves nothing.
-- :class:`AtomicTarget` writes one file the safe way: under a lock (``fcntl.flock`` on
-  ``.NAME.lock`` next to it) into a temporary file in the same folder, renamed into place
+- :class:`AtomicTarget` writes one file the safe way: under a lock (the OS's lock on
+  ``.NAME.lock`` next to it, :mod:`amaps_mj.file_lock`: ``fcntl.flock`` on POSIX,
+  ``msvcrt.locking`` on Windows) into a temporary file in the same folder, renamed into place
   (``os.replace``, atomic on one file system) when complete. A reader never sees a torn
   file, and two runs writing the same target cannot both succeed: the second is refused.
   On an error the temporary file (and any folder it created) is removed.
+- :func:`write_file` and :func:`whole_file` write a file made in one go (reports,
+  figures, screenshots, MJCF files) through the same :class:`AtomicTarget`.
 - :class:`SeriesWriter` streams sampled time series through an :class:`AtomicTarget`
   to Parquet (default) or CSV. A run's samples arrive in blocks
   (:class:`analytic.integrate.SampleBlock` columns); each is appended as it comes, so a
@@ -27,10 +30,10 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import fcntl
 import io
 import json
 import os
+import re
 import tempfile
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
@@ -38,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from amaps_mj import file_lock
 from analytic.errors import AmapsError
 
 SERIES_SUFFIXES = (".parquet", ".csv")
@@ -74,6 +78,60 @@ def lock_path(path: str | Path) -> Path:
     return p.with_name(f".{p.name}.lock")
 
 
+NAME_MAX_BYTES = 255
+"""The longest file name the common file systems allow (ext4, APFS, NTFS), bytes."""
+TEMP_EXTRA_BYTES = len(".") + len(".abcdefgh.part")
+"""What a temporary name adds to its file's name: ``.NAME.XXXXXXXX.part``
+(:meth:`AtomicTarget.temp`)."""
+_STALE = re.compile(r"\.(?P<name>.+)\.[a-z0-9_]{8}\.part")
+
+
+def check_name(path: str | Path, label: str) -> None:
+    """Refuse (one :class:`OutputError` line) a path with a name part too long for the
+    file system: the file's own name may take NAME_MAX_BYTES - TEMP_EXTRA_BYTES (240)
+    bytes, so that its temporary name still fits; a folder's, NAME_MAX_BYTES."""
+    p = Path(path)
+    parts = p.parts
+    for i, part in enumerate(parts):
+        limit = NAME_MAX_BYTES - (TEMP_EXTRA_BYTES if i == len(parts) - 1 else 0)
+        n = len(os.fsencode(part))
+        if n > limit:
+            what = "file name" if i == len(parts) - 1 else "folder name"
+            raise OutputError(f"{label}: a {what} of {n} bytes ({part[:24]}...) is too long; "
+                              f"at most {limit} bytes")
+
+
+def stale_temporaries(path: str | Path) -> list[Path]:
+    """Temporary files (``.NAME.XXXXXXXX.part``) of ``path`` and its companions left by a
+    writer that stopped without cleaning up (killed): only call it while holding, or
+    having found free, the output's lock (a live writer holds it while its temporary
+    files exist)."""
+    p = Path(path)
+    names = {q.name for q in companions(p)}
+    folder = p.parent if str(p.parent) else Path(".")
+    try:
+        entries = list(folder.iterdir())
+    except OSError:
+        return []
+    out = []
+    for e in entries:
+        m = _STALE.fullmatch(e.name)
+        if m and m.group("name") in names and e.is_file():
+            out.append(e)
+    return sorted(out)
+
+
+def check_out_folder(folder: str | Path, label: str = "--out") -> Path:
+    """Refuse (one :class:`OutputError` line) an output folder that names a file, whose
+    name parts are too long, or that cannot be written or created; creates nothing."""
+    p = Path(folder)
+    check_name(p / "x", label)
+    if p.exists() and not p.is_dir():
+        raise OutputError(f"{label} {p} is a file, not a folder")
+    _check_folder(p / "x", label)
+    return p
+
+
 def companions(path: Path) -> list[Path]:
     """The files written for one output path (a CSV file also writes its sidecar)."""
     return [path, sidecar_path(path)] if path.suffix.lower() == ".csv" else [path]
@@ -87,12 +145,10 @@ def _lock_holder(path: Path) -> str | None:
     except OSError:
         return None
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            pid = os.read(fd, 32).decode(errors="replace").strip()
+        if not file_lock.try_lock(fd):
+            pid = file_lock.read_at(fd, 32).decode(errors="replace").strip()
             return f"pid {pid}" if pid else "another process"
-        fcntl.flock(fd, fcntl.LOCK_UN)
+        file_lock.unlock(fd)
         return None
     finally:
         os.close(fd)
@@ -121,10 +177,16 @@ class OutputPlan:
     """Option label (``"--out"``) -> path, for every path given."""
     replaced: tuple[Path, ...]
     """Existing files the command will replace (only with ``force``)."""
+    stale: tuple[Path, ...] = ()
+    """Temporary files of a writer that stopped (killed): removed when writing begins."""
 
     def notes(self) -> list[str]:
-        """One line per file that will be replaced."""
-        return [f"replacing the existing file {p} (--force)" for p in self.replaced]
+        """One line per file that will be replaced, and one for stale temporary files."""
+        out = [f"replacing the existing file {p} (--force)" for p in self.replaced]
+        if self.stale:
+            out.append(f"removing {len(self.stale)} temporary file(s) a stopped writer left: "
+                       + ", ".join(str(p) for p in self.stale))
+        return out
 
 
 def prepare_outputs(paths: Mapping[str, str | Path | None], force: bool = False,
@@ -133,17 +195,20 @@ def prepare_outputs(paths: Mapping[str, str | Path | None], force: bool = False,
 
     ``paths``: option label -> path (None: not written). ``suffixes``: label -> allowed
     suffixes. Refused with one :class:`OutputError` line: a wrong suffix, a folder, a
-    folder that cannot be written or created, two labels naming one file, a target
-    another run is writing, and an existing file unless ``force`` (the message says
-    which file and how to replace it).
+    folder that cannot be written or created, a name too long (:func:`check_name`), two
+    labels naming one file, a target another run is writing, and an existing file unless
+    ``force`` (the message says which file and how to replace it). Temporary files a
+    killed writer left are listed (:attr:`OutputPlan.stale`); the writer removes them.
     """
     checked: dict[str, Path] = {}
     replaced: list[Path] = []
+    stale: list[Path] = []
     seen: dict[Path, str] = {}
     for label, raw in paths.items():
         if raw is None:
             continue
         p = Path(raw)
+        check_name(p, label)
         if p.is_dir():
             raise OutputError(f"{label} {p} is a folder; give a file name")
         allowed = (suffixes or {}).get(label)
@@ -158,6 +223,7 @@ def prepare_outputs(paths: Mapping[str, str | Path | None], force: bool = False,
         holder = _lock_holder(p)
         if holder is not None:
             raise OutputError(f"{label} {p} is being written by another run ({holder})")
+        stale += stale_temporaries(p)
         existing = [q for q in companions(p) if q.exists() or q.is_symlink()]
         for q in existing:
             if q.is_dir():
@@ -172,7 +238,7 @@ def prepare_outputs(paths: Mapping[str, str | Path | None], force: bool = False,
             if anc in seen:
                 raise OutputError(f"{label} {p} would need {seen[anc]} "
                                   f"{paths[seen[anc]]} to be a folder")
-    return OutputPlan(paths=checked, replaced=tuple(replaced))
+    return OutputPlan(paths=checked, replaced=tuple(replaced), stale=tuple(stale))
 
 
 # ------------------------------------------------------------------ atomic writing
@@ -186,7 +252,8 @@ class AtomicTarget:
     """Write ``path`` (and its companions) via temporary files, under a lock.
 
     :meth:`begin` creates the missing folders, takes the lock (refusing a target another
-    run holds) and returns nothing; :meth:`temp` gives the temporary name of one file;
+    run holds, removing the temporary files a killed writer left) and returns nothing;
+    :meth:`temp` gives the temporary name of one file;
     :meth:`commit` renames every temporary file into place; :meth:`abort` removes them
     and the folders :meth:`begin` created. ``overwrite=False`` refuses an existing target.
     """
@@ -198,6 +265,8 @@ class AtomicTarget:
         self._temps: dict[Path, Path] = {}
         self._created: list[Path] = []
         self.active = False
+        self.removed_stale: list[Path] = []
+        """Temporary files of a killed writer removed when the lock was taken."""
 
     def begin(self) -> None:
         if self.active:
@@ -235,10 +304,8 @@ class AtomicTarget:
                 fd = os.open(lp, os.O_RDWR | os.O_CREAT, 0o644)
             except OSError as exc:
                 raise OutputError(f"cannot write {self.path}: {exc.strerror or exc}") from None
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                pid = os.pread(fd, 32, 0).decode(errors="replace").strip()
+            if not file_lock.try_lock(fd):
+                pid = file_lock.read_at(fd, 32).decode(errors="replace").strip()
                 os.close(fd)
                 raise OutputError(f"{self.path} is being written by another run"
                                   + (f" (pid {pid})" if pid else "")) from None
@@ -250,20 +317,36 @@ class AtomicTarget:
                 same = False
             if same:
                 os.ftruncate(fd, 0)
-                os.pwrite(fd, str(os.getpid()).encode(), 0)
+                file_lock.write_at(fd, str(os.getpid()).encode())
                 self._lock_fd = fd
+                self._remove_stale()
                 return
             os.close(fd)
         raise OutputError(f"cannot lock {self.path}: its lock file keeps changing")
 
+    def _remove_stale(self) -> None:
+        """Remove the temporary files a killed writer of this target left (we hold the
+        lock, so no live writer owns them); :attr:`removed_stale` lists them."""
+        for q in stale_temporaries(self.path):
+            with contextlib.suppress(OSError):
+                q.unlink()
+                self.removed_stale.append(q)
+
     def _unlock(self) -> None:
         if self._lock_fd is None:
             return
-        with contextlib.suppress(OSError):
-            os.unlink(lock_path(self.path))
-        fcntl.flock(self._lock_fd, fcntl.LOCK_UN)
+        lp = lock_path(self.path)
+        try:
+            os.unlink(lp)  # POSIX: while still held, so no one locks a removed inode
+            removed = True
+        except OSError:
+            removed = False  # Windows: an open file cannot be removed
+        file_lock.unlock(self._lock_fd)
         os.close(self._lock_fd)
         self._lock_fd = None
+        if not removed:  # fails harmlessly if another writer has it open by now
+            with contextlib.suppress(OSError):
+                os.unlink(lp)
 
     def temp(self, final: Path | None = None) -> Path:
         """A new temporary file in the target's folder for ``final`` (default the target)."""
@@ -325,6 +408,28 @@ def atomic_path(path: str | Path, overwrite: bool = True) -> Iterator[Path]:
 def _write_error(path: Path, exc: OSError) -> OutputError:
     why = "the disk is full" if exc.errno == errno.ENOSPC else (exc.strerror or str(exc))
     return OutputError(f"cannot write {path}: {why}; the partial file was removed")
+
+
+@contextlib.contextmanager
+def whole_file(path: str | Path, overwrite: bool = True) -> Iterator[Path]:
+    """:func:`atomic_path` for a file written in one go (a report, a figure, a
+    screenshot, an MJCF file): an OSError while writing (a full disk) becomes one
+    :class:`OutputError` line, the temporary file removed and an existing ``path`` left
+    as it was."""
+    p = Path(path)
+    try:
+        with atomic_path(p, overwrite=overwrite) as tmp:
+            yield tmp
+    except OSError as exc:
+        raise _write_error(p, exc) from None
+
+
+def write_file(path: str | Path, data: str | bytes, overwrite: bool = True) -> Path:
+    """Write ``data`` (text as UTF-8) to ``path`` whole (:func:`whole_file`)."""
+    raw = data.encode("utf-8") if isinstance(data, str) else bytes(data)
+    with whole_file(path, overwrite=overwrite) as tmp:
+        tmp.write_bytes(raw)
+    return Path(path)
 
 
 # ---------------------------------------------------------------------- series files

@@ -13,6 +13,12 @@ its size said before the first step:
   configuration text, row-group statistics): a fixed allowance below.
 - CSV: ``%.17g`` writes at most 24 characters a value ("-1.2345678901234567e-308"),
   plus its comma or newline: 25 bytes a value, plus the ``#`` header lines.
+- Rerun recording (``--rrd``, :func:`amaps_mj.rerun_log.write_recording`): the same
+  entities whatever the engine, so a size per sample plus the static scene. Measured with
+  Rerun 0.41 on case K: 782 513 bytes for 10 min (1911 samples), 2 454 009 for 40 min
+  (7641): 292 bytes a sample (the difference) and 225 kB of scene (meshes, text); the
+  MuJoCo engine's 10 min, 782 443 bytes. Bounded by RRD_BYTES_PER_SAMPLE and
+  RRD_FIXED_BYTES.
 """
 
 from __future__ import annotations
@@ -28,6 +34,20 @@ BYTES_PER_VALUE = {"parquet": 10, "csv": 25}
 METADATA_ALLOWANCE_BYTES = 1 << 20
 """Schema, metadata and header lines: 1 MiB covers the configuration text and the
 per-chunk statistics of a day-long run."""
+
+
+RRD_BYTES_PER_SAMPLE = 400
+"""Upper bound of a recording's bytes per sample (292 measured; module docstring)."""
+
+RRD_FIXED_BYTES = 1 << 20
+"""A recording's static scene and properties: 1 MiB (225 kB measured)."""
+
+
+def estimated_recording_bytes(n_samples: int) -> int:
+    """Upper bound of the size of a Rerun recording of n_samples samples, bytes."""
+    if n_samples < 0:
+        raise ValueError("the sample count must be non-negative")
+    return int(n_samples) * RRD_BYTES_PER_SAMPLE + RRD_FIXED_BYTES
 
 
 def output_format(path: str | Path) -> str:
@@ -68,7 +88,7 @@ def _existing_folder(path: Path) -> Path:
     return folder
 
 
-def check_disk_space(path: str | Path, n_bytes: int) -> int:
+def check_disk_space(path: str | Path, n_bytes: int, what: str = "the output") -> int:
     """Refuse (AmapsError, one line) an output of n_bytes that would not fit where path is
     to be written; return the free space there, bytes.
 
@@ -81,6 +101,26 @@ def check_disk_space(path: str | Path, n_bytes: int) -> int:
     except OSError as exc:
         raise AmapsError(f"cannot check the free space on {folder}: {exc.strerror}") from None
     if n_bytes > free:
-        raise AmapsError(f"the output would take about {human_bytes(n_bytes)}; only "
+        raise AmapsError(f"{what} would take about {human_bytes(n_bytes)}; only "
                          f"{human_bytes(free)} free on {folder}")
     return free
+
+
+def check_disk_space_all(sizes: dict[Path, int]) -> None:
+    """:func:`check_disk_space` for several outputs of one command: the bytes of the
+    outputs on one file system are added up before they are held against its free space
+    (an output that fits alone may not fit beside another)."""
+    by_device: dict[int, tuple[Path, int]] = {}
+    count: dict[int, int] = {}
+    for path, n in sizes.items():
+        folder = _existing_folder(Path(path))
+        try:
+            dev = folder.stat().st_dev
+        except OSError:
+            dev = -len(by_device) - 1  # unknown: checked on its own
+        first, total = by_device.get(dev, (Path(path), 0))
+        by_device[dev] = (first, total + int(n))
+        count[dev] = count.get(dev, 0) + 1
+    for dev, (first, total) in by_device.items():
+        check_disk_space(first, total, "the output" if count[dev] == 1 else
+                         f"the {count[dev]} outputs together")

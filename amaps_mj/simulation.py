@@ -83,18 +83,27 @@ def default_out(engine: str, model: str, cfg: AmapsConfig) -> Path:
 
 
 def _check_output_fits(engine, model: str, t_end_s: float, sample_dt_s: float,
-                       out: Path) -> None:
-    """Refuse (one line) a run whose time-series file would not fit on the disk: its size
-    bounded by :func:`amaps_mj.output_size.estimated_output_bytes` of the sample count of
-    :class:`analytic.streaming.SampleGrid` (the analytic grid; MuJoCo samples at the same
-    interval) and the engine's columns."""
-    from amaps_mj.output_size import check_disk_space, estimated_output_bytes
+                       out: Path, rrd: Path | None = None) -> None:
+    """Refuse (one line) a run whose outputs would not fit on the disk: the time-series
+    file bounded by :func:`amaps_mj.output_size.estimated_output_bytes` of the sample
+    count of :class:`analytic.streaming.SampleGrid` (the analytic grid; MuJoCo samples at
+    the same interval) and the engine's columns, and the ``.rrd`` recording by
+    :func:`amaps_mj.output_size.estimated_recording_bytes`; together where they share a
+    file system."""
+    from amaps_mj.output_size import (
+        check_disk_space_all,
+        estimated_output_bytes,
+        estimated_recording_bytes,
+    )
     from analytic.run import expected_columns
     from analytic.streaming import SampleGrid
 
     n_samples = SampleGrid(t_end_s, sample_dt_s).n
     n_columns = len(expected_columns(engine.optional_columns(model)))
-    check_disk_space(out, estimated_output_bytes(n_samples, n_columns, str(out)))
+    sizes = {out: estimated_output_bytes(n_samples, n_columns, str(out))}
+    if rrd is not None:
+        sizes[Path(rrd)] = estimated_recording_bytes(n_samples)
+    check_disk_space_all(sizes)
 
 
 def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
@@ -148,7 +157,7 @@ def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
                             "--rrd": opts.rrd},
                            force=opts.force, suffixes={"--out": SERIES_SUFFIXES})
     out_path = plan.paths["--out"]
-    _check_output_fits(engine, opts.model, t_end, sample_dt, out_path)
+    _check_output_fits(engine, opts.model, t_end, sample_dt, out_path, plan.paths.get("--rrd"))
     for note in plan.notes():
         if notify is not None:
             notify(note)
@@ -168,7 +177,7 @@ def _run_and_write(cfg, opts, engine, given, case, t_end, sample_dt, threshold, 
     """The run itself, under :class:`amaps_mj.interrupts.HeldInterrupts` (see
     :func:`run_simulation`)."""
     from amaps_mj.interrupts import InterruptedAgain
-    from amaps_mj.output import SeriesWriter, atomic_path
+    from amaps_mj.output import SeriesWriter, whole_file
     from analytic.config import derived_from
 
     minutes = opts.minutes
@@ -244,7 +253,7 @@ def _run_and_write(cfg, opts, engine, given, case, t_end, sample_dt, threshold, 
     if opts.rrd is not None:
         from amaps_mj import rerun_log
 
-        with atomic_path(opts.rrd, overwrite=opts.force) as tmp:
+        with whole_file(opts.rrd, overwrite=opts.force) as tmp:
             rerun_log.write_recording(run, tmp, result)
         result["rrd"] = str(opts.rrd)
     return result

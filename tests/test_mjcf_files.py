@@ -36,10 +36,12 @@ def test_committed_files_equal_fresh_generation(fresh):
     expected |= {f"amaps_geometry_{j}.xml" for j in mb.JOINTS}
     assert set(fresh) == expected and len(expected) == 24
     committed = {p.name for p in MJCF_DIR.glob("amaps_*.xml")}
-    assert committed == expected, "mjcf/ is out of date: run `amaps-mj mjcf` and commit mjcf/"
+    assert committed == expected, ("mjcf/ is out of date: run `amaps-mj mjcf --force` and "
+                                   "commit mjcf/")
     stale = [n for n in sorted(expected)
              if (MJCF_DIR / n).read_text(encoding="utf-8") != fresh[n]]
-    assert not stale, f"mjcf/ differs from a fresh generation in {stale}: run `amaps-mj mjcf`"
+    assert not stale, (f"mjcf/ differs from a fresh generation in {stale}: run "
+                       "`amaps-mj mjcf --force`")
 
 
 def test_every_file_loads_alone_and_keeps_its_numbers():
@@ -93,3 +95,44 @@ def test_cli_writes_then_reports_unchanged(tmp_path, capsys):
     assert main(["mjcf", "--out", str(bad)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "not a directory" in err[0]
+
+
+def test_a_changed_file_is_replaced_only_with_force(tmp_path, capsys):
+    out = tmp_path / "models"
+    assert main(["mjcf", "--out", str(out)]) == 0
+    edited = out / "amaps_case_A_ball.xml"
+    edited.write_text("<mujoco/>", encoding="utf-8")
+    capsys.readouterr()
+    assert main(["mjcf", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "1 file(s) differ from a fresh generation " \
+        "(amaps_case_A_ball.xml); give --force" in err[0]
+    assert edited.read_text(encoding="utf-8") == "<mujoco/>"
+    assert main(["mjcf", "--out", str(out), "--force"]) == 0
+    assert "wrote 1 of 24" in capsys.readouterr().out
+    assert edited.read_text(encoding="utf-8") == mb.mjcf_files()[edited.name]
+
+
+def test_a_full_disk_leaves_each_file_whole(tmp_path, monkeypatch, capsys):
+    """The disk fills after 4096 bytes of the first changed file (a fake write that
+    stops there with ENOSPC): one line, exit 2, the old file as it was (before, it was
+    rewritten in place and left a 4096-byte fragment), no temporary file left."""
+    import errno
+
+    out = tmp_path / "models"
+    assert main(["mjcf", "--out", str(out)]) == 0
+    for p in out.glob("amaps_case_*.xml"):
+        p.write_text("<mujoco model='old'/>", encoding="utf-8")
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    real = Path.write_bytes
+
+    def full(self, data):
+        real(self, data[:4096])
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(Path, "write_bytes", full)
+    capsys.readouterr()
+    assert main(["mjcf", "--out", str(out), "--force"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "the disk is full" in err[0]
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before

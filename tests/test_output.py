@@ -3,6 +3,7 @@
 import csv
 import errno
 import json
+import os
 import subprocess
 import sys
 import textwrap
@@ -348,3 +349,89 @@ def test_version_and_python_m(tmp_path):
     assert proc.stdout.startswith(f"amaps-mj {metadata.version('amaps-mj')}")
     assert f"MuJoCo {mujoco.__version__}" in proc.stdout
     assert f"CyRK {metadata.version('CyRK')}" in proc.stdout
+
+
+def test_a_killed_writer_leaves_nothing_the_next_writer_keeps(tmp_path, capsys):
+    """kill -9 of a writer holding its lock and temporary file: the OS releases the lock,
+    so the next writer of the same output takes it, says what it removes and leaves
+    only the output (before, the .part file stayed for good)."""
+    import signal
+
+    out = tmp_path / "k.parquet"
+    holder = subprocess.Popen([sys.executable, "-c", HOLDER, str(out)], text=True,
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+    try:
+        assert holder.stdout.readline().strip() == "holding"
+    finally:
+        os.kill(holder.pid, signal.SIGKILL)
+        holder.wait(timeout=30)
+    left = leftovers(tmp_path)
+    assert len(left) == 2 and ".k.parquet.lock" in left  # the lock file and one .part
+    (part,) = [n for n in left if n.endswith(".part")]
+    assert main([*SIM, "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "removing 1 temporary file(s) a stopped writer left" in err and part in err
+    assert leftovers(tmp_path) == []
+    assert read_series(out)["t_s"].size > 1
+
+
+def test_the_temporaries_of_another_output_are_not_touched(tmp_path):
+    """Only ``.NAME.XXXXXXXX.part`` of this output's name counts as its temporary file:
+    one of ``k.parquet.x.parquet`` (another output, maybe being written) stays."""
+    other = tmp_path / ".k.parquet.x.parquet.abcdefgh.part"
+    mine = tmp_path / ".k.parquet.abcdefgh.part"
+    for p in (other, mine):
+        p.write_bytes(b"x")
+    from amaps_mj.output import stale_temporaries
+
+    assert stale_temporaries(tmp_path / "k.parquet") == [mine]
+    with SeriesWriter(tmp_path / "k.parquet") as w:
+        w.write({"t_s": np.arange(3.0)})
+    assert other.exists() and not mine.exists()
+
+
+@pytest.mark.parametrize("name_bytes", [241, 300])
+def test_an_output_name_too_long_for_the_file_system_is_one_line(tmp_path, capsys,
+                                                                 name_bytes):
+    """A name's temporary file adds 15 bytes to it, so 240 is the longest the 255-byte
+    file-name limit allows (before, a 300-byte name gave a traceback)."""
+    out = tmp_path / ("a" * (name_bytes - len(".parquet")) + ".parquet")
+    assert main([*SIM, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"a file name of {name_bytes} bytes" in err[0]
+    assert list(tmp_path.iterdir()) == []
+    ok = tmp_path / ("a" * (240 - len(".parquet")) + ".parquet")
+    assert main([*SIM, "--out", str(ok)]) == 0
+
+
+def test_the_windows_lock_is_one_byte_far_past_the_data(tmp_path):
+    """The msvcrt branch of amaps_mj.file_lock with a fake msvcrt that records its calls
+    (this machine is not Windows): it locks one byte at LOCK_OFFSET, keeps the file
+    position, unlocks the same byte, and reads a refusal as 'held'."""
+    from amaps_mj import file_lock
+
+    calls = []
+
+    class FakeMsvcrt:
+        LK_NBLCK, LK_UNLCK = 2, 0
+        held = False
+
+        @classmethod
+        def locking(cls, fd, mode, n):
+            calls.append((os.lseek(fd, 0, os.SEEK_CUR), mode, n))
+            if mode == cls.LK_NBLCK and cls.held:
+                raise OSError(36, "Resource deadlock avoided")
+
+    fd = os.open(tmp_path / "x.lock", os.O_RDWR | os.O_CREAT)
+    try:
+        os.write(fd, b"1234")
+        assert file_lock._windows_lock(fd, FakeMsvcrt) is True
+        assert os.lseek(fd, 0, os.SEEK_CUR) == 4  # position kept
+        assert file_lock._windows_lock(fd, FakeMsvcrt, unlock=True) is True
+        FakeMsvcrt.held = True
+        assert file_lock._windows_lock(fd, FakeMsvcrt) is False
+    finally:
+        os.close(fd)
+    off = file_lock.LOCK_OFFSET
+    assert calls == [(off, 2, 1), (off, 0, 1), (off, 2, 1)]
+    assert off < 2**31 and off > 1 << 30  # a 32-bit position, past any lock or store file

@@ -60,3 +60,40 @@ def test_human_bytes():
     assert osz.human_bytes(1.7e9) == "1.7 GB"
     assert osz.human_bytes(456e6) == "456 MB"
     assert osz.human_bytes(999) == "999 B"
+
+
+def test_recording_estimate_bounds_a_real_recording(tmp_path):
+    """A 20 min recording of case K: under the bound, and the per-sample part of the
+    bound (400 bytes) within 1.6 times the measured per-sample size (292 bytes at 10
+    and 40 min), so the check does not refuse runs that would fit."""
+    from amaps_mj import rerun_log
+
+    run = integrate.integrate(case_config("K"), "full", t_end_s=1200.0)
+    path = rerun_log.write_recording(run, tmp_path / "k.rrd",
+                                     {"engine": "analytic", "model": "full", "case": "K"})
+    n, size = run.t.size, path.stat().st_size
+    assert size <= osz.estimated_recording_bytes(n)
+    assert n * osz.RRD_BYTES_PER_SAMPLE <= 1.6 * (size - 225_000)
+
+
+def test_the_recording_counts_in_the_disk_check(tmp_path, monkeypatch, capsys):
+    """Free space for the series file alone but not for the series and the recording:
+    refused before anything is written (before, the series was committed and the
+    recording raised a traceback)."""
+    from amaps_mj.cli import main
+    from analytic.run import expected_columns
+    from analytic.streaming import SampleGrid
+
+    cfg = case_config("K")
+    n = SampleGrid(600.0, integrate.default_sample_dt(cfg)).n
+    series = osz.estimated_output_bytes(n, len(expected_columns(())), "parquet")
+    free = series + 10_000  # the recording's own bound is over 1 MiB
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: Usage(10**12, 10**12 - free, free))
+    args = ["simulate", "--case", "K", "--minutes", "10", "--no-progress",
+            "--out", str(tmp_path / "k.parquet")]
+    assert main(args) == 0  # the series alone fits
+    (tmp_path / "k.parquet").unlink()
+    assert main([*args, "--rrd", str(tmp_path / "k.rrd")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("amaps-mj: error: the 2 outputs together would take about")
+    assert list(tmp_path.iterdir()) == []

@@ -4,8 +4,9 @@
 one ``write`` on a file opened for appending without a buffer, so that a kill leaves at
 most one cut-off last line. On resume a cut-off last line is dropped from the file (that
 run is redone) and said in :attr:`RunStore.notes`. ``DIR/sweep-<key>.json`` describes the
-sweep. While a sweep runs it holds an exclusive lock on its store (where the platform
-has ``fcntl``), so a second sweep on the same store is refused instead of interleaving.
+sweep. While a sweep runs it holds an exclusive lock on its store (:mod:`amaps_mj.file_lock`,
+on POSIX and Windows), so a second sweep on the same store is refused instead of
+interleaving.
 """
 
 from __future__ import annotations
@@ -14,13 +15,9 @@ import json
 import os
 from pathlib import Path
 
+from amaps_mj import file_lock
 from amaps_mj.ambiguity.spec import SweepSpec
 from analytic.errors import AmapsError
-
-try:
-    import fcntl
-except ImportError:  # not POSIX: no lock
-    fcntl = None
 
 
 def check_out_dir(out_dir: Path) -> None:
@@ -63,13 +60,14 @@ class RunStore:
             self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
         except OSError as exc:
             raise _error(out_dir, exc) from None
-        if fcntl is not None:
-            try:
-                fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                self.close()
-                raise AmapsError(f"another sweep is writing {self.path}; wait for it or "
-                                 "use another --out") from None
+        try:
+            locked = file_lock.try_lock(self._fd)
+        except OSError:
+            locked = False
+        if not locked:
+            self.close()
+            raise AmapsError(f"another sweep is writing {self.path}; wait for it or "
+                             "use another --out") from None
         try:
             self._load()
         except OSError as exc:
