@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/amaps-mj demo
+	$(BIN)/amaps-mj demo --force
 
 test: $(STAMP)
 	$(BIN)/ruff check .
@@ -71,12 +71,12 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_cold_start.py --baseline-ref fcd5d74 --out benchmarks/results/cold_start.md
 
 reports: $(STAMP)
-	$(BIN)/amaps-mj reproduce --out reports/paper
-	$(BIN)/amaps-mj validate --out reports/validation
-	$(BIN)/amaps-mj dampers --out reports/dampers
+	$(BIN)/amaps-mj reproduce --out reports/paper --force
+	$(BIN)/amaps-mj validate --out reports/validation --force
+	$(BIN)/amaps-mj dampers --out reports/dampers --force
 
 friction-law: $(STAMP)
-	$(BIN)/amaps-mj friction-law --out reports/paper
+	$(BIN)/amaps-mj friction-law --out reports/paper --force
 
 # The validation against each MuJoCo release (noxfile.py: one virtualenv per release,
 # reused), then reports/validation/releases.md from the records in out/releases/.

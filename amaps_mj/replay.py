@@ -274,8 +274,12 @@ rasterizer detected, the graphics adapter, the headless window size)."""
 
 
 def screenshot(path, png, window: str = "1280x720", timeout_s: float = 300.0,
-               stdout=subprocess.DEVNULL) -> Path:
+               stdout=subprocess.DEVNULL, force: bool = False) -> Path:
     """Render the recording ``path`` headless to ``png``, every plot over the whole run.
+
+    ``png`` is checked before the viewer starts (a ``.png`` name, a writable folder, not
+    an existing file unless ``force``: :func:`amaps_mj.output.prepare_outputs`) and
+    written whole (:func:`amaps_mj.output.write_file`).
 
     Starts the headless viewer (``rerun --headless``) on a free port and drives it
     through its control API (``rerun.experimental.ViewerClient``): waits until the
@@ -285,11 +289,12 @@ def screenshot(path, png, window: str = "1280x720", timeout_s: float = 300.0,
     the first frames show empty plots), all within ``timeout_s`` seconds.
     """
     from amaps_mj import rerun_log
+    from amaps_mj.output import prepare_outputs, write_file
 
     path, png = Path(path), Path(png)
+    prepare_outputs({"--screenshot": png}, force=force, suffixes={"--screenshot": (".png",)})
     check_recording(path)
     rid = recording_id(path)
-    png.parent.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ)
     env.setdefault("WGPU_BACKEND", "vulkan")
     env.setdefault("RUST_LOG", QUIET_LOG)
@@ -312,8 +317,7 @@ def screenshot(path, png, window: str = "1280x720", timeout_s: float = 300.0,
             _call_until(deadline, "set the time cursor", client.set_time,
                         rerun_log.TIMELINE, duration=_ns(end_ns), play_state="paused")
             image = _settled_screenshot(client, deadline)
-    png.write_bytes(image)
-    return png
+    return write_file(png, image, overwrite=force)
 
 
 def _settled_screenshot(client, deadline: float, pause_s: float = 1.0) -> bytes:

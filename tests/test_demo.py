@@ -28,3 +28,25 @@ def test_demo_writes_the_three_runs_and_the_recording(capsys, tmp_path, monkeypa
     assert abs(mj["T_J"][-1] - an["T_J"][-1]) < 1e-5 * an["T_J"][0]
     # Energy only decreases (1e-9 T0: far above the integration noise at rtol 1e-12).
     assert np.all(np.diff(an["T_J"]) <= 1e-9 * an["T_J"][0])
+
+
+def test_a_second_demo_into_one_folder_needs_force(capsys, tmp_path, monkeypatch):
+    """Before, a second demo replaced the first one's files saying "(--force)" though the
+    demo had no such option. Now it is refused before any run (the files untouched), and
+    --force replaces them, saying so."""
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "demo"
+    args = ["demo", "--case", "K", "--minutes", "0.2", "--out", str(out)]
+    assert main(args) == 0
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    capsys.readouterr()
+    assert main(args) == 2
+    cap = capsys.readouterr()
+    err = cap.err.strip().splitlines()
+    assert len(err) == 1 and "exists; give --force to replace it" in err[0]
+    assert "analytic/paper" not in cap.out  # no run
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
+    assert main([*args, "--force"]) == 0
+    cap = capsys.readouterr()
+    assert "replacing the existing file" in cap.out + cap.err
+    assert sorted(p.name for p in out.iterdir()) == sorted(before)  # nothing else left

@@ -154,3 +154,39 @@ def test_cli_prints_the_address_and_stops_the_viewer(two_recordings):
     while any(replay.listening(p) for p in ports) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not any(replay.listening(p) for p in ports)
+
+
+def test_a_screenshot_is_checked_before_the_viewer_starts(two_recordings, tmp_path, capsys,
+                                                          monkeypatch):
+    """An existing PNG without --force, a folder that cannot be written, a name not
+    ending in .png: one line, exit 2, before the viewer starts (a fake launch records
+    whether it was reached) and nothing changed. With --force the check passes and the
+    run reaches the viewer; a viewer that cannot start leaves the old PNG as it was."""
+    from amaps_mj.cli import main
+
+    launched = []
+
+    def no_viewer(*args, **kwargs):
+        launched.append(args)
+        raise replay.AmapsError("no Vulkan here")
+
+    monkeypatch.setattr(replay, "_launch", no_viewer)
+    rrd = str(two_recordings[30.0])
+    png = tmp_path / "s.png"
+    png.write_bytes(b"old picture")
+    locked = tmp_path / "ro"
+    locked.mkdir()
+    real = os.access  # the tests may run as root, for whom every folder is writable
+    monkeypatch.setattr(os, "access", lambda p, m: False if Path(p) == locked
+                        else real(p, m))
+    for target, text in ((png, f"--screenshot {png} exists; give --force"),
+                         (locked / "s.png", f"{locked} is not writable"),
+                         (tmp_path / "s.txt", "must end in .png")):
+        assert main(["replay", rrd, "--screenshot", str(target)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and text in err[0], err
+    assert launched == [] and png.read_bytes() == b"old picture"
+    assert main(["replay", rrd, "--screenshot", str(png), "--force"]) == 2
+    assert "headless viewer could not start" in capsys.readouterr().err
+    assert len(launched) == 1 and png.read_bytes() == b"old picture"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ro", "s.png"]

@@ -170,6 +170,67 @@ def test_engine_restricts_the_run(tmp_path, stub):
     assert va.engines_under_test(["mujoco", "mujoco"]) == ["mujoco"]
 
 
+# ----------------------------------------------------------------------- the folder
+def test_an_out_that_is_a_file_or_unwritable_is_refused_before_the_run(tmp_path, stub,
+                                                                       capsys, monkeypatch):
+    """Before, the whole validation ran first and its results were lost."""
+    import os
+
+    afile = tmp_path / "v"
+    afile.write_text("x", encoding="utf-8")
+    assert _validate(tmp_path) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"--out {afile} is a file, not a folder" in err[0]
+    afile.unlink()
+    locked = tmp_path / "ro"
+    locked.mkdir()
+    real = os.access  # the tests may run as root, for whom every folder is writable
+    monkeypatch.setattr(os, "access", lambda p, m: False if Path(p) == locked
+                        else real(p, m))
+    assert main(["validate", "--quick", "--out", str(locked / "v"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{locked} is not writable" in err[0]
+    assert stub.calls == [] and list(locked.iterdir()) == []
+
+
+def test_a_second_run_into_one_folder_needs_force(tmp_path, stub, capsys):
+    assert _validate(tmp_path) == 0
+    first = (tmp_path / "v" / "results.json").read_bytes()
+    capsys.readouterr()
+    assert _validate(tmp_path) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "holds a report (README.md, results.json); give --force" \
+        in err[0]
+    assert len(stub.calls) == 1  # refused before the run
+    stub.res["date"] = "a later run"
+    assert _validate(tmp_path, "--force") == 0
+    assert (tmp_path / "v" / "results.json").read_bytes() != first
+    assert sorted(p.name for p in (tmp_path / "v").iterdir()) == [
+        "README.md", "results.json", "stub.png"]  # no temporary or lock file left
+
+
+def test_a_full_disk_while_writing_the_report_is_one_line(tmp_path, stub, capsys,
+                                                          monkeypatch):
+    """The disk fills while results.json is written (a fake write that stops after 4096
+    bytes with ENOSPC): one line, exit 2, no fragment and no temporary file left."""
+    import errno
+
+    real = Path.write_bytes
+
+    def full(self, data):
+        if self.name.startswith(".results.json."):
+            real(self, data[:4096])
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(self, data)
+
+    monkeypatch.setattr(Path, "write_bytes", full)
+    assert _validate(tmp_path) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1] == (f"amaps-mj: error: cannot write {tmp_path / 'v' / 'results.json'}: "
+                       "the disk is full; the partial file was removed")
+    assert sorted(p.name for p in (tmp_path / "v").iterdir()) == ["stub.png"]
+
+
 # ------------------------------------------------------------------------- baseline
 def _write(tmp_path, res, name="base.json") -> Path:
     p = tmp_path / name

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 from amaps_mj import ambiguity as amb
+from amaps_mj.output import write_file
 from analytic.config import case_config
 from analytic.errors import AmapsError
 from analytic.gyrostat import predicted_threshold
@@ -37,7 +38,7 @@ def _timed(timings: dict, key: str, res: dict) -> dict:
         timings[key] = {"n": res["new_runs"], "wall_s": res["wall_s"],
                         "workers": res["workers"]}
         if _TIMINGS_FILE:
-            _TIMINGS_FILE[0].write_text(json.dumps(timings, indent=2) + "\n")
+            write_file(_TIMINGS_FILE[0], json.dumps(timings, indent=2) + "\n")
     res["wall_s_measured"] = timings.get(key, {}).get("wall_s")
     return res
 
@@ -154,10 +155,10 @@ def build(out: Path, quick: bool = False, mujoco_n: int = 200, workers: int | No
     result["total_wall_s_this_call"] = time.perf_counter() - wall0
     result["timings"] = timings
     result["machine"] = {"python": platform.python_version(), "cpus": _cpus()}
-    tfile.write_text(json.dumps(timings, indent=2) + "\n")
-    (out / "ambiguity.json").write_text(json.dumps(result, indent=2, default=_j) + "\n")
+    write_file(tfile, json.dumps(timings, indent=2) + "\n")
+    write_file(out / "ambiguity.json", json.dumps(result, indent=2, default=_j) + "\n")
     readme = out / "README.md"
-    readme.write_text(render(result))
+    write_file(readme, render(result))
     return readme
 
 

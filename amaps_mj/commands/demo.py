@@ -4,7 +4,8 @@ Runs case K for 30 min of motion with the analytic engine in both fidelities
 (paper: Pxy neglected; full: rigid slug) and the ball-jointed MuJoCo model with
 the native Blasius callback (RK4), all at their engines' default options (the
 registry's), writes a Rerun recording of the last run, prints the runs side by
-side and says where the files are.
+side and says where the files are. The files of an earlier demo in ``--out`` are replaced
+only with ``--force`` (refused, before any run, otherwise).
 """
 
 from __future__ import annotations
@@ -31,10 +32,14 @@ def register(app: typer.Typer) -> None:
         minutes: Annotated[float, typer.Option(help="Minutes of motion.")] = 30.0,
         out: Annotated[Path, typer.Option(help="Folder for the output files.")] = Path(
             "out/demo"),
+        force: Annotated[bool, typer.Option(
+            "--force", help="Replace the files of an earlier demo in --out (refused "
+                            "otherwise).")] = False,
     ):
         """Run one case with every available engine and compare them."""
         from amaps_mj.commands.simulate import run_with_progress
         from amaps_mj.engines import available_engines
+        from amaps_mj.output import prepare_outputs
         from amaps_mj.simulation import SimulationOptions
         from analytic.config import case_config
 
@@ -47,13 +52,17 @@ def register(app: typer.Typer) -> None:
                               "(see amaps-mj engines)", markup=False)
         recorded = runs[-1]
         rrd = out / f"{recorded[0]}_{recorded[1]}_{cfg.name}.rrd"
+        series = {key: out / f"{key[0]}_{key[1]}_{cfg.name}.parquet" for key in runs}
+        # Every output of the demo checked before its first run (an earlier demo's files
+        # are replaced only with --force); each run checks its own again.
+        for label, path in [*(("--out", p) for p in series.values()), ("--rrd", rrd)]:
+            prepare_outputs({label: path}, force=force)
         results = []
-        for engine, model in runs:
+        for key in runs:
+            engine, model = key
             opts = SimulationOptions(
-                engine=engine, model=model, minutes=minutes,
-                out=out / f"{engine}_{model}_{cfg.name}.parquet",
-                rrd=rrd if (engine, model) == recorded else None,
-                force=True)  # the demo replaces its own files in its folder
+                engine=engine, model=model, minutes=minutes, out=series[key],
+                rrd=rrd if key == recorded else None, force=force)
             results.append(run_with_progress(cfg, opts, console))
         console.print(f"Case {cfg.name}, theta0 = {math.degrees(cfg.theta0_rad):g} deg, "
                       f"{minutes:g} min of motion:", markup=False)

@@ -2,7 +2,8 @@
 
 A thin layer over :mod:`amaps_mj.replay`: the native viewer by default; ``--web`` serves
 the bundled web viewer and prints the address that opens the recording; ``--screenshot
-PNG`` renders the recording headless and exits. Everything listens on 127.0.0.1, on free
+PNG`` renders the recording headless and exits (the PNG written whole; an existing one is
+replaced only with ``--force``). Everything listens on 127.0.0.1, on free
 ports unless ``--port``/``--web-port`` are given.
 """
 
@@ -39,15 +40,18 @@ def register(app: typer.Typer) -> None:
             "--screenshot", help="Render headless to this PNG and exit (needs a Vulkan "
                                  "driver).", show_default=False)] = None,
         window_size: Annotated[str, typer.Option(help="Screenshot size, WxH.")] = "1280x720",
+        force: Annotated[bool, typer.Option(
+            "--force", help="Replace an existing --screenshot file (refused "
+                            "otherwise).")] = False,
     ):
         """Replay a recording in the Rerun viewer (native, web, or a headless screenshot)."""
         from amaps_mj import replay
 
-        replay.check_recording(file)
-        if screenshot_png is not None:
-            out = replay.screenshot(file, screenshot_png, window_size)
+        if screenshot_png is not None:  # the PNG is checked first, then the recording
+            out = replay.screenshot(file, screenshot_png, window_size, force=force)
             typer.echo(f"screenshot written to {out}")
             return
+        replay.check_recording(file)
         if web_port is not None and not web:
             raise AmapsError("--web-port needs --web")
         viewer = replay.start_viewer(file, web=web, port=port, web_port=web_port)

@@ -10,7 +10,9 @@ check fails, a metric regressed against the baseline or the baseline cannot be c
 (metrics without a partner, non-finite values, nothing compared); 2 for bad input (an unreadable
 baseline, an unknown engine).
 Each writes ``README.md`` (the report), PNG figures and ``results.json`` into
-``--out``; ``--quick`` runs in well under 2 minutes (default folder
+``--out``, each file whole (temporary file, then rename), and refuses, before any run, an
+``--out`` that is a file, cannot be written, or already holds its report unless
+``--force``; ``--quick`` runs in well under 2 minutes (default folder
 ``out/reports-quick/<folder>``; a committed full-report folder is refused), the full sets
 use both cores. ``--json`` prints one summary object on stdout (human lines to stderr).
 """
@@ -25,7 +27,7 @@ from typing import Annotated
 import typer
 
 from amaps_mj.cli_common import JsonOption, emit_json, out_console
-from amaps_mj.reports.common import QUICK_ROOT, json_summary, report_out_dir
+from amaps_mj.reports.common import QUICK_ROOT, REPORT_FILES, json_summary, report_out_dir
 from analytic.errors import AmapsError
 
 REPORTS = {
@@ -64,13 +66,17 @@ def _register_report(app: typer.Typer, name: str, module: str, default_out: str,
         workers: Annotated[int | None, typer.Option(
             help="Worker processes (default: 2, both cores).")] = None,
         progress: Annotated[bool, typer.Option(help="Show progress bars.")] = True,
+        force: Annotated[bool, typer.Option(
+            "--force", help="Replace the report an --out folder already holds (refused "
+                            "otherwise).")] = False,
         as_json: JsonOption = False,
     ):
         if workers is not None and workers < 1:
             raise AmapsError(f"--workers must be at least 1, got {workers}")
-        out_dir = report_out_dir(out, quick, default_out, COMMITTED)
-        con = out_console(as_json)
         report = importlib.import_module(f"amaps_mj.reports.{module}")
+        out_dir = report_out_dir(out, quick, default_out, COMMITTED, force,
+                                 getattr(report, "REPORT_FILES", REPORT_FILES))
+        con = out_console(as_json)
         res = report.compute(quick=quick, workers=workers, progress=progress, console=con)
         files = report.write_report(res, out_dir)
         con.print(f"{name} ({res['mode']}): {res['wall_s']:.1f} s; report "
@@ -102,6 +108,9 @@ def _register_validate(app: typer.Typer, default_out: str, help_text: str) -> No
         workers: Annotated[int | None, typer.Option(
             help="Worker processes (default: 2, both cores).")] = None,
         progress: Annotated[bool, typer.Option(help="Show progress bars.")] = True,
+        force: Annotated[bool, typer.Option(
+            "--force", help="Replace the report an --out folder already holds (refused "
+                            "otherwise).")] = False,
         as_json: JsonOption = False,
     ):
         from amaps_mj.reports import baseline as bl
@@ -111,7 +120,7 @@ def _register_validate(app: typer.Typer, default_out: str, help_text: str) -> No
             raise AmapsError(f"--workers must be at least 1, got {workers}")
         base = bl.load(baseline) if baseline is not None else None  # before any run
         va.engines_under_test(engine)  # an unknown or unavailable engine: one line
-        out_dir = report_out_dir(out, quick, default_out, COMMITTED)
+        out_dir = report_out_dir(out, quick, default_out, COMMITTED, force)
         con = out_console(as_json)
         res = va.compute(quick=quick, workers=workers, progress=progress, console=con,
                          engines=engine)

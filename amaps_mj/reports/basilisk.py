@@ -41,6 +41,7 @@ from amaps_mj.reports.common import (
     savefig,
     versions,
     write_json,
+    write_text,
 )
 from analytic.config import case_config
 
@@ -369,7 +370,7 @@ def write_report(res: dict, out_dir: Path) -> dict:
     figures(res, out_dir)
     write_json(out_dir / "basilisk.json", res)
     loaded = json.loads((out_dir / "basilisk.json").read_text(encoding="utf-8"))
-    (out_dir / "basilisk.md").write_text(render(loaded), encoding="utf-8")
+    write_text(out_dir / "basilisk.md", render(loaded))
     return {"markdown": out_dir / "basilisk.md", "json": out_dir / "basilisk.json",
             "figure": out_dir / "basilisk.png"}
 

@@ -115,7 +115,18 @@ def clean_json(x):
 
 
 def write_json(path: Path, obj) -> None:
-    path.write_text(json.dumps(clean_json(obj), indent=1) + "\n", encoding="utf-8")
+    """``obj`` as JSON (:func:`clean_json`), written whole (temporary file, then rename:
+    :func:`amaps_mj.output.write_file`)."""
+    from amaps_mj.output import write_file
+
+    write_file(path, json.dumps(clean_json(obj), indent=1) + "\n")
+
+
+def write_text(path: Path, text: str) -> None:
+    """A report's Markdown, written whole (:func:`amaps_mj.output.write_file`)."""
+    from amaps_mj.output import write_file
+
+    write_file(path, text)
 
 
 # --------------------------------------------------------------------------- tables
@@ -126,7 +137,7 @@ def write_report_files(res: dict, out_dir: Path, figures: Callable, render: Call
     names = figures(res, out_dir)
     write_json(out_dir / "results.json", res)
     loaded = json.loads((out_dir / "results.json").read_text(encoding="utf-8"))
-    (out_dir / "README.md").write_text(render(loaded), encoding="utf-8")
+    write_text(out_dir / "README.md", render(loaded))
     return {"markdown": out_dir / "README.md", "json": out_dir / "results.json",
             "figures": [out_dir / n for n in names]}
 
@@ -158,14 +169,34 @@ def _holds_full_report(path: Path) -> bool:
     return isinstance(res, dict) and res.get("mode") == "full"
 
 
+REPORT_FILES = ("README.md", "results.json")
+"""The files that make a report (a report module may name its own: ``REPORT_FILES``)."""
+
+
 def report_out_dir(out: Path | None, quick: bool, default: str,
-                   committed: Iterable[str]) -> Path:
-    """The folder a report writes to, checked before the first run.
+                   committed: Iterable[str], force: bool = False,
+                   files: Iterable[str] = REPORT_FILES) -> Path:
+    """The folder a report writes to, checked before the first run (one AmapsError line).
 
     Full runs default to ``default`` (a committed report folder). A ``--quick`` run
-    defaults to ``QUICK_ROOT / Path(default).name`` and is refused (one AmapsError line)
-    when ``out`` is, or lies inside, a committed report folder, or holds the results.json
-    of a full run: a quick run never overwrites a full report."""
+    defaults to ``QUICK_ROOT / Path(default).name`` and is refused when ``out`` is, or
+    lies inside, a committed report folder, or holds the results.json of a full run: a
+    quick run never overwrites a full report. Every run is refused when the folder is a
+    file, cannot be written or created, or already holds one of the report's ``files``
+    unless ``force`` (its figures are replaced with them)."""
+    from amaps_mj.output import check_out_folder
+
+    folder = _report_folder(out, quick, default, committed)
+    check_out_folder(folder, "--out")
+    existing = [n for n in files if (folder / n).exists()]
+    if existing and not force:
+        raise AmapsError(f"--out {folder} holds a report ({', '.join(existing)}); give "
+                         "--force to replace it, or another --out")
+    return folder
+
+
+def _report_folder(out: Path | None, quick: bool, default: str,
+                   committed: Iterable[str]) -> Path:
     if out is None:
         return QUICK_ROOT / Path(default).name if quick else Path(default)
     if not quick:
@@ -248,15 +279,19 @@ def provenance_lines(res: dict, regen: str) -> list[str]:
 
 
 def savefig(fig, path: Path, dpi: float | str = 100, tight: bool = True) -> None:
-    """Save a small PNG (100 dpi, or ``"figure"`` for the figure's own) and close it;
+    """Save a small PNG (100 dpi, or ``"figure"`` for the figure's own), whole, and close it;
     ``tight=False`` keeps a layout the caller already set (e.g. room for a figure legend)."""
-    if tight:
-        fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
     import matplotlib.pyplot as plt
 
-    plt.close(fig)
+    from amaps_mj.output import whole_file
+
+    if tight:
+        fig.tight_layout()
+    try:
+        with whole_file(path) as tmp:  # written whole: temporary file, then rename
+            fig.savefig(tmp, dpi=dpi, format=Path(path).suffix.lstrip(".") or "png")
+    finally:
+        plt.close(fig)
 
 
 def pyplot():

@@ -41,6 +41,7 @@ from amaps_mj.reports.common import (
     run_tasks,
     versions,
     write_json,
+    write_text,
 )
 from analytic.run_metrics import H, run_metrics
 
@@ -52,6 +53,8 @@ laws and by 11 s between 0.1 and 0.05 rad with Blasius alone: not determined).""
 STALL_FROM_H = 6.0
 """Start of the stall window (after every case's first crossing but F's and A's), h."""
 MARKDOWN, JSON = "friction-law.md", "friction-law.json"
+REPORT_FILES = (MARKDOWN, JSON)
+"""The files of this report (it writes beside reproduce's in reports/paper)."""
 
 FULL = {"cases": "ABCDEFGHIJK", "rtols": (1e-12, 1e-13, 1e-14), "analytic_t_end_s": 24 * H,
         "mujoco_cases": "DEIJK", "mujoco_t_end_s": 2 * H,
@@ -448,7 +451,7 @@ def write_report(res: dict, out_dir: Path) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     write_json(out_dir / JSON, res)
     loaded = json.loads((out_dir / JSON).read_text(encoding="utf-8"))
-    (out_dir / MARKDOWN).write_text(render(loaded), encoding="utf-8")
+    write_text(out_dir / MARKDOWN, render(loaded))
     return {"markdown": out_dir / MARKDOWN, "json": out_dir / JSON, "figures": []}
 
 

@@ -36,7 +36,7 @@ def run(version: str, out: Path, baseline: Path, amaps_mj: str = "amaps-mj") -> 
     its record ``out/mujoco-VERSION.json``; returns the record."""
     out.mkdir(parents=True, exist_ok=True)
     cmd = [amaps_mj, "validate", "--quick", "--json", "--no-progress", "--baseline",
-           str(baseline), "--out", str(out / f"mujoco-{version}")]
+           str(baseline), "--out", str(out / f"mujoco-{version}"), "--force"]
     t0 = time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
@@ -49,8 +49,9 @@ def run(version: str, out: Path, baseline: Path, amaps_mj: str = "amaps-mj") -> 
            "error": None if summary is not None else _last_error(p.stderr),
            "verdict_line": next((ln for ln in p.stderr.splitlines()
                                  if ln.startswith("amaps-mj: validate:")), None)}
-    (out / f"mujoco-{version}.json").write_text(json.dumps(rec, indent=1) + "\n",
-                                                encoding="utf-8")
+    from amaps_mj.output import write_file
+
+    write_file(out / f"mujoco-{version}.json", json.dumps(rec, indent=1) + "\n")
     return rec
 
 
@@ -147,7 +148,9 @@ def main(argv: list[str] | None = None) -> int:
     if not any(a.folder.glob("mujoco-*.json")):
         print(f"releases.py: error: no mujoco-*.json records in {a.folder}", file=sys.stderr)
         return 2
-    a.markdown.write_text(table(a.folder) + "\n", encoding="utf-8")
+    from amaps_mj.output import write_file
+
+    write_file(a.markdown, table(a.folder) + "\n")
     print(f"wrote {a.markdown}")
     return 0
 

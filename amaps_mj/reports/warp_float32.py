@@ -50,6 +50,7 @@ from amaps_mj.reports.common import (
     run_tasks,
     versions,
     write_json,
+    write_text,
 )
 
 CASE = "K"
@@ -222,9 +223,10 @@ def run_study(quick: bool = False, workers: int | None = None,
     else:
         compile, res = _run_all(runs, workers, progress)
         wall = time.perf_counter() - t_start
-        if raw is not None:
-            with raw.open("wb") as f:
-                pickle.dump((compile, res, wall), f)
+        if raw is not None:  # whole or not at all: a torn pickle would be read next time
+            from amaps_mj.output import write_file
+
+            write_file(raw, pickle.dumps((compile, res, wall)))
     ref = res["analytic"]["columns"]
     rows = []
     for integrator, k, t_end in runs:
@@ -371,7 +373,7 @@ def write(res: dict, out_dir: Path) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     write_json(out_dir / "warp.json", res)
     loaded = json.loads((out_dir / "warp.json").read_text(encoding="utf-8"))
-    (out_dir / "warp.md").write_text(render(loaded), encoding="utf-8")
+    write_text(out_dir / "warp.md", render(loaded))
     return {"markdown": out_dir / "warp.md", "json": out_dir / "warp.json"}
 
 
