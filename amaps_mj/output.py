@@ -316,8 +316,11 @@ class AtomicTarget:
             except FileNotFoundError:
                 same = False
             if same:
-                os.ftruncate(fd, 0)
-                file_lock.write_at(fd, str(os.getpid()).encode())
+                # The pid is for the refusal message only: on a full disk it is not written
+                # (and the write of the file itself fails, and cleans up, after this).
+                with contextlib.suppress(OSError):
+                    os.ftruncate(fd, 0)
+                    file_lock.write_at(fd, str(os.getpid()).encode())
                 self._lock_fd = fd
                 self._remove_stale()
                 return

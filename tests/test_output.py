@@ -8,6 +8,7 @@ import subprocess
 import sys
 import textwrap
 from importlib import metadata
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -435,3 +436,21 @@ def test_the_windows_lock_is_one_byte_far_past_the_data(tmp_path):
     off = file_lock.LOCK_OFFSET
     assert calls == [(off, 2, 1), (off, 0, 1), (off, 2, 1)]
     assert off < 2**31 and off > 1 << 30  # a 32-bit position, past any lock or store file
+
+
+def test_a_full_disk_at_the_lock_leaves_no_lock_file(tmp_path, monkeypatch):
+    """Found on a full 3 MB tmpfs: the pid could not be written into the lock file, the
+    error left the lock file behind. The pid is for the refusal message only: without it
+    the file is still written; when the file's own write fails too, nothing is left."""
+    from amaps_mj import file_lock
+
+    def no_space(*args):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(file_lock, "write_at", no_space)
+    output.write_file(tmp_path / "a.txt", "whole")
+    assert (tmp_path / "a.txt").read_text() == "whole" and leftovers(tmp_path) == []
+    monkeypatch.setattr(Path, "write_bytes", lambda self, data: no_space())
+    with pytest.raises(OutputError, match="the disk is full; the partial file was removed"):
+        output.write_file(tmp_path / "b.txt", "never")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt"]
