@@ -82,10 +82,10 @@ def write_recording(run: Run, path: str | PathLike, *, force: bool = False) -> P
     not at all (written under a temporary name, then renamed).
     """
     from amaps_mj import rerun_log
-    from amaps_mj.output import atomic_path
+    from amaps_mj.output import whole_file
 
     p = _checked(path, force, (".rrd",))
-    with atomic_path(p, overwrite=force) as tmp:
+    with whole_file(p, overwrite=force) as tmp:
         rerun_log.write_recording(run, tmp, _result(run))
     return p
 
