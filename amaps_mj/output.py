@@ -208,7 +208,8 @@ def prepare_outputs(paths: Mapping[str, str | Path | None], force: bool = False,
         if raw is None:
             continue
         p = Path(raw)
-        check_name(p, label)
+        for q in companions(p):  # a CSV file's sidecar has the longer name
+            check_name(q, label)
         if p.is_dir():
             raise OutputError(f"{label} {p} is a folder; give a file name")
         allowed = (suffixes or {}).get(label)

@@ -403,6 +403,10 @@ def test_an_output_name_too_long_for_the_file_system_is_one_line(tmp_path, capsy
     assert list(tmp_path.iterdir()) == []
     ok = tmp_path / ("a" * (240 - len(".parquet")) + ".parquet")
     assert main([*SIM, "--out", str(ok)]) == 0
+    # A CSV file's sidecar adds ".meta.json" (10 bytes): 230 is its longest name.
+    csv_name = "b" * (231 - len(".csv")) + ".csv"
+    assert main([*SIM, "--out", str(tmp_path / csv_name)]) == 2
+    assert "a file name of 241 bytes" in capsys.readouterr().err
 
 
 def test_the_windows_lock_is_one_byte_far_past_the_data(tmp_path):
