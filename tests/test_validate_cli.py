@@ -432,6 +432,22 @@ def test_a_non_finite_baseline_exits_1(tmp_path, stub, capsys, bad):
         "finite" in verdict[0] and "cannot be compared" in verdict[0]
 
 
+def test_a_nan_error_of_the_run_exits_1(tmp_path, stub, capsys):
+    """A NaN error in the run itself: |nan - b| / b > 10 % is false, so before it passed
+    as 'within tolerance'."""
+    k = _key(stub.res, "rigid/RK4/0.1")
+    stub.res["runs"][k]["w"] = float("nan")
+    assert _validate(tmp_path, "--json", "--baseline", str(COMMITTED)) == 1
+    cap = capsys.readouterr()
+    b = json.loads(cap.out)["results"]["baseline"]
+    # The orders of its two step pairs are then not assessed (NaN is not above the
+    # floor): the error alone is non-finite.
+    assert {m["metric"]: m["in"] for m in b["non_finite"]} == {
+        "mujoco/rigid/RK4/0.1/w": ["run"]}
+    assert "1 error(s) or order(s) are not finite numbers (e.g. mujoco/rigid/RK4/0.1/w in " \
+        "the run)" in _verdict(cap.err)[0]
+
+
 def test_errors_divided_by_10_are_regressions(tmp_path, stub, capsys):
     """A baseline ten times more accurate: each error above the floor now is 900 % larger
     (beyond 10 %): every one a regression, and the comparison itself stands."""
