@@ -240,6 +240,12 @@ class AmapsPhysics:
                                          reduction)
         return step_size.rate_bound_rad_s(self.kinetic_energy, lam)
 
+    def step_options(self, omega_dt_rad: float | None) -> dict:
+        """The step a run records beside ``dt_s``: the Omega dt this step has, rad
+        (``dt * Omega``, after the shortening to a divisor of the sampling interval), when
+        the step was asked for as ``omega_dt_rad``; else nothing."""
+        return {} if omega_dt_rad is None else {"omega_dt_rad": self.dt * self.rate_bound}
+
     def default_dt(self, sample_dt_s: float | None = None,
                    omega_dt_rad: float | None = None) -> float:
         """The default step, s: Omega dt = DT_DEFAULT_RAD (or ``omega_dt_rad``), an integer

@@ -473,6 +473,7 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
                               "into the energy actuator's ctrl)"})
     return Run(engine=ENGINE.name, model=model, cfg=physics.cfg, columns=raw["columns"],
                steps=raw["steps"], wall_s=raw["wall_s"], interrupted=raw["interrupted"],
-               options={"integrator": integrator, "dt_s": physics.dt, "inertia": inertia},
+               options={"integrator": integrator, "dt_s": physics.dt, "inertia": inertia,
+                        **physics.step_options(omega_dt_rad)},
                extra_summary=extra, kept=keep,
                streamed_summary=None if keep else streams[0].result())

@@ -403,10 +403,7 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     return Run(engine=ENGINE.name, model=model, cfg=physics.cfg, columns=raw.columns,
                steps=raw.steps, wall_s=raw.wall_s, interrupted=raw.interrupted,
                options={"integrator": integrator, "dt_s": physics.dt, "inertia": inertia,
-                        # the Omega dt the step has (shortened to a divisor of the
-                        # sampling interval), not the one asked for
-                        **({} if omega_dt_rad is None else
-                           {"omega_dt_rad": physics.dt * physics.rate_bound})},
+                        **physics.step_options(omega_dt_rad)},
                extra_summary=extra, kept=keep,
                streamed_summary=None if keep else streams[0].result())
 
