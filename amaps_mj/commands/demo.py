@@ -10,6 +10,8 @@ the table), the final nutation as the last cycle mean of nu (docs/model.md §9.2
 separatrix crossing the engines agree in statistics, not in phase, so nu at the last sample
 differs by degrees between engines that agree in its cycle mean), says where the files
 are and, on stderr at the end, which engines are not installed (with their install hint).
+The files of an earlier demo in ``--out`` are replaced only with ``--force``
+(refused, before any run, otherwise).
 """
 
 from __future__ import annotations
@@ -48,10 +50,14 @@ def register(app: typer.Typer) -> None:
         minutes: Annotated[float, typer.Option(help="Minutes of motion.")] = 30.0,
         out: Annotated[Path, typer.Option(help="Folder for the output files.")] = Path(
             "out/demo"),
+        force: Annotated[bool, typer.Option(
+            "--force", help="Replace the files of an earlier demo in --out (refused "
+                            "otherwise).")] = False,
     ):
         """Run one case with every installed engine and compare them."""
         from amaps_mj.commands.simulate import run_with_progress
         from amaps_mj.engines import available_engines, registry
+        from amaps_mj.output import prepare_outputs
         from amaps_mj.simulation import SimulationOptions
         from analytic.config import case_config
 
@@ -60,13 +66,17 @@ def register(app: typer.Typer) -> None:
         runs = demo_runs(e for e in registry.values() if e.name in have)
         recorded = next((r for r in runs if r[0] == RECORDED_ENGINE), runs[-1])
         rrd = out / f"{recorded[0]}_{recorded[1]}_{cfg.name}.rrd"
+        series = {key: out / f"{key[0]}_{key[1]}_{cfg.name}.parquet" for key in runs}
+        # Every output of the demo checked before its first run (an earlier demo's files
+        # are replaced only with --force); each run checks its own again.
+        for label, path in [*(("--out", p) for p in series.values()), ("--rrd", rrd)]:
+            prepare_outputs({label: path}, force=force)
         results = []
-        for engine, model in runs:
+        for key in runs:
+            engine, model = key
             opts = SimulationOptions(
-                engine=engine, model=model, minutes=minutes,
-                out=out / f"{engine}_{model}_{cfg.name}.parquet",
-                rrd=rrd if (engine, model) == recorded else None,
-                force=True)  # the demo replaces its own files in its folder
+                engine=engine, model=model, minutes=minutes, out=series[key],
+                rrd=rrd if key == recorded else None, force=force)
             results.append(run_with_progress(cfg, opts, err_console))
         console.print(f"Case {cfg.name}, theta0 = {math.degrees(cfg.theta0_rad):g} deg, "
                       f"{minutes:g} min of motion, {len(runs)} runs "

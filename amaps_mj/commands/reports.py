@@ -6,10 +6,13 @@ validate: every available engine's integrators against exact and analytic refere
 (default ``reports/validation``; ``--quick``: the finest steps of the full grid, the same
 windows and thresholds); ``--engine NAME`` (repeatable) restricts it; ``--baseline FILE``
 compares every metric with a committed result. Exit status 1 (one line naming them) when a
-check fails or a metric regressed against the baseline; 2 for bad input (an unreadable
+check fails, a metric regressed against the baseline or the baseline cannot be compared
+(metrics without a partner, non-finite values, nothing compared); 2 for bad input (an unreadable
 baseline, an unknown engine).
 Each writes ``README.md`` (the report), PNG figures and ``results.json`` into
-``--out``; ``--quick`` is a smaller study (minutes, not hours) that says what it cannot
+``--out``, each file whole (temporary file, then rename), and refuses, before any run, an
+``--out`` that is a file, cannot be written, or already holds its report unless
+``--force``; ``--quick`` is a smaller study (minutes, not hours) that says what it cannot
 determine (default folder
 ``out/reports-quick/<folder>``; a committed full-report folder is refused), the full sets
 use both cores. ``--json`` prints one summary object on stdout (human lines to stderr).
@@ -27,7 +30,7 @@ from typing import Annotated
 import typer
 
 from amaps_mj.cli_common import JsonOption, complete_engine, emit_json, out_console
-from amaps_mj.reports.common import QUICK_ROOT, json_summary, report_out_dir
+from amaps_mj.reports.common import QUICK_ROOT, REPORT_FILES, json_summary, report_out_dir
 from analytic.errors import AmapsError
 
 REPORTS = {
@@ -82,13 +85,17 @@ def _register_report(app: typer.Typer, name: str, module: str, default_out: str,
         workers: Annotated[int | None, typer.Option(
             help="Worker processes (default: 2, both cores).")] = None,
         progress: Annotated[bool, typer.Option(help="Show progress bars.")] = True,
+        force: Annotated[bool, typer.Option(
+            "--force", help="Replace the report an --out folder already holds (refused "
+                            "otherwise).")] = False,
         as_json: JsonOption = False,
     ):
         if workers is not None and workers < 1:
             raise AmapsError(f"--workers must be at least 1, got {workers}")
-        out_dir = report_out_dir(out, quick, default_out, COMMITTED)
-        con = out_console(as_json)
         report = importlib.import_module(f"amaps_mj.reports.{module}")
+        out_dir = report_out_dir(out, quick, default_out, COMMITTED, force,
+                                 getattr(report, "REPORT_FILES", REPORT_FILES))
+        con = out_console(as_json)
         with _interrupted_report(name, out_dir):
             res = report.compute(quick=quick, workers=workers, progress=progress,
                                  console=con)
@@ -131,10 +138,15 @@ def _register_validate(app: typer.Typer, default_out: str, help_text: str) -> No
         baseline: Annotated[Path | None, typer.Option(
             "--baseline", help="A validate results.json to compare every metric with "
                                "(e.g. reports/validation/results.json); exit 1 on a "
-                               "regression.", show_default=False)] = None,
+                               "regression or when it cannot be compared (metrics "
+                               "without a partner, non-finite values).",
+            show_default=False)] = None,
         workers: Annotated[int | None, typer.Option(
             help="Worker processes (default: 2, both cores).")] = None,
         progress: Annotated[bool, typer.Option(help="Show progress bars.")] = True,
+        force: Annotated[bool, typer.Option(
+            "--force", help="Replace the report an --out folder already holds (refused "
+                            "otherwise).")] = False,
         as_json: JsonOption = False,
     ):
         from amaps_mj.reports import baseline as bl
@@ -144,7 +156,7 @@ def _register_validate(app: typer.Typer, default_out: str, help_text: str) -> No
             raise AmapsError(f"--workers must be at least 1, got {workers}")
         base = bl.load(baseline) if baseline is not None else None  # before any run
         va.engines_under_test(engine)  # an unknown or unavailable engine: one line
-        out_dir = report_out_dir(out, quick, default_out, COMMITTED)
+        out_dir = report_out_dir(out, quick, default_out, COMMITTED, force)
         con = out_console(as_json)
         with _interrupted_report("validate", out_dir):
             res = va.compute(quick=quick, workers=workers, progress=progress, console=con,
@@ -169,6 +181,10 @@ def _register_validate(app: typer.Typer, default_out: str, help_text: str) -> No
         if cmp is not None and cmp["regressions"]:
             problems.append(f"{len(cmp['regressions'])} regression(s) against {baseline}: "
                             f"{', '.join(cmp['regressions'])}")
+        if cmp is not None and cmp["cannot_compare"]:
+            problems.append(f"the baseline {baseline} cannot be compared "
+                            f"({cmp['compared']} metrics compared): "
+                            f"{'; '.join(cmp['cannot_compare'])}")
         if problems:
             print(f"amaps-mj: validate: {'; '.join(problems)}", file=sys.stderr)
             raise typer.Exit(1)

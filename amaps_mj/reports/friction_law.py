@@ -55,6 +55,8 @@ LAMINAR_SHARE_PCT = 1.0
 """The share of the stall's dissipation (percent) from which the findings name a case's
 laminar regime (a stall below it, with the slug's rate above a_c, is called turbulent)."""
 MARKDOWN, JSON = "friction-law.md", "friction-law.json"
+REPORT_FILES = (MARKDOWN, JSON)
+"""The files of this report (it writes beside reproduce's in reports/paper)."""
 
 FULL = {"cases": "ABCDEFGHIJK", "rtols": (1e-12, 1e-13, 1e-14), "analytic_t_end_s": 24 * H,
         "mujoco_cases": "DEIJK", "mujoco_t_end_s": 2 * H,
