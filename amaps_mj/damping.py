@@ -217,9 +217,14 @@ def _native_callback(friction_law: str):
     prims = _primitives()
     key = source_key(friction_law, sys.modules[__name__], slug)
     template = _passive_template(key)
-    law = njit(slug.friction_law(friction_law).callback_law)
+    # numpy's error model: a division by zero gives inf or NaN instead of raising, so no
+    # path of the callback fails (a cfunc cannot report an exception to MuJoCo: numba
+    # would print it and return with the force unwritten); MuJoCo's warnings and the
+    # run's finite checks see the NaN.
+    law = njit(error_model="numpy")(slug.friction_law(friction_law).callback_law)
     fn = with_globals(template, {**prims, "law": law}, key)
-    return cfunc(types.void(types.voidptr, types.voidptr), nopython=True, cache=True)(fn)
+    return cfunc(types.void(types.voidptr, types.voidptr), nopython=True, cache=True,
+                 error_model="numpy")(fn)
 
 
 @functools.cache

@@ -12,9 +12,13 @@ cache (:mod:`analytic._native`). :func:`_cyrk_without_numba` therefore imports t
 three extension modules used here under a package module that has not run its
 initializer (after CyRK's own AVX2 check); the first use of any other CyRK name runs
 the initializer into that same module, so ``import CyRK`` elsewhere still gets the
-whole package. The prototypes below mirror ``CyRK.nb.numba_solver``'s. Everything
-CyRK-specific is kept in this module; CyRK is pinned to 0.20.x in pyproject.toml
-because these names are not a stable API.
+whole package. The deferral uses the import system's documented steps (``find_spec``,
+``module_from_spec``, ``sys.modules``, ``loader.exec_module``) and a PEP 562 module
+``__getattr__``, the execution deferred as ``importlib.util.LazyLoader`` defers it;
+LazyLoader itself cannot be used: importing a submodule reads the package's ``__path__``,
+which runs the initializer, and numba with it. The prototypes below mirror
+``CyRK.nb.numba_solver``'s. Everything CyRK-specific is kept in this module; CyRK is
+pinned to 0.20.x in pyproject.toml because these names are not a stable API.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import ctypes
 import importlib
 import importlib.util
 import sys
+import threading
 
 import numpy as np
 
@@ -33,11 +38,22 @@ def _cyrk_without_numba():
     if "CyRK" not in sys.modules:
         spec = importlib.util.find_spec("CyRK")
         package = importlib.util.module_from_spec(spec)
+        lock = threading.RLock()  # one initializer run: other threads wait for its end
+        running = []
 
         def complete(name):  # PEP 562: the package's own initializer, run on demand
-            del package.__getattr__
-            spec.loader.exec_module(package)
-            return getattr(package, name)
+            with lock:
+                if "__getattr__" in package.__dict__ and not running:
+                    running.append(True)  # a lookup from the initializer itself: below
+                    try:
+                        spec.loader.exec_module(package)
+                    finally:
+                        running.clear()
+                    del package.__getattr__
+            try:  # the attribute as the (now, or partly: initializing) complete package has it
+                return package.__dict__[name]
+            except KeyError:
+                raise AttributeError(f"module 'CyRK' has no attribute {name!r}") from None
 
         package.__getattr__ = complete
         sys.modules["CyRK"] = package

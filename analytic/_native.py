@@ -9,18 +9,26 @@ MCJIT alone: the same bytes numba would run, at the same address semantics, so a
 through a loaded callback is bitwise the run through numba's.
 
 * :func:`store` writes the object of a cfunc that numba has just compiled, with a
-  header naming its symbol; :func:`load` returns the callback's address, or None when
-  the entry is missing, stale or unreadable (the caller then compiles with numba).
+  header naming its symbol and a SHA-256 digest of the header and object together;
+  :func:`load` returns the callback's address, or None when there is no entry, or when
+  the entry fails its digest or header checks (one line on stderr says so; the caller
+  then compiles with numba and stores a fresh entry). The digest is checked before any
+  byte of the object reaches the linker.
 * The entry's key covers everything the machine code depends on: the caller's source
   key (:func:`analytic._jit.source_key`), the numba, llvmlite and Python versions,
   the host CPU and its features, and every ``NUMBA_*`` environment variable.
-* The object refers to a few numba runtime helpers that only an error path reaches (a
-  Python exception raised inside the callback, a reference count reaching zero on an
-  array that owns memory: the callbacks here allocate nothing and raise only on a
-  division by zero, impossible for a validated configuration). Without numba loaded
-  those helpers do not exist, so they are bound to ``abort``: reaching one stops the
-  process loudly instead of continuing with an undefined derivative. An object that
-  needs any other symbol missing from the process is not stored at all.
+* Only a callback that cannot fail is stored. A numba ``cfunc`` returns nothing to its
+  C caller: when its body raises, numba's wrapper prints the exception as unraisable
+  and returns with the outputs unwritten, and it does so through numba's runtime
+  helpers, which do not exist in a process without numba. The callers compile with
+  ``error_model="numpy"`` (a division by zero gives inf or NaN, which the integrator
+  and the finite checks refuse, instead of raising), and :func:`store` proves from the
+  compiled module's IR that the function the wrapper calls returns status 0 on every
+  path (:func:`_never_fails`): the wrapper's error branch is then dead code. An object
+  whose callee may fail, or that needs any other symbol missing from the process
+  (numba's allocator, say), is not stored; numba then runs it in every process. The
+  helpers of the dead branch are bound to ``abort`` when an entry is loaded, since a
+  symbol must resolve for the object to link.
 
 Where: ``$AMAPS_MJ_CACHE_DIR`` if set, else ``analytic/__pycache__/native`` when the
 package directory is writable (beside numba's cache), else ``~/.cache/amaps-mj/native``.
@@ -39,16 +47,18 @@ import tempfile
 from importlib import metadata
 from pathlib import Path
 
-FORMAT = 1
-"""Version of the entry format (header line, then the object's bytes)."""
+FORMAT = 2
+"""Version of the entry format: a line with the SHA-256 hex digest of the rest, a JSON
+header line, then the object's bytes."""
 
-ERROR_PATH_HELPERS = frozenset({
+WRAPPER_ERROR_HELPERS = frozenset({
     "numba_do_raise", "numba_gil_ensure", "numba_gil_release",
-    "numba_runtime_build_excinfo_struct", "numba_unpickle",  # raising an exception
+    "numba_runtime_build_excinfo_struct", "numba_unpickle",  # reporting an exception
     "NRT_Free", "NRT_MemInfo_call_dtor",  # freeing an array that owns memory
 })
-"""numba runtime symbols an object may refer to: reached only on the error paths named
-in the module docstring, bound to ``abort`` when loaded without numba."""
+"""numba runtime symbols a stored object may still declare: those of the wrapper's
+error branch, dead once :func:`_never_fails` holds (module docstring), and of the
+reference count release of an array that owns memory (the carrays here own none)."""
 
 _ENGINES: list = []  # the MCJIT engines own the loaded code: kept for the process
 
@@ -98,12 +108,10 @@ def _path(name: str, digest: str) -> Path:
     return cache_dir() / f"{name}-{digest[:24]}.nbo"
 
 
-def _missing_symbols(ir: str) -> list[str]:
+def _missing_symbols(module) -> list[str]:
     """Symbols the compiled module declares without defining and that this process
     does not provide (libm and the Python C API are in the process; LLVM's intrinsics,
     ``llvm.*``, become instructions or libm calls when the object is generated)."""
-    llvm = _llvm()
-    module = llvm.parse_assembly(ir)
     process = ctypes.CDLL(None)
     declared = [f.name for f in module.functions if f.is_declaration]
     declared += [g.name for g in module.global_variables if g.is_declaration]
@@ -111,28 +119,82 @@ def _missing_symbols(ir: str) -> list[str]:
                   if not s.startswith("llvm.") and not hasattr(process, s))
 
 
+def _never_fails(module, wrapper: str) -> bool:
+    """Whether every defined function the cfunc ``wrapper`` calls for a status (numba's
+    calling convention: an i32, 0 for success) returns 0 on every path, following the
+    returned value through calls, phi nodes and selects; anything else (a status
+    constant other than 0, a value of another kind) counts as a possible failure."""
+    fn = module.get_function(wrapper)
+    callees = [list(i.operands)[-1] for b in fn.blocks for i in b.instructions
+               if i.opcode == "call" and str(i.type) == "i32"]
+    seen: set[str] = set()
+    return bool(callees) and all(_status_zero(module, c.name, seen) for c in callees)
+
+
+def _status_zero(module, name: str, seen: set[str]) -> bool:
+    """Every ``ret`` of the defined function ``name`` returns 0 (see :func:`_never_fails`;
+    a function already on the path is assumed to, which holds by induction)."""
+    if name in seen:
+        return True
+    seen.add(name)
+    try:
+        fn = module.get_function(name)
+    except NameError:  # an indirect call, say
+        return False
+    if fn.is_declaration:
+        return False
+    defs = {i.name: i for b in fn.blocks for i in b.instructions if i.name}
+
+    def zero(value) -> bool:
+        if not value.name:  # a constant: "i32 0"
+            return str(value).split() == ["i32", "0"]
+        inst = defs.get(value.name)
+        if inst is None:  # an argument, a global: not a known status
+            return False
+        ops = list(inst.operands)
+        if inst.opcode == "call":
+            return bool(ops[-1].name) and _status_zero(module, ops[-1].name, seen)
+        if inst.opcode == "phi":
+            return all(zero(v) for v in ops)
+        if inst.opcode == "select":
+            return zero(ops[1]) and zero(ops[2])
+        return False
+
+    rets = [i for b in fn.blocks for i in b.instructions if i.opcode == "ret"]
+    operands = [list(r.operands) for r in rets]
+    return all(len(ops) == 1 and zero(ops[0]) for ops in operands)
+
+
+def _digest(body: bytes) -> bytes:
+    return hashlib.sha256(body).hexdigest().encode()
+
+
 def store(name: str, source_key: int, cfunc) -> Path | None:
     """Write the machine code of ``cfunc`` (a ``numba.cfunc`` compiled in this process,
     not loaded from numba's cache) as the entry ``name``; returns its path, or None
-    when it cannot be stored (an unresolvable symbol, an unwritable directory)."""
-    library = cfunc._library
+    when it cannot be stored (a callee that may fail, an unresolvable symbol, an
+    unwritable directory; module docstring)."""
     try:
-        obj = library._get_compiled_object()
-        missing = _missing_symbols(library.get_llvm_str())
-    except (AttributeError, RuntimeError):  # numba's internals moved: no entry, numba runs
-        return None
-    if not set(missing) <= ERROR_PATH_HELPERS:
+        obj = cfunc._library._get_compiled_object()
+        module = _llvm().parse_assembly(cfunc.inspect_llvm())
+        missing = _missing_symbols(module)
+        storable = (set(missing) <= WRAPPER_ERROR_HELPERS
+                    and _never_fails(module, cfunc.native_name))
+    except (AttributeError, RuntimeError, ValueError, NameError):  # numba or llvmlite
+        return None  # changed: no entry, numba runs
+    if not storable:
         return None
     digest = entry_key(name, source_key)
     header = {"format": FORMAT, "key": digest, "symbol": cfunc.native_name,
               "stubs": missing, "size": len(obj)}
+    body = json.dumps(header).encode() + b"\n" + obj
     path = _path(name, digest)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
         os.chmod(tmp, 0o644)  # mkstemp makes 0600; the entry is as readable as numba's
         with os.fdopen(fd, "wb") as fh:
-            fh.write(json.dumps(header).encode() + b"\n" + obj)
+            fh.write(_digest(body) + b"\n" + body)
         os.replace(tmp, path)
     except OSError:
         return None
@@ -141,17 +203,27 @@ def store(name: str, source_key: int, cfunc) -> Path | None:
 
 def load(name: str, source_key: int) -> int | None:
     """The address of the entry ``name`` compiled from ``source_key`` (a C function
-    pointer valid for the life of the process), or None when there is no such entry."""
+    pointer valid for the life of the process), or None when there is no such entry or
+    it fails its checks (then one line on stderr names it; module docstring)."""
+    digest = entry_key(name, source_key)
+    path = _path(name, digest)
     try:
-        digest = entry_key(name, source_key)
-        data = _path(name, digest).read_bytes()
-        line, obj = data.split(b"\n", 1)
-        header = json.loads(line)
-    except (OSError, ValueError):
+        data = path.read_bytes()
+    except OSError:
         return None
-    if (header.get("format") != FORMAT or header.get("key") != digest
-            or header.get("size") != len(obj)
-            or not set(header.get("stubs", ())) <= ERROR_PATH_HELPERS):
+    checksum, _, body = data.partition(b"\n")
+    header = None
+    if checksum == _digest(body):
+        try:
+            line, obj = body.split(b"\n", 1)
+            header = json.loads(line)
+        except ValueError:
+            header = None
+    if not (isinstance(header, dict) and header.get("format") == FORMAT
+            and header.get("key") == digest and header.get("size") == len(obj)
+            and set(header.get("stubs", ())) <= WRAPPER_ERROR_HELPERS):
+        print(f"amaps-mj: note: the compiled-code cache entry {path} is damaged (its "
+              "SHA-256 or header does not match); recompiling it with numba", file=sys.stderr)
         return None
     llvm = _llvm()
     abort = ctypes.cast(ctypes.CDLL(None).abort, ctypes.c_void_p).value

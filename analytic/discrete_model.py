@@ -281,16 +281,20 @@ def _compile_with_numba(friction_law: str, key: int):
     import numba as nb
 
     law = slug.friction_law(friction_law)
-    jit = nb.njit  # linked into the entry points below
+    # numpy's error model: a division by zero gives inf or NaN (which the integrator and
+    # the finite checks refuse) instead of raising, so no path of the callbacks can fail
+    # (a cfunc cannot report an exception to its C caller; analytic._native).
+    jit = functools.partial(nb.njit, error_model="numpy")  # linked into the entry points
     rates = jit(with_globals(_rates, {"ring_moments": jit(slug.ring_moments)}, key))
     deriv = jit(with_globals(derivative_into, {"_rates": rates,
                                                "_friction": jit(law.law)}, key))
     batch_impl = jit(with_globals(rates_batch_into, {"_rates": rates}, key))
     rhs_py, batch_py = _entry_points(key)
     f64p = nb.types.CPointer(nb.types.float64)
-    rhs = nb.cfunc(nb.types.void(f64p, nb.types.float64, f64p, f64p))(with_globals(
-        rhs_py, {"carray": nb.carray, "derivative_into": deriv}, key))
-    batch = nb.cfunc(nb.types.void(f64p, f64p, f64p, f64p, nb.types.int64, f64p))(
+    rhs = nb.cfunc(nb.types.void(f64p, nb.types.float64, f64p, f64p), error_model="numpy")(
+        with_globals(rhs_py, {"carray": nb.carray, "derivative_into": deriv}, key))
+    batch = nb.cfunc(nb.types.void(f64p, f64p, f64p, f64p, nb.types.int64, f64p),
+                     error_model="numpy")(
         with_globals(batch_py, {"carray": nb.carray, "rates_batch_into": batch_impl}, key))
     return rhs, batch
 

@@ -45,3 +45,35 @@ def test_adapter_equals_cyrk_public_nbsolve2_ivp(public_solver):
     assert ours.shape == (t_eval.size, y0.size)
     assert np.array_equal(ours, np.asarray(theirs).T)  # bitwise: same solver, same inputs
     assert steps == their_steps
+
+
+_THREADS = """
+import sys, threading
+import analytic._cyrk
+assert "numba" not in sys.modules  # the adapter alone: CyRK's initializer deferred
+import CyRK
+got, errors = [], []
+def use():
+    try:
+        got.append(CyRK.nbsolve2_ivp is not None and CyRK.__version__)
+    except Exception as exc:
+        errors.append(repr(exc))
+threads = [threading.Thread(target=use) for _ in range(4)]
+for t in threads:
+    t.start()
+for t in threads:
+    t.join()
+print(len(set(got)), len(got), errors, "__getattr__" in CyRK.__dict__, "numba" in sys.modules)
+"""
+
+
+def test_the_deferred_cyrk_initializer_completes_once_for_concurrent_threads():
+    """Four threads using CyRK names at once after the adapter's deferred import: each
+    waits for the one initializer run and sees the whole package (before, the threads
+    that came second found the trigger gone and the package still empty)."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", _THREADS], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["1", "4", "[]", "False", "True"]
