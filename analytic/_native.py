@@ -24,11 +24,12 @@ through a loaded callback is bitwise the run through numba's.
   ``error_model="numpy"`` (a division by zero gives inf or NaN, which the integrator
   and the finite checks refuse, instead of raising), and :func:`store` proves from the
   compiled module's IR that the function the wrapper calls returns status 0 on every
-  path (:func:`_never_fails`): the wrapper's error branch is then dead code. An object
-  whose callee may fail, or that needs any other symbol missing from the process
-  (numba's allocator, say), is not stored; numba then runs it in every process. The
-  helpers of the dead branch are bound to ``abort`` when an entry is loaded, since a
-  symbol must resolve for the object to link.
+  path (:func:`_never_fails`): the wrapper's error branch is then dead code; and that
+  no code calls numba's release of an array's memory (:func:`_releases_memory`). An
+  object whose callee may fail, that may release memory, or that needs any other
+  symbol missing from the process (numba's allocator, say), is not stored; numba then
+  runs it in every process. The runtime helpers of those dead paths are bound to
+  ``abort`` when an entry is loaded, since a symbol must resolve for the object to link.
 
 Where: ``$AMAPS_MJ_CACHE_DIR`` if set, else ``analytic/__pycache__/native`` when the
 package directory is writable (beside numba's cache), else ``~/.cache/amaps-mj/native``.
@@ -57,8 +58,11 @@ WRAPPER_ERROR_HELPERS = frozenset({
     "NRT_Free", "NRT_MemInfo_call_dtor",  # freeing an array that owns memory
 })
 """numba runtime symbols a stored object may still declare: those of the wrapper's
-error branch, dead once :func:`_never_fails` holds (module docstring), and of the
-reference count release of an array that owns memory (the carrays here own none)."""
+error branch, dead once :func:`_never_fails` holds (module docstring), and those of
+the release of an array that owns memory, dead once no code calls them or numba's
+``NRT_decref`` (:data:`_RELEASE`; the carrays here own no memory)."""
+
+_RELEASE = frozenset({"NRT_decref", "NRT_Free", "NRT_MemInfo_call_dtor"})
 
 _ENGINES: list = []  # the MCJIT engines own the loaded code: kept for the process
 
@@ -131,6 +135,16 @@ def _never_fails(module, wrapper: str) -> bool:
     return bool(callees) and all(_status_zero(module, c.name, seen) for c in callees)
 
 
+def _releases_memory(module, wrapper: str) -> bool:
+    """Whether any function of the module calls one of :data:`_RELEASE` (an array that
+    owns memory would be freed on that path), apart from ``NRT_decref`` itself and the
+    cfunc ``wrapper``, whose only such call frees the exception it reports (its error
+    branch, dead by :func:`_never_fails`)."""
+    return any(i.opcode == "call" and list(i.operands)[-1].name in _RELEASE
+               for f in module.functions if f.name not in ("NRT_decref", wrapper)
+               for b in f.blocks for i in b.instructions)
+
+
 def _status_zero(module, name: str, seen: set[str]) -> bool:
     """Every ``ret`` of the defined function ``name`` returns 0 (see :func:`_never_fails`;
     a function already on the path is assumed to, which holds by induction)."""
@@ -179,7 +193,8 @@ def store(name: str, source_key: int, cfunc) -> Path | None:
         module = _llvm().parse_assembly(cfunc.inspect_llvm())
         missing = _missing_symbols(module)
         storable = (set(missing) <= WRAPPER_ERROR_HELPERS
-                    and _never_fails(module, cfunc.native_name))
+                    and _never_fails(module, cfunc.native_name)
+                    and not _releases_memory(module, cfunc.native_name))
     except (AttributeError, RuntimeError, ValueError, NameError):  # numba or llvmlite
         return None  # changed: no entry, numba runs
     if not storable:
