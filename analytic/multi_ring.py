@@ -365,7 +365,10 @@ def compiled(friction_law: str = "blasius") -> CompiledModel:
         import numba as nb
 
         law = slug.friction_law(friction_law)
-        jit = nb.njit
+        # numpy's error model: a division by zero gives inf or NaN (which the integrator
+        # and the finite checks refuse) instead of raising; a cfunc cannot report an
+        # exception to its C caller (numba prints it and returns with dy unwritten).
+        jit = functools.partial(nb.njit, error_model="numpy")
         inertia = jit(ring_inertia)
         force = jit(ring_force)
         rates = jit(with_globals(rates_into, {"ring_inertia": inertia}))
@@ -376,9 +379,9 @@ def compiled(friction_law: str = "blasius") -> CompiledModel:
         sig = nb.types.void(nb.types.CPointer(nb.types.float64), nb.types.float64,
                             nb.types.CPointer(nb.types.float64),
                             nb.types.CPointer(nb.types.float64))
-        rhs = nb.cfunc(sig, cache=True)(with_globals(
+        rhs = nb.cfunc(sig, cache=True, error_model="numpy")(with_globals(
             rhs_py, {"carray": nb.carray, "derivative_into": deriv}))
-        batch = nb.njit(cache=True)(with_globals(batch_py, {"rates_batch_into": batch_impl}))
+        batch = jit(cache=True)(with_globals(batch_py, {"rates_batch_into": batch_impl}))
         _KEEP_ALIVE.append(rhs)
         _COMPILED[friction_law] = CompiledModel(rhs.address, batch, rhs)
     return _COMPILED[friction_law]

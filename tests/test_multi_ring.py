@@ -231,3 +231,39 @@ def test_final_energy_of_an_off_axis_ring_is_the_least_locked_energy(h_r):
     assert sampled.min() >= tf * (1.0 - 1e-12)  # nothing sampled lies below the minimum
     assert sampled.min() <= tf * (1.0 + 1e-3)  # and the samples come close to it
     assert abs(tf / base.energy_final_J - 1.0) > 0.01
+
+
+_DEGENERATE_RING = """
+import ctypes, json
+from pathlib import Path
+import numpy as np
+from analytic import multi_ring as mr
+from analytic.config import load_toml
+cfg = load_toml(Path("configs/dampers/tilted_30deg.toml"))
+p = mr.params_vector(cfg)
+y = mr.initial_state(cfg)
+p[mr.N_HEADER + 13] = 0.0  # the ring's line density (kg/m): slug inertia Iz = 0, w = h / 0
+rhs = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p,
+                       ctypes.c_void_p)(mr.compiled().address)
+dy = np.zeros_like(y)
+rhs(dy.ctypes.data, 0.0, y.ctypes.data, p.ctypes.data)
+print(json.dumps(bool(np.isfinite(dy).all())))
+"""
+
+
+def test_a_degenerate_ring_gives_nan_derivatives_not_an_exception(tmp_path):
+    """The multi-ring right-hand side with a ring of zero slug inertia (inputs built
+    directly, past any configuration check), a C callback: the divisions give NaN, which
+    the integrator refuses. Under numba's default error model the callback raised, numba
+    printed the exception and returned with dy unwritten (left at its zeros, finite)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    out = subprocess.run([sys.executable, "-c", _DEGENERATE_RING], env=env,
+                         capture_output=True, text=True, check=True,
+                         cwd=Path(__file__).resolve().parents[1])
+    assert "Exception" not in out.stderr and "Error" not in out.stderr
+    assert out.stdout.strip() == "false"  # NaN in dy
