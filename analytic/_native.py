@@ -131,7 +131,7 @@ def _never_fails(module, wrapper: str) -> bool:
     fn = module.get_function(wrapper)
     callees = [list(i.operands)[-1] for b in fn.blocks for i in b.instructions
                if i.opcode == "call" and str(i.type) == "i32"]
-    seen: set[str] = set()
+    seen: dict[str, bool] = {}
     return bool(callees) and all(_status_zero(module, c.name, seen) for c in callees)
 
 
@@ -145,12 +145,17 @@ def _releases_memory(module, wrapper: str) -> bool:
                for b in f.blocks for i in b.instructions)
 
 
-def _status_zero(module, name: str, seen: set[str]) -> bool:
+def _status_zero(module, name: str, seen: dict[str, bool]) -> bool:
     """Every ``ret`` of the defined function ``name`` returns 0 (see :func:`_never_fails`;
-    a function already on the path is assumed to, which holds by induction)."""
-    if name in seen:
-        return True
-    seen.add(name)
+    ``seen`` holds the answers so far, a function still on the path counting as 0, which
+    holds by induction)."""
+    if name not in seen:
+        seen[name] = True
+        seen[name] = _returns_zero(module, name, seen)
+    return seen[name]
+
+
+def _returns_zero(module, name: str, seen: dict[str, bool]) -> bool:
     try:
         fn = module.get_function(name)
     except NameError:  # an indirect call, say
