@@ -105,7 +105,10 @@ def test_dash_h_is_help(capsys, command):
 
 
 def test_shell_completion_script_and_answers():
-    p = cli("--show-completion", "bash")
+    # typer detects the calling shell from the process tree (none under pytest-xdist or a
+    # CI runner); its test switch makes --show-completion take the shell's name instead.
+    p = cli("--show-completion", "bash",
+            env={"_TYPER_COMPLETE_TEST_DISABLE_SHELL_DETECTION": "1"})
     assert p.returncode == 0 and "_AMAPS_MJ_COMPLETE=complete_bash" in p.stdout
     # What the installed bash script asks when TAB is pressed after `amaps-mj sim`.
     p = cli(env={"_AMAPS_MJ_COMPLETE": "complete_bash", "COMP_WORDS": "amaps-mj sim",
