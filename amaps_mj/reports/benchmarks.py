@@ -398,7 +398,7 @@ def render(res: dict) -> str:
         f"{fmt(res['settings']['floor_factor'], 3)} of the engine's rounding or the "
         "measurement's own floor, and *disagrees* otherwise.",
         "",
-        *provenance_lines(res, "amaps-mj benchmarks --out reports/benchmarks"),
+        *provenance_lines(res, "amaps-mj benchmarks --out reports/benchmarks --force"),
         "",
         f"Ladders: {fmt(c['truncation'], 3)} converge at their order (truncation), "
         f"{fmt(c['floor'], 3)} reach a floor, {fmt(c['disagrees'], 3)} disagree with the "

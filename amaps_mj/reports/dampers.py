@@ -561,7 +561,7 @@ def render(res: dict) -> str:
               "times are the model's, not a claim about the real fluid. The Blasius law "
               "holds for 2000 < Rn < 1e5: the shares above say how much of each damper's "
               "time and dissipation fall outside it.", "", "![nu](nu_mean.png)", ""]
-    lines += provenance_lines(res, "amaps-mj dampers")
+    lines += provenance_lines(res, "amaps-mj dampers --force")
     return "\n".join(lines) + "\n"
 
 

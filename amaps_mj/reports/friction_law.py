@@ -297,7 +297,7 @@ def render(res: dict) -> str:
           "A difference between the laws is called *resolved* when it exceeds the sum of "
           "the two laws' spreads over the tolerances (the part of the number the "
           "integration does not determine).", ""]
-    regen = "amaps-mj friction-law" + (" --quick" if res["mode"] == "quick" else "")
+    regen = "amaps-mj friction-law" + (" --quick" if res["mode"] == "quick" else " --force")
     L += [*provenance_lines(res, regen), ""]
     L += ["## Findings", "", *findings(res), ""]
 

@@ -450,7 +450,7 @@ def render(res: dict, out_dir: Path | None = None) -> str:
     th0 = s["theta0_default_deg"]
     L = [f"# Reproducing the AMAPS paper ({res['mode']} run)", ""]
     L += provenance_lines(res, "amaps-mj reproduce " + (
-        "--quick" if res["mode"] == "quick" else "--out reports/paper"))
+        "--quick" if res["mode"] == "quick" else "--out reports/paper --force"))
     L += ["", "## Set-up", "",
           f"- Initial state (docs/model.md §6, the default, not fitted): H = C w0 along "
           f"inertial Z, "

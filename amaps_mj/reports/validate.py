@@ -770,7 +770,7 @@ def _cost_at(pts, target, order) -> dict:
 # ================================================================================ render
 def _regen(res) -> str:
     return "amaps-mj validate " + ("--quick" if res["mode"] == "quick"
-                                   else "--out reports/validation")
+                                   else "--out reports/validation --force")
 
 
 def render(res: dict) -> str:
