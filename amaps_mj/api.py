@@ -47,16 +47,28 @@ def run(cfg_or_case: AmapsConfig | str | PathLike, engine: str = "analytic",
     ``get_engine(engine).run(cfg, model, t_end_s=60 * minutes, ...)``. Nothing is written
     to disk (:func:`write_series`, :func:`write_recording` do that).
     """
-    from amaps_mj.engines import get_engine
+    from amaps_mj.engines import check_model, get_engine, make_options
+    from analytic import domain
 
+    if not isinstance(engine, str):
+        raise AmapsError(f"engine must be an engine name, got {engine!r}")
     eng = get_engine(engine)
     cfg = config_of(cfg_or_case)
-    try:
-        t_end_s = 60.0 * float(minutes)
-    except (TypeError, ValueError):
-        t_end_s = math.nan
-    if not (t_end_s > 0 and math.isfinite(t_end_s)):
+    if not isinstance(model, str):
+        raise AmapsError(f"model must be a model name, got {model!r}")
+    check_model(eng, model)
+    if not (domain.is_number(minutes) and math.isfinite(minutes) and minutes > 0):
         raise AmapsError(f"minutes must be a positive number, got {minutes!r}")
+    t_end_s = domain.check_run_length(60.0 * float(minutes), cfg.spin_rate_rad_s,
+                                      "minutes x 60", AmapsError)
+    if sample_dt_s is not None:
+        sample_dt_s = domain.check("sample_dt_s", sample_dt_s, "sample_dt_s", AmapsError)
+        if sample_dt_s > t_end_s:
+            raise AmapsError(f"sample_dt_s {sample_dt_s:g} s is longer than the run "
+                             f"(minutes {minutes:g} = {t_end_s:g} s)")
+    if on_chunk is not None and not callable(on_chunk):
+        raise AmapsError(f"on_chunk must be callable or None, got {on_chunk!r}")
+    make_options(eng, **options)  # an option of another engine, or outside its domain
     return eng.run(cfg, model, t_end_s=t_end_s, sample_dt_s=sample_dt_s,
                    on_chunk=on_chunk, **options)
 
@@ -68,8 +80,15 @@ def _result(run: Run) -> dict:
             **run.summary()}
 
 
-def _checked(path: str | PathLike, force: bool, suffixes: tuple[str, ...]) -> Path:
+def _checked(path: str | PathLike, force: bool, suffixes: tuple[str, ...],
+             run: Run | None = None) -> Path:
     from amaps_mj.output import prepare_outputs
+
+    if not isinstance(run, Run):
+        raise AmapsError(f"run must be an analytic.Run (what amaps_mj.run returns), got "
+                         f"{type(run).__name__}")
+    if not isinstance(path, (str, PathLike)):
+        raise AmapsError(f"path must be a file path, got {type(path).__name__} {path!r}")
 
     return prepare_outputs({"path": path}, force=force,
                            suffixes={"path": suffixes}).paths["path"]
@@ -84,7 +103,7 @@ def write_recording(run: Run, path: str | PathLike, *, force: bool = False) -> P
     from amaps_mj import rerun_log
     from amaps_mj.output import atomic_path
 
-    p = _checked(path, force, (".rrd",))
+    p = _checked(path, force, (".rrd",), run)
     with atomic_path(p, overwrite=force) as tmp:
         rerun_log.write_recording(run, tmp, _result(run))
     return p
@@ -97,7 +116,7 @@ def write_series(run: Run, path: str | PathLike, *, force: bool = False) -> Path
     ``force``."""
     from amaps_mj.output import SERIES_SUFFIXES, SeriesWriter
 
-    p = _checked(path, force, SERIES_SUFFIXES)
+    p = _checked(path, force, SERIES_SUFFIXES, run)
     meta: dict[str, object] = {"engine": run.engine, "model": run.model, "case": run.cfg.name,
                                "config_toml": run.cfg.to_toml(),
                                **{k: repr(v) if isinstance(v, float) else v

@@ -54,7 +54,9 @@ columns are 144 GB of Parquet (a sample every 1/20 spin period of case K is 3.2 
 10^9 samples are 10 years of motion)."""
 
 def _positive(name: str, value: float, unit: str) -> float:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+    from analytic.domain import is_number
+
+    if not (is_number(value) and math.isfinite(value) and value > 0):
         raise AmapsError(f"{name} must be positive and finite, got {value!r}{unit}")
     return float(value)
 
@@ -121,32 +123,41 @@ def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
     from amaps_mj.interrupts import HeldInterrupts
     from amaps_mj.output import SERIES_SUFFIXES, prepare_outputs
     from amaps_mj.versions import versions
-    from analytic import integrate
+    from analytic import domain, integrate
     from analytic.config import case_label
     from analytic.diagnostics import NuMonitor
 
-    minutes = _positive("--minutes", opts.minutes, "")
+    if not isinstance(cfg, AmapsConfig):
+        raise AmapsError(f"cfg must be an AmapsConfig (analytic.case_config, load_toml), got "
+                         f"{type(cfg).__name__} {cfg!r}")
+    if not isinstance(opts, SimulationOptions):
+        raise AmapsError(f"opts must be a SimulationOptions, got {type(opts).__name__}")
+    minutes = _positive("minutes (--minutes)", opts.minutes, "")
     engine = get_engine(opts.engine)
     check_model(engine, opts.model)
     given = {k: v for k, v in opts.engine_options.items() if v is not None}
     make_options(engine, **given)  # refuse a foreign option before any file is written
     t_end = 60.0 * minutes
     sample_dt = integrate.default_sample_dt(cfg) if opts.sample_dt_s is None \
-        else _positive("--sample-dt", opts.sample_dt_s, " s")
+        else _positive("sample_dt_s (--sample-dt)", opts.sample_dt_s, " s")
     threshold = None
     if opts.until_nutation_deg is not None:
         deg = opts.until_nutation_deg
-        if not (math.isfinite(deg) and 0.0 < deg < 180.0):
-            raise AmapsError(f"--until-nutation must lie in (0, 180) deg, got {deg!r}")
+        if not (domain.is_number(deg) and math.isfinite(deg) and 0.0 < deg < 180.0):
+            raise AmapsError("until_nutation_deg (--until-nutation) must lie in (0, 180) "
+                             f"deg, got {deg!r}")
         threshold = math.radians(deg)
     check_run_length(t_end, sample_dt)
+    domain.check_run_length(t_end, cfg.spin_rate_rad_s, "minutes (--minutes) x 60",
+                            AmapsError)
     spin_period = 2.0 * math.pi / cfg.spin_rate_rad_s
     # Keep far more than one nutation cycle of samples (cycles last a few spin periods).
     monitor = NuMonitor(keep_s=200.0 * spin_period)
     # Every output path is checked before the first step; nothing is created here.
     plan = prepare_outputs({"--out": opts.out or default_out(engine.name, opts.model, cfg),
                             "--rrd": opts.rrd},
-                           force=opts.force, suffixes={"--out": SERIES_SUFFIXES})
+                           force=opts.force, suffixes={"--out": SERIES_SUFFIXES,
+                                                       "--rrd": (".rrd",)})
     out_path = plan.paths["--out"]
     _check_output_fits(engine, opts.model, t_end, sample_dt, out_path)
     for note in plan.notes():

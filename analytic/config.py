@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
-from analytic import paper, rings, slug, units
+from analytic import domain, paper, rings, slug, units
 from analytic.errors import AmapsError
 
 
@@ -24,14 +24,16 @@ class ConfigError(AmapsError):
     """A configuration that cannot describe a physical AMAPS run (one-line message)."""
 
 
-def _vector3(value, what: str) -> tuple[float, float, float]:
+def _vector3(value, what: str, key: str | None = None) -> tuple[float, float, float]:
+    """Three finite numbers (each in DOMAINS[key] when given: analytic.domain)."""
     if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 3:
         raise ConfigError(f"{what} must be 3 numbers, got {value!r}")
     out = []
     for x in value:
-        if isinstance(x, bool) or not isinstance(x, (int, float, np.floating, np.integer)) \
-                or not math.isfinite(x):
+        if not domain.is_number(x) or not math.isfinite(x):
             raise ConfigError(f"{what} must be 3 finite numbers, got {value!r}")
+        if key is not None:
+            domain.check(key, x, what, ConfigError)
         out.append(float(x))
     return tuple(out)
 
@@ -63,27 +65,26 @@ class RingDamper:
 
     def __post_init__(self):
         axis = _vector3(self.axis, "axis")
-        norm = math.sqrt(sum(a * a for a in axis))
+        norm = math.hypot(*axis)  # no overflow for huge components, no underflow for tiny
         if not norm > 0.0:
             raise ConfigError(f"axis has zero length, got {self.axis!r}")
-        object.__setattr__(self, "axis", tuple(a / norm for a in axis))
-        object.__setattr__(self, "centre_m", _vector3(self.centre_m, "centre_m"))
+        unit = tuple(a / norm for a in axis)
+        if not math.hypot(*unit) > 0.5:  # subnormal components lose their direction
+            raise ConfigError(f"axis {self.axis!r} is too short to give a direction")
+        object.__setattr__(self, "axis", unit)
+        object.__setattr__(self, "centre_m", _vector3(self.centre_m, "centre_m", "centre_m"))
+        # The domain of each value (analytic.domain.DOMAINS) and the tube's relation to
+        # its ring: D/R in [1e-3, 2) (a tube wider than 2 R would cross the ring's axis).
         for key in ("ring_radius_m", "tube_diameter_m", "slug_angle_rad", "density_kg_m3",
                     "viscosity_m2_s", "alpha0_rad"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value):
-                raise ConfigError(f"{key} must be a finite number, got {value!r}")
-            object.__setattr__(self, key, float(value))
-        for key in ("ring_radius_m", "tube_diameter_m", "density_kg_m3", "viscosity_m2_s"):
-            if getattr(self, key) <= 0.0:
-                raise ConfigError(f"{key} must be positive, got {getattr(self, key)!r}")
-        if not 0.0 < self.slug_angle_rad < 2.0 * math.pi:
-            raise ConfigError(
-                f"slug_angle_rad (beta) must lie in (0, 2 pi), got {self.slug_angle_rad!r}")
-        if self.tube_diameter_m >= 2.0 * self.ring_radius_m:
-            raise ConfigError(f"tube_diameter_m {self.tube_diameter_m:g} must be below the "
-                              f"ring diameter {2.0 * self.ring_radius_m:g} m")
+            object.__setattr__(self, key, domain.check(key, getattr(self, key), key,
+                                                       ConfigError))
+        ratio = self.tube_diameter_m / self.ring_radius_m
+        if not 1e-3 <= ratio < 2.0:
+            raise ConfigError(f"tube_diameter_m {self.tube_diameter_m:g} m must lie in "
+                              f"[1e-3, 2) ring radii (ring_radius_m {self.ring_radius_m:g} "
+                              f"m): below the ring diameter {2.0 * self.ring_radius_m:g} m, "
+                              "and not a capillary")
 
     @property
     def tube_diameter_ratio(self) -> float:
@@ -218,19 +219,9 @@ class AmapsConfig:
                         f"unknown friction_law {self.friction_law!r}; choose one of "
                         f"{', '.join(slug.FRICTION_LAWS)}")
                 continue
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(f"{f.name} must be a number, got {value!r}")
-            if not math.isfinite(value):
-                raise ConfigError(f"{f.name} must be finite, got {value!r}")
-            object.__setattr__(self, f.name, float(value))
-        for key in ("A_kg_m2", "B_kg_m2", "C_kg_m2", "ring_radius_m", "spin_rate_rad_s",
-                    "density_kg_m3", "viscosity_m2_s", "tube_diameter_ratio"):
-            if getattr(self, key) <= 0.0:
-                raise ConfigError(f"{key} must be positive, got {getattr(self, key)!r}")
-        if not 0.0 < self.slug_angle_rad < 2.0 * math.pi:
-            raise ConfigError(
-                f"slug_angle_rad (beta) must lie in (0, 2 pi), got {self.slug_angle_rad!r}")
+            # Each number's stated domain (analytic.domain.DOMAINS, with its reason).
+            object.__setattr__(self, f.name, domain.check(f.name, getattr(self, f.name),
+                                                          f.name, ConfigError))
         if not self.A_kg_m2 > self.B_kg_m2 > self.C_kg_m2:
             raise ConfigError(
                 "principal moments must satisfy A > B > C (A major on z, B on x, C minor on y), "
@@ -239,18 +230,33 @@ class AmapsConfig:
             raise ConfigError(
                 f"A={self.A_kg_m2:g} > B + C={self.B_kg_m2 + self.C_kg_m2:g} kg m^2: "
                 "no rigid body has these principal moments (triangle inequality)")
-        if self.tube_diameter_ratio >= 1.0:
-            raise ConfigError(
-                f"tube_diameter_ratio must be below 1, got {self.tube_diameter_ratio!r}")
-        if not 0.0 <= self.theta0_rad <= math.pi:
-            raise ConfigError(
-                f"theta0 must lie in [0, 180] deg, got {math.degrees(self.theta0_rad):g} deg")
+        self._check_relations()
+
+    def _check_relations(self) -> None:
+        """The relations of :data:`analytic.domain.RELATIONS` (slug size, inertia and
+        stiffness; the slug's initial rate; the rotor)."""
+        law = slug.friction_law(self.friction_law)
+        rate = self.spin_rate_rad_s + abs(self.alpha_dot0_rad_s)
+        slugs = []
+        for i, d in enumerate(self.rings):
+            k = d.friction_coefficient(self.friction_law)
+            a_c = d.friction_crossover_rate_rad_s(self.friction_law)
+            slope = abs(float(law.slope(rate, k, a_c)))
+            slugs.append((f"dampers[{i}]: " if self.dampers else "", d.slug_Iz_kg_m2,
+                          d.slug_angle_rad, d.tube_diameter_m / d.ring_radius_m, slope))
+        domain.check_relations(C_kg_m2=self.C_kg_m2, spin_rate_rad_s=self.spin_rate_rad_s,
+                               alpha_dot0_rad_s=self.alpha_dot0_rad_s,
+                               rotor_momentum_kg_m2_s=self.rotor_momentum_kg_m2_s,
+                               slugs=slugs, error=ConfigError)
 
     def _check_dampers(self) -> None:
         value = self.dampers
         if isinstance(value, (str, bytes, dict)) or not hasattr(value, "__iter__"):
             raise ConfigError(f"dampers must be a list of ring dampers, got {value!r}")
+        if hasattr(value, "__len__"):
+            domain.check("dampers", len(value), "the number of dampers", ConfigError)
         ds = tuple(_damper(d, i) for i, d in enumerate(value))
+        domain.check("dampers", len(ds), "the number of dampers", ConfigError)
         object.__setattr__(self, "dampers", ds)
         for i in range(len(ds)):
             for j in range(i + 1, len(ds)):
@@ -437,13 +443,27 @@ def from_mapping(data: dict, source: str = "configuration") -> AmapsConfig:
     return AmapsConfig(**data)
 
 
+MAX_TOML_BYTES = 1 << 20
+"""The largest configuration file read, bytes (1 MiB: 100 times the largest domain)."""
+
+
 def load_toml(path: str | Path) -> AmapsConfig:
     """Read a configuration from a TOML file of SI keys (see AmapsConfig.to_toml)."""
+    if not isinstance(path, (str, Path)) and not hasattr(path, "__fspath__"):
+        raise ConfigError(f"path must be a file path, got {type(path).__name__} {path!r}")
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        # At most MAX_TOML_BYTES are read: a device (/dev/zero) or a huge file is refused
+        # without reading it whole.
+        with p.open("rb") as f:
+            raw = f.read(MAX_TOML_BYTES + 1)
     except OSError as exc:
         raise ConfigError(f"cannot read config file {p}: {exc.strerror or exc}") from None
+    if len(raw) > MAX_TOML_BYTES:
+        raise ConfigError(f"config file {p} is over {MAX_TOML_BYTES // 1024} KiB; a "
+                          "configuration is a few hundred bytes (16 dampers: about 8 KiB)")
+    try:
+        text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise ConfigError(f"config file {p} is not UTF-8 text") from None
     try:

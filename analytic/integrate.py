@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from analytic import diagnostics, discrete_model
+from analytic import diagnostics, discrete_model, domain
 from analytic.config import AmapsConfig, ConfigError
 from analytic.discrete_model import IDX_ALPHA, IDX_E, IDX_H, IDX_Q, N_STATE
 from analytic.run import Run
@@ -31,6 +31,11 @@ DEFAULT_RTOL = 1e-12
 """Default relative tolerance: 24 h of case K cost about 0.2 s at this level, so the
 reference is run well below the error of the engine it is compared with."""
 DEFAULT_CHUNK_S = 600.0
+
+
+class IntegrationError(ConfigError):
+    """The integrator failed inside the domain (one line: the time interval, the likely
+    cause)."""
 
 
 def default_sample_dt(cfg: AmapsConfig, per_spin_period: int = 20) -> float:
@@ -105,15 +110,21 @@ def integrate(cfg: AmapsConfig, fidelity: str = "full", t_end_s: float = 1800.0,
     :class:`analytic.streaming.StreamingSummary` fed exactly the blocks given to
     on_chunk (the same entries as keeping; the Blasius band times to rounding).
     """
-    if not (t_end_s > 0.0 and math.isfinite(t_end_s)):
-        raise ConfigError(f"run length must be positive, got {t_end_s!r} s")
-    if not 0.0 < rtol < 1e-2:
-        raise ConfigError(f"rtol must lie in (0, 1e-2), got {rtol!r}")
-    if not (chunk_s > 0.0 and math.isfinite(chunk_s)):
-        raise ConfigError(f"chunk length must be positive, got {chunk_s!r} s")
-    dt = default_sample_dt(cfg) if sample_dt_s is None else float(sample_dt_s)
-    if not dt > 0.0:
-        raise ConfigError(f"sample interval must be positive, got {dt!r} s")
+    if not isinstance(cfg, AmapsConfig):
+        raise ConfigError(f"cfg must be an AmapsConfig, got {type(cfg).__name__}")
+    if fidelity not in ("full", "paper"):
+        raise ConfigError(f"unknown model fidelity {fidelity!r}; choose one of paper, full")
+    # The stated domains (analytic.domain.DOMAINS) of the run's arguments.
+    t_end_s = domain.check_run_length(t_end_s, cfg.spin_rate_rad_s, "t_end_s", ConfigError)
+    rtol = domain.check("rtol", rtol, "rtol", ConfigError)
+    chunk_s = domain.check("chunk_s", chunk_s, "chunk_s", ConfigError)
+    dt = default_sample_dt(cfg) if sample_dt_s is None else \
+        domain.check("sample_dt_s", sample_dt_s, "sample_dt_s", ConfigError)
+    if dt > t_end_s:
+        raise ConfigError(f"sample_dt_s {dt:g} s is longer than the run (t_end_s "
+                          f"{t_end_s:g} s)")
+    if on_chunk is not None and not callable(on_chunk):
+        raise ConfigError(f"on_chunk must be callable or None, got {on_chunk!r}")
     from analytic._cyrk import solve_segment
 
     if cfg.original_geometry:
@@ -126,7 +137,16 @@ def integrate(cfg: AmapsConfig, fidelity: str = "full", t_end_s: float = 1800.0,
         idx_q = slice(4 + 2 * len(cfg.rings), 8 + 2 * len(cfg.rings))
     p = model.params_vector(cfg, fidelity)
     comp = model.compiled(cfg.friction_law)
-    y = model.initial_state(cfg, fidelity) if y0 is None else np.array(y0, float)
+    y = model.initial_state(cfg, fidelity)
+    if y0 is not None:
+        try:
+            given = np.array(y0, float)
+        except (TypeError, ValueError):
+            raise ConfigError(f"y0 must be {y.size} numbers, got {y0!r}") from None
+        if given.shape != y.shape or not np.isfinite(given).all():
+            raise ConfigError(f"y0 must be {y.size} finite numbers (the state of this "
+                              f"configuration), got shape {given.shape}")
+        y = given
     rtols, atols = tolerances(cfg, y, p, rtol)
     grid = SampleGrid(t_end_s, dt)
     stream = None if keep else StreamingSummary(cfg.energy_final_J)
@@ -146,7 +166,17 @@ def integrate(cfg: AmapsConfig, fidelity: str = "full", t_end_s: float = 1800.0,
     try:
         # Chunk boundaries on multiples of chunk_s; a chunk without samples joins the next.
         for t_a, t_b, t_eval in grid.chunks(chunk_s):
-            ys, n_steps = solve_segment(comp.address, t_a, t_b, y, t_eval, p, rtols, atols)
+            try:
+                ys, n_steps = solve_segment(comp.address, t_a, t_b, y, t_eval, p, rtols,
+                                            atols)
+            except RuntimeError as exc:
+                raise IntegrationError(f"{exc}; the usual cause is rtol {rtol:g} too "
+                                       "tight or too loose for this configuration") from None
+            if not np.isfinite(ys).all():
+                raise IntegrationError(
+                    f"the integration became non-finite between t = {t_a:.6g} and "
+                    f"{t_b:.6g} s (rtol {rtol:g}); the configuration is at the edge of its "
+                    "domain (docs/domains.md)")
             steps += n_steps
             y = ys[-1].copy()
             # The quaternion is integrated freely; renormalize at chunk boundaries only

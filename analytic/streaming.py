@@ -456,6 +456,14 @@ class SampleGrid:
             i1 = self.count_le(t_b + 1e-9 * max(1.0, t_b))
             t_eval = self.times(i0 + 1, i1)
             if t_eval.size == 0:
+                # Skip the empty stretches at once (a chunk far shorter than the sampling
+                # interval would otherwise loop once per chunk): jump to the last multiple
+                # of chunk_s that still has no sample (the same chunks as stepping).
+                t_n = float(self.times(i0 + 1, i0 + 2)[0])
+                k_jump = math.floor(t_n / chunk_s) - 1
+                t_j = k_jump * chunk_s
+                if k_jump > k and t_j + 1e-9 * max(1.0, t_j) < t_n:
+                    k = k_jump
                 continue
             t_b = float(t_eval[-1])
             yield t_a, t_b, t_eval

@@ -186,7 +186,7 @@ def test_bad_fidelity_and_run_length():
     cfg = case_config("K")
     with pytest.raises(ConfigError, match="unknown model fidelity"):
         dm.params_vector(cfg, "exact")
-    with pytest.raises(ConfigError, match="run length must be positive"):
+    with pytest.raises(ConfigError, match=r"t_end_s must lie in \(0, 1e\+10\] s"):
         integrate(cfg, "full", t_end_s=0.0)
     with pytest.raises(ConfigError, match="rtol"):
         integrate(cfg, "full", t_end_s=10.0, rtol=0.5)

@@ -36,7 +36,11 @@ class CompareOptions:
         for name, k in (("--n", self.n), ("the MuJoCo n", self.mujoco_n)):
             if k is not None and (isinstance(k, bool) or not isinstance(k, int) or k < 1):
                 raise AmapsError(f"{name} must be at least 1, got {k!r}")
-        if not (isinstance(self.dt_factor, int | float) and math.isfinite(self.dt_factor)
+        from analytic import domain
+
+        domain.check("rtol", self.rtol, "rtol (--rtol)", AmapsError)
+        domain.check("rtol", self.rtol2, "rtol2 (--rtol2)", AmapsError)
+        if not (domain.is_number(self.dt_factor) and math.isfinite(self.dt_factor)
                 and self.dt_factor > 0.0):
             raise AmapsError(f"--dt-factor must be positive, got {self.dt_factor!r}")
 

@@ -29,6 +29,17 @@ class Execution:
     threads: bool = False
     batch_width: int | None = None
 
+    def __post_init__(self):
+        # The counts' stated domains (analytic.domain), before any folder or file.
+        from analytic import domain
+        from analytic.errors import AmapsError
+
+        if self.workers is not None:
+            domain.check("workers", self.workers, "workers (--workers)", AmapsError)
+        if self.batch_width is not None:
+            domain.check("batch_width", self.batch_width, "batch_width (--batch-width)",
+                         AmapsError)
+
 
 def _progress(console, label: str, enabled: bool):
     from rich.progress import MofNCompleteColumn

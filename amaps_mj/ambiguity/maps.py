@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,6 +19,7 @@ from amaps_mj.ambiguity.spec import (
 )
 from amaps_mj.ambiguity.stats import SENSE_CODE
 from amaps_mj.ambiguity.store import check_out_dir
+from analytic import domain
 from analytic.config import AmapsConfig
 from analytic.errors import AmapsError
 
@@ -48,8 +50,10 @@ class MapOptions:
         if self.x == self.y or len(names) != 2:
             raise AmapsError("--x and --y must be two different parameters")
         for k in (self.nx, self.ny):
-            if isinstance(k, bool) or not isinstance(k, int) or k < 2:
+            if isinstance(k, bool) or not isinstance(k, numbers.Integral) or k < 2:
                 raise AmapsError("--nx and --ny must be at least 2")
+        # The grid's run count within the domain of a sweep's N (analytic.domain).
+        domain.check("n", self.nx * self.ny, "nx x ny (--nx x --ny)", AmapsError)
         axes = []
         for name, k, rng in ((self.x.lower(), self.nx, self.x_range),
                              (self.y.lower(), self.ny, self.y_range)):

@@ -49,9 +49,10 @@ def build(out: Path, quick: bool = False, mujoco_n: int = 200, workers: int | No
     for name, k in (("--mujoco-n", mujoco_n), ("--mujoco-rotor-n", mujoco_rotor_n)):
         if isinstance(k, bool) or not isinstance(k, int) or k < 0:
             raise AmapsError(f"{name} must be a non-negative integer, got {k!r}")
+    # Every option checked (Execution checks the counts) before the folder is made.
+    run = amb.Execution(workers=workers, scheduler=scheduler, out_dir=runs, console=console)
     amb.check_out_dir(out)
     out.mkdir(parents=True, exist_ok=True)
-    run = amb.Execution(workers=workers, scheduler=scheduler, out_dir=runs, console=console)
     tfile = out / "timings.json"
     timings = json.loads(tfile.read_text()) if tfile.exists() else {}
     _TIMINGS_FILE[:] = [tfile]

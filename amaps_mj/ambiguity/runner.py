@@ -7,11 +7,11 @@ engine-specific lines of the ambiguity code, :func:`check_engine_options`,
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 
 from amaps_mj.ambiguity.spec import ANALYTIC_CHUNK_S, INERTIAS, SweepSpec, sample_dt_s
+from analytic import domain
 from analytic.config import AmapsConfig
 from analytic.diagnostics import SenseDecider
 from analytic.errors import AmapsError
@@ -55,12 +55,12 @@ def run_engine(spec: SweepSpec, cfg: AmapsConfig, sample_dt: float,
 def check_engine_options(spec: SweepSpec) -> None:
     """The engine's options, checked before any run or file (one line each)."""
     if spec.engine == "analytic":
-        if not (isinstance(spec.rtol, int | float) and 0.0 < spec.rtol < 1e-2):
-            # The bound of analytic.integrate.integrate, checked here before any file.
-            raise AmapsError(f"--rtol must lie in (0, 1e-2), got {spec.rtol!r}")
+        # The domain of analytic.integrate.integrate, checked here before any file.
+        domain.check("rtol", spec.rtol, "rtol (--rtol)", AmapsError)
         return
     from amaps_mj import mujoco_engine
     from amaps_mj.engines import get_engine
+    from amaps_mj.engines.mujoco_c import MAX_STEPS
 
     engine = get_engine(spec.engine)  # an engine not installed: its install hint, now
     integrators = getattr(engine, "integrators", mujoco_engine.INTEGRATORS)
@@ -72,9 +72,14 @@ def check_engine_options(spec: SweepSpec) -> None:
     if spec.inertia not in INERTIAS:
         raise AmapsError(f"--inertia must be one of {', '.join(INERTIAS)}, got "
                          f"{spec.inertia!r}")
-    if spec.dt_s is not None and not (isinstance(spec.dt_s, int | float)
-                                      and math.isfinite(spec.dt_s) and spec.dt_s > 0.0):
-        raise AmapsError(f"--dt must be positive, got {spec.dt_s!r} s")
+    if spec.dt_s is not None:
+        domain.check("dt_s", spec.dt_s, "dt_s (--dt)", AmapsError)
+        steps = spec.cap_s / spec.dt_s
+        if steps > MAX_STEPS:
+            raise AmapsError(f"each run would take up to {steps:.3g} MuJoCo steps (cap "
+                             f"{spec.cap_s:.3g} s at dt = {spec.dt_s:.3g} s); at most "
+                             f"{MAX_STEPS:.0e}: lengthen --dt or shorten "
+                             "--cap-minutes")
     if spec.dt_s is not None:  # the step limit of the first run's spin (built, not run)
         from amaps_mj.physics import make_physics
 

@@ -214,8 +214,9 @@ def run_sweep(spec: SweepSpec, n: int, workers: int | None = None,
     stops after that many new runs (to test resume). Raises :class:`SweepInterrupted`
     on SIGINT/SIGTERM (the finished runs kept).
     """
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise AmapsError(f"--n must be at least 1, got {n!r}")
+    from analytic import domain
+
+    n = domain.check("n", n, "n (--n)", AmapsError)
     if spec.grid and n > spec.grid_size():
         raise AmapsError(f"the grid has {spec.grid_size()} points, asked for {n}")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
@@ -225,6 +226,9 @@ def run_sweep(spec: SweepSpec, n: int, workers: int | None = None,
                                     or not isinstance(batch_width, int) or batch_width < 1):
         raise AmapsError(f"--batch-width must be at least 1, got {batch_width!r}")
     spec.validate()
+    if batch_width is not None and not has_batch_path(spec):
+        raise AmapsError(f"--batch-width applies to an engine with a batch path (mjx, warp); "
+                         f"the {spec.engine} engine runs one run per worker: use --workers")
     if threads:
         from amaps_mj.ambiguity.threads import check_threads
 

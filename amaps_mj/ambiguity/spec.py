@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from analytic import domain
 from analytic.config import AmapsConfig
 from analytic.diagnostics import DECIDE_CYCLES
 from analytic.errors import AmapsError
@@ -151,14 +152,20 @@ class SweepSpec:
         if self.rotor_fraction > 0.0 and self.engine in ("mjx", "warp"):
             raise AmapsError(f"the {self.engine} engine does not run the gyrostat rotor; use "
                              "--engine mujoco for --rotor-fraction")
-        if not (math.isfinite(self.cap_s) and self.cap_s > 0.0):
-            raise AmapsError(f"the time cap must be positive, got {self.cap_s!r} s")
-        if (isinstance(self.decide_cycles, bool) or not isinstance(self.decide_cycles, int)
-                or self.decide_cycles < 1):
-            raise AmapsError(f"--decide-cycles must be at least 1, got {self.decide_cycles}")
+        # The stated domains (analytic.domain): the cap (and its length in spin periods),
+        # the decision cycles.
+        domain.check("cap_s", self.cap_s, "cap_s (--cap-minutes x 60)", AmapsError)
+        domain.check_run_length(self.cap_s, self.cfg.spin_rate_rad_s,
+                                "cap_s (--cap-minutes x 60)", AmapsError)
+        domain.check("decide_cycles", self.decide_cycles, "decide_cycles (--decide-cycles)",
+                     AmapsError)
         if self.step_rule not in STEP_RULES:
             raise AmapsError(f"--step-rule must be one of {', '.join(STEP_RULES)}, got "
                              f"{self.step_rule!r}")
+        if not self.cfg.original_geometry and self.engine != "analytic" \
+                and self.model == "free":
+            raise AmapsError("a damper list is built on the ball joint only (--model full); "
+                             "free flight is built for the original ring only")
         if not self.vary and not self.grid:
             raise AmapsError("nothing varies: give --vary")
         varied = {v.name for v in self.vary} | {n for n, _ in (self.grid or ())}
@@ -173,9 +180,27 @@ class SweepSpec:
                 raise AmapsError("a grid axis must be one of " + ", ".join(VARY_DEFAULTS))
             if not all(math.isfinite(x) for _, v in self.grid for x in v):
                 raise AmapsError("the grid values must be finite")
+        self._check_drawn_configs()
         from amaps_mj.ambiguity.runner import check_engine_options
 
         check_engine_options(self)
+
+    def _check_drawn_configs(self) -> None:
+        """Every configuration a run can draw lies in the domain: each varied parameter's
+        range ends (and the grid's extremes), with the rotor, are valid configurations
+        (the domains are intervals, so the values between are too)."""
+        ranges = [(v.name, v.lo, v.hi) for v in self.vary]
+        ranges += [(n, min(vals), max(vals)) for n, vals in (self.grid or ())]
+        h_r = self.rotor_fraction * self.cfg.h_mag
+        for name, lo, hi in ranges:
+            fld, _, _, unit = VARY_DEFAULTS[name]
+            for x in (lo, hi):
+                value = math.radians(x) if unit == "deg" else x
+                try:
+                    self.cfg.replace(**{fld: value, "rotor_momentum_kg_m2_s": h_r})
+                except AmapsError as exc:
+                    raise AmapsError(f"--vary {name}={lo:g}:{hi:g} draws configurations "
+                                     f"outside the domain: {exc}") from None
 
     def key(self) -> str:
         """A short hash of the spec (the name of its results file)."""

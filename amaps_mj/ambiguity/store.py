@@ -11,6 +11,7 @@ has ``fcntl``), so a second sweep on the same store is refused instead of interl
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 
@@ -36,6 +37,41 @@ def check_out_dir(out_dir: Path) -> None:
             raise AmapsError(f"cannot create {p}: {target} is not a directory")
     if not os.access(target, os.W_OK | os.X_OK):
         raise AmapsError(f"cannot write results to {p}: {target} is not writable")
+
+
+SENSES = ("+z", "-z", None)
+"""The values of a record's ``sense`` (None: undecided at the cap)."""
+
+
+def _time_or_none(x) -> bool:
+    return x is None or (isinstance(x, int | float) and not isinstance(x, bool)
+                         and math.isfinite(x) and x >= 0.0)
+
+
+def well_formed(r) -> bool:
+    """True for a record as :func:`amaps_mj.ambiguity.runner.record` writes it: run index
+    i >= 0, params a mapping of finite numbers, sense in :data:`SENSES`, the times None
+    or finite and >= 0, hz_recrossings a count, wall_s a finite number. Anything else
+    (``"sense": "sideways"``, a missing key) is malformed and never counted."""
+    if not isinstance(r, dict):
+        return False
+    i = r.get("i")
+    if isinstance(i, bool) or not isinstance(i, int) or i < 0:
+        return False
+    params = r.get("params")
+    if not isinstance(params, dict) or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            for v in params.values()):
+        return False
+    if "sense" not in r or r["sense"] not in SENSES:
+        return False
+    if not all(_time_or_none(r.get(k, "missing")) for k in ("t_sep_s", "t_decided_s",
+                                                              "t_run_s")):
+        return False
+    n = r.get("hz_recrossings")
+    if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 0):
+        return False
+    return _time_or_none(r.get("wall_s", "missing")) and r.get("wall_s") is not None
 
 
 def _error(out_dir, exc: OSError) -> AmapsError:
@@ -88,12 +124,13 @@ class RunStore:
             except ValueError:
                 bad += 1
                 continue
-            if isinstance(r, dict) and isinstance(r.get("i"), int):
+            if well_formed(r):
                 self.records[r["i"]] = r
             else:
                 bad += 1
         if bad:
-            self.notes.append(f"ignored {bad} unreadable line(s) in {self.path}")
+            self.notes.append(f"ignored {bad} unreadable or malformed line(s) in {self.path} "
+                              "(those runs are redone)")
         if whole < len(data):
             # A line cut off by a kill: drop it, so the file holds complete records only.
             os.truncate(self.path, whole)

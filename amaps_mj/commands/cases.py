@@ -55,6 +55,10 @@ def register(app: typer.Typer) -> None:
         as_json: JsonOption = False,
     ):
         """Print Table 1 with the derived slug mass, Iz, K, centroid offset and Reynolds numbers."""
+        if case is not None and config is not None:
+            raise ConfigError("give either --case or --config, not both")
+        if toml and as_json:
+            raise ConfigError("give either --toml or --json, not both")
         if config is not None:
             cfgs = [load_toml(config)]
         elif case is not None:

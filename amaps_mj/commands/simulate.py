@@ -139,9 +139,10 @@ def register(app: typer.Typer) -> None:
             engine=engine, model=model, minutes=minutes, sample_dt_s=sample_dt,
             until_nutation_deg=until_nutation, out=out, rrd=rrd, force=force,
             config_path=config,
-            engine_options={"rtol": rtol, "integrator": integrator, "dt_s": dt,
-                            "omega_dt_rad": omega_dt, "inertia": inertia,
-                            **parse_engine_options(engine_option or [])})
+            engine_options=merge_engine_options(
+                {"rtol": rtol, "integrator": integrator, "dt_s": dt,
+                 "omega_dt_rad": omega_dt, "inertia": inertia},
+                parse_engine_options(engine_option or [])))
         res = run_with_progress(cfg, opts, console, progress)
         if as_json:
             emit_json(res)
@@ -159,8 +160,25 @@ def parse_engine_options(items: list[str]) -> dict[str, str]:
         name, sep, value = item.partition("=")
         if not sep or not name.strip():
             raise AmapsError(f"-O takes NAME=VALUE, got {item!r}")
+        if name.strip() in out:
+            raise AmapsError(f"-O {name.strip()} is given twice; give each option once")
         out[name.strip()] = value.strip()
     return out
+
+
+FLAGS = {"rtol": "--rtol", "integrator": "--integrator", "dt_s": "--dt",
+         "omega_dt_rad": "--omega-dt", "inertia": "--inertia"}
+"""The engine options that have a flag of their own in ``simulate``."""
+
+
+def merge_engine_options(flags: dict, given: dict) -> dict:
+    """The options of the flags (None: not given) and of -O, refused in one line when
+    both name the same option (neither silently wins)."""
+    both = [k for k, v in flags.items() if v is not None and k in given]
+    if both:
+        k = both[0]
+        raise AmapsError(f"{FLAGS.get(k, k)} and -O {k}= both set {k}; give it once")
+    return {**flags, **given}
 
 
 def run_with_progress(cfg, opts, console, progress: bool = True) -> dict:

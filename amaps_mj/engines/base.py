@@ -23,6 +23,7 @@ from collections.abc import Callable, Mapping
 from importlib import metadata
 from typing import Any, Protocol, runtime_checkable
 
+from analytic import domain
 from analytic.config import AmapsConfig
 from analytic.errors import AmapsError
 from analytic.run import Run
@@ -250,8 +251,13 @@ def make_options(engine: Engine, **given: Any):
         raise EngineError(f"{', '.join(_flag_of_any(k) for k in unknown)} does not apply to "
                           f"the {engine.name} engine (its options: {theirs})")
     fields = {f.name: f for f in dataclasses.fields(engine.options)}
-    return engine.options(**{k: _coerce(engine, fields[k], v) for k, v in given.items()
-                             if v is not None})
+    values = {k: _coerce(engine, fields[k], v) for k, v in given.items() if v is not None}
+    for k, v in values.items():
+        if k in domain.DOMAINS:  # the option's stated domain (docs/domains.md)
+            f = fields[k]
+            shown = k if not f.metadata.get("flag") else f"{k} ({f.metadata['flag']})"
+            values[k] = domain.check(k, v, shown, EngineError)
+    return engine.options(**values)
 
 
 def _flag_of_any(name: str) -> str:

@@ -65,6 +65,10 @@ case K); the default step of case K makes that 67 days of motion."""
 
 DEFAULT_CHUNK_S = 120.0
 """Seconds of motion per chunk (one on_chunk call, one progress update, one check)."""
+MAX_CHUNK_STEPS = 10**6
+"""The most steps of one chunk (about 7 s of wall time at 7 us a step): the bound on the
+time an interrupt waits, however short the step (a chunk of 120 s at the default step of
+case K is 2e4 steps)."""
 
 _WARNING_TEXT = {
     "mjWARN_INERTIA": "a body inertia is not physical",
@@ -265,7 +269,9 @@ def run_loop(physics, t_end_s: float, sample_every: int, chunk_s: float = DEFAUL
     dt = physics.dt
     k = max(1, int(sample_every))
     n_steps_total = max(1, math.ceil(t_end_s / dt * (1.0 - 1e-12)))
-    per_chunk = max(1, round(chunk_s / (k * dt)))
+    # A chunk is also at most MAX_CHUNK_STEPS steps: the wall time between two interrupt
+    # checks stays bounded whatever the step (the trajectory does not depend on it).
+    per_chunk = max(1, min(round(chunk_s / (k * dt)), MAX_CHUNK_STEPS // k))
     size = mujoco.mj_stateSize(m, STATE_SIG)
     first = physics.state_vector()[None]
     blocks = SampleBlocks(keep, streams, on_chunk)
