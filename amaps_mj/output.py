@@ -127,6 +127,27 @@ class OutputPlan:
         return [f"replacing the existing file {p} (--force)" for p in self.replaced]
 
 
+NAME_MAX_BYTES = 255
+"""The longest file name (one path component) of the common file systems, bytes."""
+TEMP_NAME_EXTRA_BYTES = 16
+"""What the temporary and lock names add to an output's name (``.NAME.XXXXXXXX.part``,
+``.NAME.lock``), bytes."""
+
+
+def _check_name_lengths(p: Path, label: str) -> None:
+    """Refuse a path whose file name (with its temporary-name extra) or any folder name is
+    longer than :data:`NAME_MAX_BYTES`, before the file system is asked about it."""
+    parts = [os.fsencode(x) for x in p.parts]
+    if parts and len(parts[-1]) + TEMP_NAME_EXTRA_BYTES > NAME_MAX_BYTES:
+        raise OutputError(f"{label}: the file name is {len(parts[-1])} bytes; at most "
+                          f"{NAME_MAX_BYTES - TEMP_NAME_EXTRA_BYTES} (the file system's "
+                          f"{NAME_MAX_BYTES} less the temporary name's extra)")
+    for part in parts[:-1]:
+        if len(part) > NAME_MAX_BYTES:
+            raise OutputError(f"{label}: a folder name of {len(part)} bytes; at most "
+                              f"{NAME_MAX_BYTES}")
+
+
 def prepare_outputs(paths: Mapping[str, str | Path | None], force: bool = False,
                     suffixes: Mapping[str, tuple[str, ...]] | None = None) -> OutputPlan:
     """Check every output path before the first step; create nothing.
@@ -144,6 +165,7 @@ def prepare_outputs(paths: Mapping[str, str | Path | None], force: bool = False,
         if raw is None:
             continue
         p = Path(raw)
+        _check_name_lengths(p, label)
         if p.is_dir():
             raise OutputError(f"{label} {p} is a folder; give a file name")
         allowed = (suffixes or {}).get(label)

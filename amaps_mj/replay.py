@@ -287,6 +287,11 @@ def screenshot(path, png, window: str = "1280x720", timeout_s: float = 300.0,
     from amaps_mj import rerun_log
 
     path, png = Path(path), Path(png)
+    if png.suffix.lower() != ".png":
+        raise AmapsError(f"--screenshot {png} must end in .png")
+    folder = next((a for a in png.absolute().parents if a.exists()), None)
+    if folder is None or not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
+        raise AmapsError(f"--screenshot {png}: cannot write into {folder}")
     check_recording(path)
     rid = recording_id(path)
     png.parent.mkdir(parents=True, exist_ok=True)

@@ -65,13 +65,14 @@ class RingDamper:
 
     def __post_init__(self):
         axis = _vector3(self.axis, "axis")
-        norm = math.hypot(*axis)  # no overflow for huge components, no underflow for tiny
-        if not norm > 0.0:
+        # Scaled by its largest component first: no overflow of the norm for huge
+        # components (1e300), no loss of direction for subnormal ones.
+        big = max(abs(a) for a in axis)
+        if not big > 0.0:
             raise ConfigError(f"axis has zero length, got {self.axis!r}")
-        unit = tuple(a / norm for a in axis)
-        if not math.hypot(*unit) > 0.5:  # subnormal components lose their direction
-            raise ConfigError(f"axis {self.axis!r} is too short to give a direction")
-        object.__setattr__(self, "axis", unit)
+        scaled = tuple(a / big for a in axis)
+        norm = math.hypot(*scaled)
+        object.__setattr__(self, "axis", tuple(a / norm for a in scaled))
         object.__setattr__(self, "centre_m", _vector3(self.centre_m, "centre_m", "centre_m"))
         # The domain of each value (analytic.domain.DOMAINS) and the tube's relation to
         # its ring: D/R in [1e-3, 2) (a tube wider than 2 R would cross the ring's axis).

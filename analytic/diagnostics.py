@@ -68,7 +68,12 @@ def side_nu_angle(theta_rad: np.ndarray) -> np.ndarray:
 
 
 def zero_crossings(t: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Times where the sampled x changes sign, linearly interpolated, s."""
+    """Times where the sampled x changes sign, linearly interpolated, s (t and x of one
+    length; ValueError naming them otherwise)."""
+    t, x = np.asarray(t, float), np.asarray(x, float)
+    if t.ndim != 1 or t.shape != x.shape:
+        raise ValueError(f"t and x must be 1-D arrays of one length, got shapes {t.shape} "
+                         f"and {x.shape}")
     s = np.signbit(x)
     idx = np.nonzero(s[1:] != s[:-1])[0]
     if idx.size == 0:
@@ -79,7 +84,12 @@ def zero_crossings(t: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 
 def separatrix_time(t: np.ndarray, h_body: np.ndarray) -> float | None:
-    """First zero of hy (the run's first passage to the major-axis side), s, or None."""
+    """First zero of hy (the run's first passage to the major-axis side), s, or None.
+    ``h_body`` (N, 3) for the N times ``t`` (ValueError naming them otherwise)."""
+    t, h_body = np.asarray(t, float), np.asarray(h_body, float)
+    if t.ndim != 1 or h_body.shape != (t.size, 3):
+        raise ValueError(f"h_body must be (N, 3) for the N times t (1-D), got shapes "
+                         f"{t.shape} and {h_body.shape}")
     z = zero_crossings(t, h_body[:, 1])
     return float(z[0]) if z.size else None
 

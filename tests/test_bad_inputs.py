@@ -17,6 +17,12 @@ from amaps_mj.engines import available_engines
 MUJOCO = pytest.mark.skipif("mujoco" not in available_engines(), reason="needs MuJoCo")
 SIM = ["simulate", "--case", "K", "--no-progress"]
 MJ = [*SIM, "--engine", "mujoco"]
+# The messages of the stated domains (analytic/domain.py): Python name, then the flag.
+SDT = r"sample_dt_s \(--sample-dt\) must be positive"
+UN = r"until_nutation_deg \(--until-nutation\) must lie in \(0, 180\)"
+RTOL = r"rtol \(--rtol\) must (be finite|lie in \[1e-14, 0.01\))"
+DT = r"dt_s \(--dt\) must (be finite|lie in \(0, 10000\] s)"
+ODT = r"omega_dt_rad \(--omega-dt\) must (be finite|lie in \(0, 1\] rad)"
 
 BAD = [
     # run length: finite, positive, at most 1e9 samples
@@ -27,27 +33,27 @@ BAD = [
     ([*SIM, "--minutes", "-1"], r"minutes \(--minutes\) must be positive"),
     ([*SIM, "--minutes", "0"], r"minutes \(--minutes\) must be positive"),
     # sampling interval: finite, positive, at most the run
-    ([*SIM, "--sample-dt", "inf"], r"sample_dt_s \(--sample-dt\) must be positive and finite, got inf"),
-    ([*SIM, "--sample-dt", "nan"], r"sample_dt_s \(--sample-dt\) must be positive and finite, got nan"),
-    ([*SIM, "--sample-dt", "0"], r"sample_dt_s \(--sample-dt\) must be positive"),
-    ([*SIM, "--sample-dt", "-1"], r"sample_dt_s \(--sample-dt\) must be positive"),
+    ([*SIM, "--sample-dt", "inf"], SDT + r" and finite, got inf"),
+    ([*SIM, "--sample-dt", "nan"], SDT + r" and finite, got nan"),
+    ([*SIM, "--sample-dt", "0"], SDT),
+    ([*SIM, "--sample-dt", "-1"], SDT),
     ([*SIM, "--sample-dt", "1e-300"], r"would write 1.8e\+303 samples"),
     ([*SIM, "--minutes", "1", "--sample-dt", "61"], "--sample-dt 61 s is longer than the run"),
     # the early stop: an angle in (0, 180) deg
-    ([*SIM, "--until-nutation", "nan"], r"until_nutation_deg \(--until-nutation\) must lie in \(0, 180\) deg"),
-    ([*SIM, "--until-nutation", "-5"], r"until_nutation_deg \(--until-nutation\) must lie in \(0, 180\) deg, got -5"),
-    ([*SIM, "--until-nutation", "0"], r"until_nutation_deg \(--until-nutation\) must lie in \(0, 180\)"),
-    ([*SIM, "--until-nutation", "180"], r"until_nutation_deg \(--until-nutation\) must lie in \(0, 180\)"),
-    ([*SIM, "--until-nutation", "inf"], r"until_nutation_deg \(--until-nutation\) must lie in \(0, 180\)"),
+    ([*SIM, "--until-nutation", "nan"], UN + r" deg"),
+    ([*SIM, "--until-nutation", "-5"], UN + r" deg, got -5"),
+    ([*SIM, "--until-nutation", "0"], UN),
+    ([*SIM, "--until-nutation", "180"], UN),
+    ([*SIM, "--until-nutation", "inf"], UN),
     # the initial tilt: [0, 180] deg
     ([*SIM, "--theta0", "-1"], r"theta0_rad must lie in \[0, 180\] deg, got -1 deg"),
     ([*SIM, "--theta0", "181"], r"theta0_rad must lie in \[0, 180\] deg, got 181 deg"),
     ([*SIM, "--theta0", "nan"], "theta0_rad must be finite"),
     ([*SIM, "--theta0", "inf"], "theta0_rad must be finite"),
     # the analytic tolerance
-    ([*SIM, "--rtol", "nan"], r"rtol \(--rtol\) must (be finite|lie in \[1e-14, 0.01\))"),
-    ([*SIM, "--rtol", "inf"], r"rtol \(--rtol\) must (be finite|lie in \[1e-14, 0.01\))"),
-    ([*SIM, "--rtol", "-1"], r"rtol \(--rtol\) must (be finite|lie in \[1e-14, 0.01\))"),
+    ([*SIM, "--rtol", "nan"], RTOL),
+    ([*SIM, "--rtol", "inf"], RTOL),
+    ([*SIM, "--rtol", "-1"], RTOL),
     # names
     (["simulate", "--case", "Z", "--no-progress"], "unknown case 'Z'"),
     (["simulate", "--case", "nan", "--no-progress"], "unknown case 'nan'"),
@@ -64,12 +70,12 @@ BAD = [
     pytest.param([*MJ, "--minutes", "1e9"], r"would write 1.91e\+11 samples", marks=MUJOCO),
     pytest.param([*MJ, "--minutes", "1", "--sample-dt", "61"], "longer than the run",
                  marks=MUJOCO),
-    pytest.param([*MJ, "--dt", "nan"], r"dt_s \(--dt\) must (be finite|lie in \(0, 10000\] s)", marks=MUJOCO),
-    pytest.param([*MJ, "--dt", "inf"], r"dt_s \(--dt\) must (be finite|lie in \(0, 10000\] s)", marks=MUJOCO),
-    pytest.param([*MJ, "--dt", "-1"], r"dt_s \(--dt\) must (be finite|lie in \(0, 10000\] s)", marks=MUJOCO),
-    pytest.param([*MJ, "--omega-dt", "nan"], r"omega_dt_rad \(--omega-dt\) must (be finite|lie in \(0, 1\] rad)", marks=MUJOCO),
-    pytest.param([*MJ, "--omega-dt", "inf"], r"omega_dt_rad \(--omega-dt\) must (be finite|lie in \(0, 1\] rad)", marks=MUJOCO),
-    pytest.param([*MJ, "-O", "dt_s=nan"], r"dt_s \(--dt\) must (be finite|lie in \(0, 10000\] s)", marks=MUJOCO),
+    pytest.param([*MJ, "--dt", "nan"], DT, marks=MUJOCO),
+    pytest.param([*MJ, "--dt", "inf"], DT, marks=MUJOCO),
+    pytest.param([*MJ, "--dt", "-1"], DT, marks=MUJOCO),
+    pytest.param([*MJ, "--omega-dt", "nan"], ODT, marks=MUJOCO),
+    pytest.param([*MJ, "--omega-dt", "inf"], ODT, marks=MUJOCO),
+    pytest.param([*MJ, "-O", "dt_s=nan"], DT, marks=MUJOCO),
     pytest.param([*MJ, "-O", "dt_s=abc"], "--dt of the mujoco engine takes a value of type",
                  marks=MUJOCO),
     pytest.param([*MJ, "--integrator", "nan"], "unknown integrator 'nan'", marks=MUJOCO),
