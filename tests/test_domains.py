@@ -304,18 +304,18 @@ def test_api_mujoco_option_names_the_python_argument():
 
 
 def test_api_writers_refuse_what_is_not_a_run(tmp_path):
-    with pytest.raises(AmapsError, match="^run must be an analytic.Run"):
+    with pytest.raises(AmapsError, match=r"^run must be an analytic\.Run"):
         amaps_mj.write_series(None, tmp_path / "x.parquet")
-    with pytest.raises(AmapsError, match="^run must be an analytic.Run"):
+    with pytest.raises(AmapsError, match=r"^run must be an analytic\.Run"):
         amaps_mj.write_recording(None, tmp_path / "x.rrd")
     assert list(tmp_path.iterdir()) == []
 
 
 def test_run_simulation_refuses_a_case_letter(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(AmapsError, match="^cfg must be an AmapsConfig"):
+    with pytest.raises(AmapsError, match=r"^cfg must be an AmapsConfig"):
         amaps_mj.run_simulation("K", amaps_mj.SimulationOptions())
-    with pytest.raises(AmapsError, match="^opts must be a SimulationOptions"):
+    with pytest.raises(AmapsError, match=r"^opts must be a SimulationOptions"):
         amaps_mj.run_simulation(case_config("K"), {"minutes": 1})
     assert list(tmp_path.iterdir()) == []
 
@@ -326,7 +326,7 @@ def test_integrate_model_checks_y0_and_its_arguments():
     cfg = case_config("K")
     with pytest.raises(ConfigError, match=r"^y0 must be 10 finite numbers"):
         analytic.integrate_model(cfg, "full", t_end_s=1.0, y0=[1.0, 2.0])
-    with pytest.raises(ConfigError, match="^cfg must be an AmapsConfig"):
+    with pytest.raises(ConfigError, match=r"^cfg must be an AmapsConfig"):
         analytic.integrate_model("K", "full", t_end_s=1.0)
     with pytest.raises(ConfigError, match=r"^t_end_s .* spin periods"):
         analytic.integrate_model(cfg, "full", t_end_s=9e9)
