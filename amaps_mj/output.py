@@ -165,7 +165,8 @@ def prepare_outputs(paths: Mapping[str, str | Path | None], force: bool = False,
         if raw is None:
             continue
         p = Path(raw)
-        _check_name_lengths(p, label)
+        for q in companions(p):  # the CSV sidecar's name is longer than the file's
+            _check_name_lengths(q, label)
         if p.is_dir():
             raise OutputError(f"{label} {p} is a folder; give a file name")
         allowed = (suffixes or {}).get(label)

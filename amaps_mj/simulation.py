@@ -147,6 +147,10 @@ def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
             raise AmapsError("until_nutation_deg (--until-nutation) must lie in (0, 180) "
                              f"deg, got {deg!r}")
         threshold = math.radians(deg)
+    if opts.sample_dt_s is None and sample_dt > t_end:
+        raise AmapsError(f"minutes (--minutes) {minutes:g} is shorter than the default "
+                         f"sampling interval {sample_dt:.6g} s (1/20 of the spin period); "
+                         "give a longer run or a shorter --sample-dt")
     check_run_length(t_end, sample_dt)
     domain.check_run_length(t_end, cfg.spin_rate_rad_s, "minutes (--minutes) x 60",
                             AmapsError)

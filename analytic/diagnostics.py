@@ -219,11 +219,22 @@ def blasius_outside_time(t: np.ndarray, reynolds: np.ndarray,
     }
 
 
+def energy_lost_fraction(t0_J: float, t_J: float, t_final_J: float) -> float | None:
+    """(T0 - T)/(T0 - T_final), or None (not determined) when there is no energy to lose:
+    T0 - T_final at most 1e-12 T0 (the rounding of the two energies), as when the run
+    starts in pure spin about the major axis (theta0 = 0 or 180 deg)."""
+    room = t0_J - t_final_J
+    if not room > 1e-12 * abs(t0_J):
+        return None
+    return (t0_J - t_J) / room
+
+
 def summarize(t, h_body, energy_J, e_diss_J, alpha_dot, reynolds, energy_final_J) -> dict:
     """The run summary common to both engines (keys of ``simulate --json``).
 
     energy_drop_fraction = (T0 - T)/T0 at the end; energy_lost_fraction =
-    (T0 - T)/(T0 - T_final); h_drift_rel = max ||h(t)| - |h(0)|| / |h(0)|;
+    (T0 - T)/(T0 - T_final) (None with nothing to lose: :func:`energy_lost_fraction`);
+    h_drift_rel = max ||h(t)| - |h(0)|| / |h(0)|;
     energy_balance_rel = max |T + E_dissipated - T0| / T0.
     """
     t = np.asarray(t)
@@ -243,8 +254,8 @@ def summarize(t, h_body, energy_J, e_diss_J, alpha_dot, reynolds, energy_final_J
         "T_end_J": float(energy_J[-1]),
         "T_final_J": float(energy_final_J),
         "energy_drop_fraction": (t0_energy - float(energy_J[-1])) / t0_energy,
-        "energy_lost_fraction": (t0_energy - float(energy_J[-1]))
-        / (t0_energy - float(energy_final_J)),
+        "energy_lost_fraction": energy_lost_fraction(t0_energy, float(energy_J[-1]),
+                                                     float(energy_final_J)),
         "theta_end_deg": math.degrees(float(theta[-1])),
         "theta_mean_end_deg": math.degrees(float(means[-1])) if means.size else None,
         **end_nu(float(theta[-1]), float(means[-1]) if means.size else None, sense,

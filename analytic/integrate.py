@@ -121,8 +121,9 @@ def integrate(cfg: AmapsConfig, fidelity: str = "full", t_end_s: float = 1800.0,
     dt = default_sample_dt(cfg) if sample_dt_s is None else \
         domain.check("sample_dt_s", sample_dt_s, "sample_dt_s", ConfigError)
     if dt > t_end_s:
-        raise ConfigError(f"sample_dt_s {dt:g} s is longer than the run (t_end_s "
-                          f"{t_end_s:g} s)")
+        what = "sample_dt_s" if sample_dt_s is not None else \
+            "the default sampling interval (1/20 of the spin period)"
+        raise ConfigError(f"{what} {dt:g} s is longer than the run (t_end_s {t_end_s:g} s)")
     if on_chunk is not None and not callable(on_chunk):
         raise ConfigError(f"on_chunk must be callable or None, got {on_chunk!r}")
     from analytic._cyrk import solve_segment

@@ -75,7 +75,8 @@ def run_metrics(cfg, c: dict, series: bool | str) -> dict:
         if th * H <= t[-1] * (1 + 1e-9):
             e = float(np.interp(th * H, t, energy))
             out[f"lost_{th:g}h_pct"] = 100.0 * (t0e - e) / (t0e - tf)
-    out["lost_end_pct"] = 100.0 * summ["energy_lost_fraction"]
+    lost = summ["energy_lost_fraction"]
+    out["lost_end_pct"] = None if lost is None else 100.0 * lost
     t_sep = summ["separatrix_time_s"]
     out["t_sep_s"] = t_sep
     out["t_sep_h"] = None if t_sep is None else t_sep / H

@@ -376,7 +376,7 @@ class StreamingSummary:
             "T_end_J": e_end,
             "T_final_J": ef,
             "energy_drop_fraction": (t0e - e_end) / t0e,
-            "energy_lost_fraction": (t0e - e_end) / (t0e - ef),
+            "energy_lost_fraction": diagnostics.energy_lost_fraction(t0e, e_end, ef),
             "theta_end_deg": math.degrees(self._theta_end),
             "theta_mean_end_deg": math.degrees(mean) if mean is not None else None,
             **diagnostics.end_nu(self._theta_end, mean, self.final_sense, self._hz_end),

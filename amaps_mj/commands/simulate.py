@@ -36,7 +36,9 @@ def print_summary(res: dict, console) -> None:
            else ""),
         f"  initial state: {res['initial_state']}, theta0 = {res['theta0_deg']:g} deg",
         f"  energy drop (T0-T)/T0 = {100 * res['energy_drop_fraction']:.2f} %, "
-        f"of the energy to be lost (T0-T)/(T0-Tf) = {100 * res['energy_lost_fraction']:.2f} %",
+        "of the energy to be lost (T0-T)/(T0-Tf) = "
+        + (f"{100 * res['energy_lost_fraction']:.2f} %" if res["energy_lost_fraction"]
+           is not None else "not determined (T0 = Tf: nothing to lose)"),
         f"  final nutation nu (body z to {res['nu_sense']}"
         + ("" if res["final_sense"] else ", the side of hz at the end: sense undecided")
         + f") at end = {res['nu_end_deg']:.2f} deg"
