@@ -66,7 +66,7 @@ def outside(key: str):
     near = [d.lo - 1e-9 * max(abs(d.lo), 1e-300), d.hi + 1e-9 * max(abs(d.hi), 1e-300),
             0.0, -1.0, 1e300, -1e300, 1e-300, 5e-324]
     near = [x for x in near if not d.contains(x)]
-    return st.sampled_from(near + [math.nan, math.inf, -math.inf, "1", None, True])
+    return st.sampled_from([*near, math.nan, math.inf, -math.inf, "1", None, True])
 
 
 @st.composite
