@@ -191,7 +191,13 @@ def configs(tmp_path_factory):
         "k": _write(d, "k.toml"),
         "dampers2": str(ROOT / "configs" / "dampers" / "tilted_30deg.toml"),
         "rrd": str(amaps_mj.write_recording(amaps_mj.run("K", minutes=0.05), d / "r.rrd")),
+        "latin1": _bytes(d / "b.json", "{\"report\": \"v\u00e9\"}".encode("latin-1")),
     }
+
+
+def _bytes(path: Path, data: bytes) -> str:
+    path.write_bytes(data)
+    return str(path)
 
 
 def cli_rows():
@@ -218,6 +224,8 @@ def cli_rows():
         (["cases", "--case", "K", "--config", c % "k"], "either --case or --config"),
         (["cases", "--case", "K", "--toml", "--json"], "either --toml or --json"),
         (["replay", c % "rrd", "--screenshot", "s.txt"], "must end in .png"),
+        (["validate", "--quick", "--out", c % "k"], "is a file; give a folder"),
+        (["validate", "--quick", "--baseline", c % "latin1"], "not UTF-8 text"),
         # the sweeps: checked before the results folder or store file is made
         (["ambiguity", "--case", "K", "--n", "2", "--vary", "theta0=170:200", "--out", "o",
           "--no-progress"], r"--vary theta0=170:200 draws configurations outside"),

@@ -58,6 +58,9 @@ def load(path: Path) -> dict:
     except OSError as exc:
         raise BaselineError(f"--baseline {path}: cannot read it ({exc.strerror or exc})") \
             from None
+    except UnicodeDecodeError:
+        raise BaselineError(f"--baseline {path}: not UTF-8 text (a validate results.json "
+                            "is)") from None
     try:
         res = json.loads(text)
     except ValueError as exc:

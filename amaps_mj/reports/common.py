@@ -158,6 +158,18 @@ def _holds_full_report(path: Path) -> bool:
     return isinstance(res, dict) and res.get("mode") == "full"
 
 
+def _check_writable_folder(out: Path) -> None:
+    """Refuse (one line, before any run) an --out that is a file, or whose nearest
+    existing folder cannot be written: the report's results would be lost after it ran."""
+    if out.exists() and not out.is_dir():
+        raise AmapsError(f"--out {out} is a file; give a folder")
+    folder = next((a for a in [out.absolute(), *out.absolute().parents] if a.exists()), None)
+    if folder is None or not folder.is_dir():
+        raise AmapsError(f"--out {out}: {folder} is not a folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise AmapsError(f"--out {out}: cannot write into {folder}")
+
+
 def report_out_dir(out: Path | None, quick: bool, default: str,
                    committed: Iterable[str]) -> Path:
     """The folder a report writes to, checked before the first run.
@@ -168,6 +180,7 @@ def report_out_dir(out: Path | None, quick: bool, default: str,
     of a full run: a quick run never overwrites a full report."""
     if out is None:
         return QUICK_ROOT / Path(default).name if quick else Path(default)
+    _check_writable_folder(Path(out))
     if not quick:
         return out
     target = out.resolve()
