@@ -316,7 +316,11 @@ def _register(model_address: int, entries: list[tuple[int, int, float, float]]) 
     free = [i for i in range(n) if _REG[1 + _ENTRY * i] == 0]
     slots = (free + list(range(n, _CAPACITY)))[:len(entries)]
     if len(slots) < len(entries):
-        raise RuntimeError(f"more than {_CAPACITY} hinges with Blasius damping at once")
+        from analytic.errors import AmapsError
+
+        raise AmapsError(f"more than {_CAPACITY} hinges with Blasius damping at once (every "
+                         "MuJoCo model of this process that is stepping counts); run fewer "
+                         "models together")
     for slot, (dof, ctrl, K, ac) in zip(slots, entries, strict=True):
         base = 1 + _ENTRY * slot
         _REG[base + 1:base + 3] = (dof, ctrl)

@@ -88,8 +88,9 @@ DOMAINS: dict[str, Domain] = {
                                   hi_open=True),
     "slug_angle_rad": _range(0.0, TWO_PI, "rad", "the slug's span beta; also at least D/R "
                              "(relations)", lo_open=True, hi_open=True),
-    "density_kg_m3": _range(1e-1, 1e5, "kg/m^3", "a gas at 0.1 bar to 4x the densest "
-                            "liquid (mercury 1.36e4)"),
+    "density_kg_m3": _range(1e-6, 1e5, "kg/m^3", "a rarefied gas (the frictionless limit, "
+                            "1e-9 of mercury) to 4x the densest liquid (mercury 1.36e4); "
+                            "the slug inertia is bounded as well (relations)"),
     "viscosity_m2_s": _range(1e-9, 1e3, "m^2/s", "below liquid helium (2e-8) to above "
                              "bitumen-like fluids; the slug's stiffness is bounded as well "
                              "(relations): it decides the step count"),

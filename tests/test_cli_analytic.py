@@ -59,13 +59,13 @@ def test_cases_json_lists_all_eleven(capsys):
 
 @pytest.mark.parametrize(("argv", "message"), [
     (["simulate", "--case", "Q"], "unknown case 'Q'"),
-    (["simulate", "--case", "K", "--theta0", "200"], "theta0 must lie in [0, 180] deg"),
+    (["simulate", "--case", "K", "--theta0", "200"], "theta0_rad must lie in [0, 180] deg"),
     (["simulate", "--case", "K", "--model", "free"], "not a model of the analytic engine"),
-    (["simulate", "--case", "K", "--minutes", "0"], "--minutes must be positive"),
+    (["simulate", "--case", "K", "--minutes", "0"], "minutes (--minutes) must be positive"),
     (["simulate", "--config", "/nonexistent.toml"], "cannot read config file"),
     (["simulate", "--case", "K", "--config", "x.toml"], "either --case or --config"),
     (["simulate", "--case", "K", "--out", "/tmp/x.txt"], "must end in .parquet or .csv"),
-    (["simulate", "--case", "K", "--rtol", "2"], "rtol must lie in"),
+    (["simulate", "--case", "K", "--rtol", "2"], "rtol (--rtol) must lie in"),
 ])
 def test_bad_input_gives_one_line_and_exit_2(capsys, argv, message, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # without --out simulate writes under ./out
