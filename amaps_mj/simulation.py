@@ -139,7 +139,9 @@ def run_simulation(cfg: AmapsConfig, opts: SimulationOptions,
     make_options(engine, **given)  # refuse a foreign option before any file is written
     t_end = 60.0 * minutes
     sample_dt = integrate.default_sample_dt(cfg) if opts.sample_dt_s is None \
-        else _positive("sample_dt_s (--sample-dt)", opts.sample_dt_s, " s")
+        else domain.check("sample_dt_s", _positive("sample_dt_s (--sample-dt)",
+                                                    opts.sample_dt_s, " s"),
+                          "sample_dt_s (--sample-dt)", AmapsError)
     threshold = None
     if opts.until_nutation_deg is not None:
         deg = opts.until_nutation_deg

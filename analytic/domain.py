@@ -106,8 +106,10 @@ DOMAINS: dict[str, Domain] = {
     # ---------------------------------------------------------------- a run
     "t_end_s": _range(0.0, 1e10, "s", "a run of at most 317 years of motion: run times, "
                       "sample and chunk counts stay exact in float64", lo_open=True),
-    "sample_dt_s": _range(0.0, 1e10, "s", "positive and at most the run; at most 1e9 "
-                          "samples a run (amaps_mj.simulation.MAX_SAMPLES)", lo_open=True),
+    "sample_dt_s": _range(0.0, 600.0, "s", "positive and at most the run and 600 s: a "
+                          "sample (where interrupts are looked at) at least every chunk "
+                          "bound; at most 1e9 samples a run (amaps_mj.simulation.MAX_SAMPLES)",
+                          lo_open=True),
     "rtol": _range(1e-14, 1e-2, "", "DOP853's relative tolerance: 1e-14 (45 eps) is the "
                    "finest the references use; below it the local error estimate is "
                    "rounding and the step shrinks without end; at 1e-2 and above the "

@@ -375,3 +375,33 @@ def test_malformed_store_records_are_not_counted(tmp_path):
     assert res["resumed_runs"] == 0  # neither malformed record was taken
     assert res["plus_z"] + res["minus_z"] + res["undecided"] == 2
     assert any("malformed" in n for n in res["notes"])
+
+
+# ------------------------------------------------------------------ bounded chunks
+@MUJOCO
+def test_a_mujoco_chunk_is_at_most_max_chunk_steps(monkeypatch):
+    """The cap on a chunk's steps (and the mj_step calls split into pieces of at most that
+    many) leave the trajectory bitwise as it was; only the chunking changes. A cap of 25
+    steps stands in for 1e6 (the same code path, affordable)."""
+    from amaps_mj.engines import mujoco_c
+
+    cfg = case_config("K")
+    ref = mujoco_c.simulate(cfg, "full", t_end_s=20.0, sample_dt_s=1.0, chunk_s=10.0)
+    k = round(1.0 / ref.options["dt_s"])  # steps per sample (172 at case K's default)
+    monkeypatch.setattr(mujoco_c, "MAX_CHUNK_STEPS", 25)
+    sizes = []
+    capped = mujoco_c.simulate(cfg, "full", t_end_s=20.0, sample_dt_s=1.0, chunk_s=10.0,
+                               on_chunk=lambda c: sizes.append(len(c["t_s"])))
+    assert k > 25  # each sample then takes several mj_step pieces
+    assert sizes[0] == 1 and set(sizes[1:]) == {1}  # one sample a chunk: k > the cap
+    for name in ("t_s", "theta_rad", "T_J", "e_diss_J", "hx_kg_m2_s", "qw"):
+        assert np.array_equal(capped.columns[name], ref.columns[name]), name
+
+
+def test_a_sampling_interval_over_600_s_is_refused(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", "--case", "K", "--no-progress", "--minutes", "20",
+                 "--sample-dt", "700"]) == 2
+    err = capsys.readouterr().err
+    assert re.search(r"sample_dt_s \(--sample-dt\) must lie in \(0, 600\] s", err), err
+    assert list(tmp_path.iterdir()) == []

@@ -289,7 +289,10 @@ def run_loop(physics, t_end_s: float, sample_every: int, chunk_s: float = DEFAUL
         try:
             while n < per_chunk and steps < n_steps_total:
                 s = min(k, n_steps_total - steps)
-                mujoco.mj_step(m, d, nstep=s)
+                # In pieces of at most MAX_CHUNK_STEPS, so that Python (and its signal
+                # handlers: a second Ctrl-C stops at once) runs at least that often.
+                for piece in range(0, s, MAX_CHUNK_STEPS):
+                    mujoco.mj_step(m, d, nstep=min(MAX_CHUNK_STEPS, s - piece))
                 steps += s
                 mujoco.mj_getState(m, d, buf[n], STATE_SIG)
                 idx.append(steps)
