@@ -97,6 +97,11 @@ SWEEP_ERROR_COEFF = {"energy_balance": 7e-4, "h_drift": 1e-3}
 (module docstring, "Sweep step")."""
 
 
+MIN_IZ_OVER_A = 1e-12
+"""The smallest slug inertia Iz / A the rule takes: A + 2 Iz then differs from A by 1e4
+ulp, so lambda keeps 4 digits."""
+
+
 class StepSizeError(AmapsError):
     """A time step the rule refuses (one-line message)."""
 
@@ -106,6 +111,12 @@ def lambda_min_kg_m2(a_kg_m2: float, c_kg_m2: float, iz_kg_m2: float,
     """lambda = min(C, ((A + 2 Iz) - sqrt(A^2 + 4 Iz^2)) / 2) - M rho_max^2, kg m^2
     (module docstring; ``free_reduction_kg_m2`` = M rho_max^2, 0 for the ball joint)."""
     lam = c_kg_m2
+    if 0.0 < iz_kg_m2 < MIN_IZ_OVER_A * a_kg_m2:
+        raise StepSizeError(
+            f"the slug inertia Iz = {iz_kg_m2:.3g} kg m^2 is below {MIN_IZ_OVER_A:g} A: the "
+            "step-size rule's lambda = ((A + 2 Iz) - sqrt(A^2 + 4 Iz^2)) / 2 would be lost "
+            "in rounding (and the step, ~sqrt(Iz / C) / w0, would need more than 1e9 steps "
+            "a run); give a heavier slug for the MuJoCo engine")
     if iz_kg_m2 > 0.0:
         lam = min(lam, 0.5 * ((a_kg_m2 + 2.0 * iz_kg_m2)
                               - math.sqrt(a_kg_m2 * a_kg_m2 + 4.0 * iz_kg_m2 * iz_kg_m2)))

@@ -86,11 +86,12 @@ DOMAINS: dict[str, Domain] = {
                                   "ring is a capillary, not a ring damper; below 1 the tube "
                                   "stays clear of the ring's axis (thin-ring moments)",
                                   hi_open=True),
-    "slug_angle_rad": _range(0.0, TWO_PI, "rad", "the slug's span beta; also at least D/R "
-                             "(relations)", lo_open=True, hi_open=True),
-    "density_kg_m3": _range(1e-6, 1e5, "kg/m^3", "a rarefied gas (the frictionless limit, "
-                            "1e-9 of mercury) to 4x the densest liquid (mercury 1.36e4); "
-                            "the slug inertia is bounded as well (relations)"),
+    "slug_angle_rad": _range(1e-3, TWO_PI, "rad", "the slug's span beta: the thin-ring "
+                             "moments take differences such as sin 2(a+b) - sin 2a, whose "
+                             "relative rounding is eps/beta (2e-13 at 1 mrad)", hi_open=True),
+    "density_kg_m3": _range(1e-9, 1e5, "kg/m^3", "a near vacuum (the frictionless, rigid "
+                            "limit: 1e-12 of mercury) to 4x the densest liquid (mercury "
+                            "1.36e4); the slug inertia is bounded as well (relations)"),
     "viscosity_m2_s": _range(1e-9, 1e3, "m^2/s", "below liquid helium (2e-8) to above "
                              "bitumen-like fluids; the slug's stiffness is bounded as well "
                              "(relations): it decides the step count"),
@@ -136,12 +137,11 @@ DOMAINS: dict[str, Domain] = {
 
 RELATIONS: dict[str, str] = {
     "principal moments": "A > B > C and A <= B + C (a rigid body's principal moments)",
-    "slug length": "slug_angle_rad >= D/R: a slug at least one tube diameter long (a "
-                   "shorter one is a droplet, not the pipe flow the friction law describes)",
-    "slug inertia": "1e-12 <= (sum of the slugs' Iz) / C <= 1e3: above 1e-12 the slug's "
-                    "momentum is not lost in the rounding of the bus's (and MuJoCo's rate "
-                    "bound stays accurate); below 1e3 the bus, not the fluid, carries "
-                    "the spin",
+    "slug inertia": "1e-16 <= (sum of the slugs' Iz) / C <= 1e3: from above eps/2 (the "
+                    "slug still changes the bus's rates in float64; the rigid limit the "
+                    "tests take is 3e-15) to 1e3 (the bus, not the fluid, carries the "
+                    "spin). MuJoCo's step rule needs Iz >= 1e-12 A besides "
+                    "(amaps_mj.step_size)",
     "slug stiffness": "S = |dQ/da'| / (Iz w) <= 1e3 at the slug rate w = w0 + |alpha-dot0|: "
                       "the friction's relaxation rate at most 1e3 spin rates, so an "
                       "explicit integrator needs at most a few thousand steps a spin "
@@ -156,7 +156,7 @@ RELATIONS: dict[str, str] = {
 """Relations between values (checked by :func:`check_relations` and the configuration)."""
 
 MAX_SPIN_PERIODS = 1e7
-SLUG_INERTIA_RATIO = (1e-12, 1e3)
+SLUG_INERTIA_RATIO = (1e-16, 1e3)
 MAX_STIFFNESS = 1e3
 MAX_SLUG_RATE_OVER_SPIN = 10.0
 MAX_ROTOR_OVER_H = 10.0
@@ -210,10 +210,7 @@ def check_relations(*, C_kg_m2: float, spin_rate_rad_s: float, alpha_dot0_rad_s:
                     f"{MAX_ROTOR_OVER_H * h:.6g} kg m^2/s ({RELATIONS['rotor']})")
     total = 0.0
     rate = w0 + abs(alpha_dot0_rad_s)
-    for label, iz, beta, ratio, slope in slugs:
-        if beta < ratio:
-            raise error(f"{label}slug_angle_rad {beta!r} is shorter than the tube "
-                        f"diameter D/R = {ratio:.6g} ({RELATIONS['slug length']})")
+    for label, iz, _beta, _ratio, slope in slugs:
         stiffness = slope / (iz * rate) if iz > 0.0 else math.inf
         if not stiffness <= MAX_STIFFNESS:
             raise error(f"{label}the slug's friction is too stiff: |dQ/da'| / (Iz w) = "

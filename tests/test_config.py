@@ -59,10 +59,10 @@ def test_initial_momentum_is_C_w0_with_the_requested_tilt():
 BAD = [
     ({"A_kg_m2": -1.0}, "A_kg_m2 must lie in [1e-06, 1e+12] kg m^2, got -1.0"),
     ({"ring_radius_m": 0.0}, "ring_radius_m must lie in [0.01, 100] m, got 0.0"),
-    ({"density_kg_m3": -5.0}, "density_kg_m3 must lie in [1e-06, 100000] kg/m^3"),
+    ({"density_kg_m3": -5.0}, "density_kg_m3 must lie in [1e-09, 100000] kg/m^3"),
     ({"spin_rate_rad_s": 0.0}, "spin_rate_rad_s must lie in [0.0001, 100] rad/s"),
-    ({"slug_angle_rad": 0.0}, "slug_angle_rad must lie in (0, 6.28319) rad"),
-    ({"slug_angle_rad": 2 * math.pi}, "slug_angle_rad must lie in (0, 6.28319) rad"),
+    ({"slug_angle_rad": 0.0}, "slug_angle_rad must lie in [0.001, 6.28319) rad"),
+    ({"slug_angle_rad": 2 * math.pi}, "slug_angle_rad must lie in [0.001, 6.28319) rad"),
     ({"B_kg_m2": 9500.0}, "A > B > C"),
     ({"C_kg_m2": 8000.0}, "A > B > C"),
     ({"A_kg_m2": 20000.0}, "triangle inequality"),

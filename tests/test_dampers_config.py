@@ -44,9 +44,9 @@ def test_axis_is_normalized_and_the_ring_frame_is_right_handed():
 @pytest.mark.parametrize(("change", "message"), [
     (dict(axis=(0.0, 0.0, 0.0)), "dampers\\[1\\]: axis has zero length"),
     (dict(axis=(1.0, 0.0)), "dampers\\[1\\]: axis must be 3 numbers"),
-    (dict(slug_angle_rad=0.0), "dampers\\[1\\]: slug_angle_rad .* \\(0, 6.28319\\) rad"),
+    (dict(slug_angle_rad=0.0), "dampers\\[1\\]: slug_angle_rad .* \\[0.001, 6.28319\\) rad"),
     (dict(slug_angle_rad=2.0 * math.pi),
-     "dampers\\[1\\]: slug_angle_rad .* \\(0, 6.28319\\) rad"),
+     "dampers\\[1\\]: slug_angle_rad .* \\[0.001, 6.28319\\) rad"),
     (dict(ring_radius_m=-1.0), "dampers\\[1\\]: ring_radius_m must lie in \\[0.01, 100\\] m"),
     (dict(tube_diameter_m=1.0), "dampers\\[1\\]: tube_diameter_m .* below the ring diameter"),
     (dict(colour="red"), "dampers\\[1\\]: unknown key"),

@@ -68,13 +68,16 @@ CONFIG_BAD = [
     (dict(A_kg_m2=1e300), r"A_kg_m2 must lie in \[1e-06, 1e\+12\]"),
     (dict(C_kg_m2=1e-300), r"C_kg_m2 must lie in"),
     (dict(density_kg_m3=1e300), r"density_kg_m3 must lie in"),
-    (dict(slug_angle_rad=1e-300), "shorter than the tube diameter"),
+    (dict(slug_angle_rad=1e-300), r"slug_angle_rad must lie in \[0.001, 6.28319\) rad"),
     (dict(alpha_dot0_rad_s=1e300), r"alpha_dot0_rad_s must lie in"),
     (dict(alpha_dot0_rad_s=20.0), r"above 10 w0"),
     (dict(spin_rate_rad_s=1e300), r"spin_rate_rad_s must lie in"),
     (dict(rotor_momentum_kg_m2_s=1e9), r"above 10 \|h\|"),
     (dict(tilt_direction_rad=1e300), r"tilt_direction_rad must lie in"),
     (dict(spin_rate_rad_s=True), "spin_rate_rad_s must be a number"),
+    (dict(A_kg_m2=1e12, B_kg_m2=9e11, C_kg_m2=5e11, density_kg_m3=1e-9),
+     r"the slug inertia is .* of C .* outside \[1e-16, 1000\]"),
+    (dict(A_kg_m2=3e-6, B_kg_m2=2e-6, C_kg_m2=1.5e-6), r"outside \[1e-16, 1000\]"),
 ]
 
 
@@ -405,3 +408,21 @@ def test_a_sampling_interval_over_600_s_is_refused(tmp_path, monkeypatch, capsys
     err = capsys.readouterr().err
     assert re.search(r"sample_dt_s \(--sample-dt\) must lie in \(0, 600\] s", err), err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_solver_failure_is_one_line_naming_the_interval(monkeypatch):
+    """A failure of DOP853 inside the domain (here made to happen) becomes one
+    IntegrationError line with the time interval and the likely cause, not a
+    RuntimeError from the adapter."""
+    import analytic._cyrk as cyrk
+    from analytic.integrate import IntegrationError, integrate
+
+    def failing(address, t_a, t_b, *args, **kw):
+        raise RuntimeError(f"DOP853 failed between t = {t_a:g} and {t_b:g} s: step too small")
+
+    monkeypatch.setattr(cyrk, "solve_segment", failing)
+    with pytest.raises(IntegrationError) as exc:
+        integrate(case_config("K"), "full", t_end_s=30.0, chunk_s=10.0)
+    # the first chunk ends on its last sample (9.74 s: case K samples every 0.314 s)
+    _one_line(exc.value, r"between t = 0 and 9.7\d* s", "rtol 1e-12 too tight or too loose")
+    assert isinstance(exc.value, AmapsError)  # the CLI prints it in one line, exit 2

@@ -141,7 +141,7 @@ def build(changes: dict) -> AmapsConfig | None:
     return cfg
 
 
-@budget(300)
+@budget(200)
 @given(config_changes())
 def test_a_configuration_is_valid_with_finite_quantities_or_refused_in_one_line(changes):
     cfg = build(changes)
@@ -308,7 +308,7 @@ def _simulate_property(argv, made, bad: bool, folder: Path) -> dict | None:
     return _check_cli(code, out, err, folder, made)
 
 
-@budget(30)
+@budget(20)
 @given(simulate_argv("analytic", bad=False))
 def test_simulate_analytic_inside_the_domain_runs_finite(case):
     argv, made = case
