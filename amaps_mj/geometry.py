@@ -418,13 +418,11 @@ def _part_from_mapping(data: dict, where: str) -> Part:
 
 def load_geometry_toml(path: str | Path) -> BusGeometry:
     """Read a bus geometry from a TOML file (see :meth:`BusGeometry.to_toml`)."""
+    from analytic.config import read_small_text
+
     p = Path(path)
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise GeometryError(f"cannot read geometry file {p}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise GeometryError(f"geometry file {p} is not UTF-8 text") from None
+        data = tomllib.loads(read_small_text(p, "geometry file", GeometryError))
     except tomllib.TOMLDecodeError as exc:
         raise GeometryError(f"geometry file {p} is not valid TOML: {exc}") from None
     unknown = sorted(set(data) - {"description", "parts"})

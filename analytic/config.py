@@ -448,25 +448,31 @@ MAX_TOML_BYTES = 1 << 20
 """The largest configuration file read, bytes (1 MiB: 100 times the largest domain)."""
 
 
-def load_toml(path: str | Path) -> AmapsConfig:
-    """Read a configuration from a TOML file of SI keys (see AmapsConfig.to_toml)."""
+def read_small_text(path, what: str, error: type[Exception] = ConfigError) -> str:
+    """The UTF-8 text of a small input file, at most :data:`MAX_TOML_BYTES` read: a device
+    (/dev/zero) or a huge file is refused without reading it whole; every failure is one
+    ``error`` line naming ``what`` and the path."""
     if not isinstance(path, (str, Path)) and not hasattr(path, "__fspath__"):
-        raise ConfigError(f"path must be a file path, got {type(path).__name__} {path!r}")
+        raise error(f"path must be a file path, got {type(path).__name__} {path!r}")
     p = Path(path)
     try:
-        # At most MAX_TOML_BYTES are read: a device (/dev/zero) or a huge file is refused
-        # without reading it whole.
         with p.open("rb") as f:
             raw = f.read(MAX_TOML_BYTES + 1)
     except OSError as exc:
-        raise ConfigError(f"cannot read config file {p}: {exc.strerror or exc}") from None
+        raise error(f"cannot read {what} {p}: {exc.strerror or exc}") from None
     if len(raw) > MAX_TOML_BYTES:
-        raise ConfigError(f"config file {p} is over {MAX_TOML_BYTES // 1024} KiB; a "
-                          "configuration is a few hundred bytes (16 dampers: about 8 KiB)")
+        raise error(f"{what} {p} is over {MAX_TOML_BYTES // 1024} KiB; a configuration is "
+                    "a few hundred bytes (16 dampers: about 8 KiB)")
     try:
-        text = raw.decode("utf-8")
+        return raw.decode("utf-8")
     except UnicodeDecodeError:
-        raise ConfigError(f"config file {p} is not UTF-8 text") from None
+        raise error(f"{what} {p} is not UTF-8 text") from None
+
+
+def load_toml(path: str | Path) -> AmapsConfig:
+    """Read a configuration from a TOML file of SI keys (see AmapsConfig.to_toml)."""
+    p = Path(path) if isinstance(path, (str, Path)) or hasattr(path, "__fspath__") else path
+    text = read_small_text(p, "config file", ConfigError)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

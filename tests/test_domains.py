@@ -217,6 +217,7 @@ def cli_rows():
         (["stability", "--config", c % "heavy"], "A_kg_m2 must lie"),
         (["stability", "--config", c % "fast"], "spin_rate_rad_s must lie"),
         (["simulate", "--config", "/dev/zero", "--no-progress"], "over 1024 KiB"),
+        (["inertia", "--geometry", "/dev/zero"], "geometry file /dev/zero is over 1024 KiB"),
         ([*SIM, "--rtol", "1e-300"], r"rtol \(--rtol\) must lie in \[1e-14, 0.01\)"),
         ([*SIM, "-O", "chunk_s=1e-300"], r"chunk_s must lie in \[0.001, 600\] s"),
         ([*SIM, "-O", "chunk_s=1e300"], r"chunk_s must lie in \[0.001, 600\] s"),
