@@ -68,7 +68,12 @@ def side_nu_angle(theta_rad: np.ndarray) -> np.ndarray:
 
 
 def zero_crossings(t: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Times where the sampled x changes sign, linearly interpolated, s."""
+    """Times where the sampled x changes sign, linearly interpolated, s (t and x of one
+    length; ValueError naming them otherwise)."""
+    t, x = np.asarray(t, float), np.asarray(x, float)
+    if t.ndim != 1 or t.shape != x.shape:
+        raise ValueError(f"t and x must be 1-D arrays of one length, got shapes {t.shape} "
+                         f"and {x.shape}")
     s = np.signbit(x)
     idx = np.nonzero(s[1:] != s[:-1])[0]
     if idx.size == 0:
@@ -79,7 +84,12 @@ def zero_crossings(t: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 
 def separatrix_time(t: np.ndarray, h_body: np.ndarray) -> float | None:
-    """First zero of hy (the run's first passage to the major-axis side), s, or None."""
+    """First zero of hy (the run's first passage to the major-axis side), s, or None.
+    ``h_body`` (N, 3) for the N times ``t`` (ValueError naming them otherwise)."""
+    t, h_body = np.asarray(t, float), np.asarray(h_body, float)
+    if t.ndim != 1 or h_body.shape != (t.size, 3):
+        raise ValueError(f"h_body must be (N, 3) for the N times t (1-D), got shapes "
+                         f"{t.shape} and {h_body.shape}")
     z = zero_crossings(t, h_body[:, 1])
     return float(z[0]) if z.size else None
 
@@ -209,11 +219,22 @@ def blasius_outside_time(t: np.ndarray, reynolds: np.ndarray,
     }
 
 
+def energy_lost_fraction(t0_J: float, t_J: float, t_final_J: float) -> float | None:
+    """(T0 - T)/(T0 - T_final), or None (not determined) when there is no energy to lose:
+    T0 - T_final at most 1e-12 T0 (the rounding of the two energies), as when the run
+    starts in pure spin about the major axis (theta0 = 0 or 180 deg)."""
+    room = t0_J - t_final_J
+    if not room > 1e-12 * abs(t0_J):
+        return None
+    return (t0_J - t_J) / room
+
+
 def summarize(t, h_body, energy_J, e_diss_J, alpha_dot, reynolds, energy_final_J) -> dict:
     """The run summary common to both engines (keys of ``simulate --json``).
 
     energy_drop_fraction = (T0 - T)/T0 at the end; energy_lost_fraction =
-    (T0 - T)/(T0 - T_final); h_drift_rel = max ||h(t)| - |h(0)|| / |h(0)|;
+    (T0 - T)/(T0 - T_final) (None with nothing to lose: :func:`energy_lost_fraction`);
+    h_drift_rel = max ||h(t)| - |h(0)|| / |h(0)|;
     energy_balance_rel = max |T + E_dissipated - T0| / T0.
     """
     t = np.asarray(t)
@@ -233,8 +254,8 @@ def summarize(t, h_body, energy_J, e_diss_J, alpha_dot, reynolds, energy_final_J
         "T_end_J": float(energy_J[-1]),
         "T_final_J": float(energy_final_J),
         "energy_drop_fraction": (t0_energy - float(energy_J[-1])) / t0_energy,
-        "energy_lost_fraction": (t0_energy - float(energy_J[-1]))
-        / (t0_energy - float(energy_final_J)),
+        "energy_lost_fraction": energy_lost_fraction(t0_energy, float(energy_J[-1]),
+                                                     float(energy_final_J)),
         "theta_end_deg": math.degrees(float(theta[-1])),
         "theta_mean_end_deg": math.degrees(float(means[-1])) if means.size else None,
         **end_nu(float(theta[-1]), float(means[-1]) if means.size else None, sense,

@@ -376,7 +376,7 @@ class StreamingSummary:
             "T_end_J": e_end,
             "T_final_J": ef,
             "energy_drop_fraction": (t0e - e_end) / t0e,
-            "energy_lost_fraction": (t0e - e_end) / (t0e - ef),
+            "energy_lost_fraction": diagnostics.energy_lost_fraction(t0e, e_end, ef),
             "theta_end_deg": math.degrees(self._theta_end),
             "theta_mean_end_deg": math.degrees(mean) if mean is not None else None,
             **diagnostics.end_nu(self._theta_end, mean, self.final_sense, self._hz_end),
@@ -456,6 +456,14 @@ class SampleGrid:
             i1 = self.count_le(t_b + 1e-9 * max(1.0, t_b))
             t_eval = self.times(i0 + 1, i1)
             if t_eval.size == 0:
+                # Skip the empty stretches at once (a chunk far shorter than the sampling
+                # interval would otherwise loop once per chunk): jump to the last multiple
+                # of chunk_s that still has no sample (the same chunks as stepping).
+                t_n = float(self.times(i0 + 1, i0 + 2)[0])
+                k_jump = math.floor(t_n / chunk_s) - 1
+                t_j = k_jump * chunk_s
+                if k_jump > k and t_j + 1e-9 * max(1.0, t_j) < t_n:
+                    k = k_jump
                 continue
             t_b = float(t_eval[-1])
             yield t_a, t_b, t_eval
