@@ -78,11 +78,18 @@ reports: $(STAMP)
 friction-law: $(STAMP)
 	$(BIN)/amaps-mj friction-law --out reports/paper
 
-# The validation against each MuJoCo release (noxfile.py: one virtualenv per release,
-# reused), then reports/validation/releases.md from the records in out/releases/.
+# The validation against each release of MuJoCo, MJX and MuJoCo Warp (noxfile.py: one
+# virtualenv per release, reused), then reports/validation/releases.md from the records in
+# reports/validation/releases/. releases-newest: the newest release of each package in the
+# package index (each port beside MuJoCo's newest), added to the records and the table.
+.PHONY: releases releases-newest
 releases: $(STAMP)
 	$(BIN)/pip install --quiet -e ".[releases]"
-	$(BIN)/nox -s validate_release releases_table
+	$(BIN)/nox -s validate_release validate_mjx validate_warp releases_table
+
+releases-newest: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[releases]"
+	$(BIN)/nox -s validate_newest releases_table
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -273,7 +273,8 @@ def test_the_mjx_rigid_model_matches_the_c_engine_through_the_seam():
 def test_the_releases_table_has_a_row_per_release_and_each_moved_metric(tmp_path, stub,
                                                                          capsys):
     """Records as releases.py writes them: one from a real (stubbed) validate summary
-    with a doctored baseline, one of a release that does not import."""
+    with a doctored baseline, one of a release that does not import (in the earlier form,
+    ``mujoco`` only), one of a port beside its MuJoCo release."""
     from amaps_mj.reports import releases
 
     base = committed()
@@ -287,9 +288,34 @@ def test_the_releases_table_has_a_row_per_release_and_each_moved_metric(tmp_path
         (recs / f"mujoco-{v}.json").write_text(json.dumps(
             {"mujoco": v, "command": "x", "exit_status": code, "wall_s": 1.0, "summary": s,
              "error": err, "verdict_line": "amaps-mj: validate: 3 regression(s)"}))
+    (recs / "mujoco-mjx-9.1.0.json").write_text(json.dumps(
+        {"package": "mujoco-mjx", "version": "9.1.0", "mujoco": "9.0.0",
+         "installed": {"mujoco": "9.0.0", "mujoco-mjx": "9.1.0"}, "command": "x",
+         "exit_status": 0, "wall_s": 2.0, "summary": summary, "error": None,
+         "verdict_line": None}))
     md = releases.table(recs)
-    rows = [ln for ln in md.splitlines() if ln.startswith("| 9.")]
-    assert [r.split(" | ")[0] for r in rows] == ["| 9.1.0", "| 9.0.0"]  # newest first
+    rows = [ln for ln in md.splitlines() if ln.startswith("| mujoco")]
+    # C releases first, newest first, then the port, with the MuJoCo it ran beside
+    assert [r.split(" | ")[:3] for r in rows] == [["| mujoco", "9.1.0", "9.1.0"],
+                                                  ["| mujoco", "9.0.0", "9.0.0"],
+                                                  ["| mujoco-mjx", "9.1.0", "9.0.0"]]
     assert "does not run: `ImportError: no mj_fancy`" in rows[1]
     assert "| `mujoco/rigid/RK4/0.1/attitude` |" in md and "| yes |" in md
+    assert "## mujoco-mjx 9.1.0" in md and "Installed: mujoco 9.0.0, mujoco-mjx 9.1.0" in md
     assert releases.main(["table", str(tmp_path / "none"), str(tmp_path / "r.md")]) == 2
+
+
+def test_releases_newest_reads_the_version_from_pips_report(tmp_path):
+    """``newest`` takes the version pip's dry-run report names for the package (a stand-in
+    for pip prints a report as pip 23+ writes it), and a report without it is one error."""
+    import sys
+
+    from amaps_mj.reports import releases
+
+    report = {"install": [{"metadata": {"name": "mujoco-warp", "version": "9.2.1"}}]}
+    fake = tmp_path / "fakepy"
+    fake.write_text(f"#!{sys.executable}\nimport sys\nprint({json.dumps(json.dumps(report))})\n")
+    fake.chmod(0o755)
+    assert releases.newest("mujoco-warp", python=str(fake)) == "9.2.1"
+    with pytest.raises(RuntimeError, match="no release of mujoco-mjx"):
+        releases.newest("mujoco-mjx", python=str(fake))
