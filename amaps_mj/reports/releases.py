@@ -240,8 +240,8 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--package", default="mujoco", choices=list(PACKAGES),
                    help="the package whose release is validated (default: mujoco)")
     r.add_argument("--version", help="its release, as the session installed it")
-    r.add_argument("--mujoco", help="the same as --version for --package mujoco (the "
-                   "earlier form)")
+    r.add_argument("--mujoco", help="the same as --version (the earlier form, for the "
+                   "C package)")
     r.add_argument("--out", type=Path, required=True)
     r.add_argument("--baseline", type=Path, required=True)
     r.add_argument("--amaps-mj", default="amaps-mj", help="the command to run")
@@ -252,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("markdown", type=Path)
     a = ap.parse_args(argv)
     if a.what == "run":
-        version = a.version or (a.mujoco if a.package == "mujoco" else None)
+        version = a.version or a.mujoco
         if not version:
             print("releases.py: error: --version is required", file=sys.stderr)
             return 2
