@@ -27,9 +27,13 @@ from analytic.discrete_model import IDX_ALPHA, IDX_E, IDX_H, IDX_Q, N_STATE
 from analytic.run import Run
 from analytic.streaming import SampleGrid, StreamingSummary
 
-DEFAULT_RTOL = 1e-12
-"""Default relative tolerance: 24 h of case K cost about 0.2 s at this level, so the
-reference is run well below the error of the engine it is compared with."""
+DEFAULT_RTOL = 1e-14
+"""Default relative tolerance, fit for reference use (the engine is the reference of the
+others): on 600 s of case K the energy lost errs by 1.9e-8 J (9e-11 relative; 1e-12 gave
+2.7e-6 J, 1.3e-8 relative, more than the error of MuJoCo's RK4 at its default step) at
+about 0.08 ms per simulated second, 1.9 times the cost of 1e-12 (measured in one run,
+docs/model.md §12). Its own error is measured by a run at a tenth of it
+(:mod:`analytic.reference_error`)."""
 DEFAULT_CHUNK_S = 600.0
 
 

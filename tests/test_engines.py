@@ -190,7 +190,8 @@ def test_simulate_json_names_the_engine_versions_and_step(capsys, tmp_path):
     res = run_json(capsys, ["simulate", "--engine", "analytic", "--case", "K", "--minutes",
                             "0.05", "--json", "--no-progress", "--out",
                             str(tmp_path / "a.parquet")])
-    assert res["rtol"] == 1e-12 and "numba" in res["versions"]
+    # The documented default (docs/model.md §12.3: fit for reference use).
+    assert res["rtol"] == 1e-14 and "numba" in res["versions"]
 
 
 # ------------------------------------------------------------- a third engine (stub)

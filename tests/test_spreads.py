@@ -59,7 +59,7 @@ def test_plan_reuses_the_reports_runs_and_defers_the_short_ones():
     keys = [t.key for t in tasks]
     assert len(keys) == len(set(keys))
     full_k = {r["label"]: r["key"] for r in s["spreads"]["full"]["K"]}
-    assert full_k["rtol=1e-12"] == "analytic/full/K/89"
+    assert full_k["rtol=1e-14"] == "analytic/full/K/89"  # the engine's default
     assert full_k["integrator=RK4 omega_dt_rad=0.1"] == "mujoco/full/K/89"
     assert "spread/analytic/full/K/rtol=1e-13" in keys
     half = [t for m, c, r, t in deferred if (m, c) == ("full", "K")]

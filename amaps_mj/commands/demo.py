@@ -86,6 +86,7 @@ def register(app: typer.Typer) -> None:
                 f"{100 * ref['energy_drop_fraction']:.3f} %, first crossing "
                 f"{when(rec)} vs {when(ref)} "
                 "(past the crossing the two agree in statistics, not in phase).", markup=False)
+            console.print(reference_error_line(cfg, ref, 60.0 * minutes), markup=False)
         console.print(f"Time series written to {out}/ (Parquet; one file per run).",
                       markup=False)
         console.print(f"Rerun recording: {rrd}  (replay: amaps-mj replay {rrd})", markup=False)
@@ -99,3 +100,36 @@ def _options(res: dict) -> dict:
 
     names = [f.name for f in dataclasses.fields(registry[res["engine"]].options)]
     return {k: res[k] for k in names if res.get(k) is not None}
+
+
+SHOWN = {"energy_drop_fraction": (1e-5, "energy drop", lambda b: f"{100 * b:.1e} %"),
+         "separatrix_time_s": (1e-2, "first crossing", lambda b: f"{b:.1e} s")}
+"""Summary entries of the comparison line: (the resolution it prints them at, label, how
+the bound is written): 0.001 % of the energy drop, 0.01 s of the crossing time."""
+
+
+def reference_error_line(cfg, ref: dict, t_end_s: float) -> str:
+    """The reference's own error on the comparison line: its summary against a run at a
+    tenth of its rtol (:mod:`analytic.reference_error`), each bound held against the
+    resolution the line prints (a bound at or above it is said so)."""
+    from amaps_mj.engines import get_engine
+    from analytic.reference_error import TIGHTER_FACTOR, summary_bounds
+
+    rtol = float(ref["rtol"])
+    tight = get_engine(REFERENCE[0]).run(cfg, REFERENCE[1], t_end_s=t_end_s,
+                                         sample_dt_s=ref.get("sample_dt_s"),
+                                         rtol=rtol / TIGHTER_FACTOR, keep=False).summary()
+    bounds = summary_bounds(ref, tight, SHOWN)
+    parts, coarse = [], []
+    for k, (resolution, label, text) in SHOWN.items():
+        b = bounds[k]
+        if b is None:
+            continue
+        parts.append(f"{label} {text(b)}")
+        if not b < resolution:
+            coarse.append(label)
+    verdict = ("below the digits shown" if not coarse else
+               f"NOT below the digits shown for {', '.join(coarse)}: tighten --rtol")
+    return (f"{REFERENCE[0]}/{REFERENCE[1]} at rtol {rtol:g}, its own error bound (a run at "
+            f"rtol {rtol / TIGHTER_FACTOR:g}): {', '.join(parts) or 'none determined'} "
+            f"({verdict}).")

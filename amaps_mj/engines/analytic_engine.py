@@ -17,7 +17,7 @@ from amaps_mj.engines.base import option as _option
 from analytic.config import AmapsConfig
 from analytic.run import Run
 
-DEFAULT_RTOL = 1e-12
+DEFAULT_RTOL = 1e-14
 """The same value as :data:`analytic.integrate.DEFAULT_RTOL` (a test keeps them equal; not
 imported, so that listing engines does not load the integrator)."""
 DEFAULT_CHUNK_S = 600.0
@@ -44,7 +44,7 @@ class AnalyticEngine:
     validation = None
     """The reference of validate's damped check, not an engine under test."""
     install_hint = "pip install 'numba>=0.60' 'CyRK>=0.20,<0.21'"
-    spread_options = ({"rtol": 1e-11}, {"rtol": 1e-12}, {"rtol": 1e-13})
+    spread_options = ({"rtol": 1e-13}, {"rtol": 1e-14}, {"rtol": 1e-15})
     """Option sets whose runs bracket the integration error (amaps_mj/reports/spreads.py):
     the default tolerance and a decade either side."""
 

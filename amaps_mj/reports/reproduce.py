@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from amaps_mj.engines.analytic_engine import DEFAULT_RTOL
 from amaps_mj.reports import spreads
 from amaps_mj.reports import stall as stall_report
 from amaps_mj.reports.common import (
@@ -247,7 +248,7 @@ def compute(quick: bool = False, workers: int | None = None, progress: bool = Tr
                      "energy_balance_max": ENERGY_BALANCE_MAX,
                      "nu_mean_done_deg": NU_MEAN_DONE_DEG,
                      "analytic_t_end_h": settings["analytic_t_end_s"] / H,
-                     "analytic_rtol": 1e-12, "sep_check_h": 6.0, "startup_window_s": 120.0,
+                     "analytic_rtol": DEFAULT_RTOL, "sep_check_h": 6.0, "startup_window_s": 120.0,
                      "power_window_min": 10.0, "early_diss_min": 10.0,
                      "check_times_min": list(CHECK_TIMES_MIN),
                      "sink_matched_window_s": [300.0, 300.0],

@@ -677,10 +677,15 @@ def derive_engine(res: dict, engine: str) -> dict:
     if dm:
         fin = dm[-1]
         lim = th["damped_T_agreement"]["value"]
+        # The reference at its own error level: its T error (rtol 1e-13 against 1e-14, an
+        # upper bound of the 1e-14 run's) must lie below the threshold it checks.
+        ref_t = res["runs"]["reference_floor"]["errors"]["T"]
         d["checks"].append(_check(
             engine, f"damped/{hi}/T_agreement",
-            f"damped {hi} dt {fmt(fin['dt_s'], 3)} s: |T - T_analytic|/T0",
-            fin["errors"]["T"], [0.0, lim], "damped_T_agreement", fin["errors"]["T"] <= lim))
+            f"damped {hi} dt {fmt(fin['dt_s'], 3)} s: |T - T_analytic|/T0 (the "
+            f"reference's own error {fmt(ref_t, 2, 'e')} below the threshold)",
+            fin["errors"]["T"], [0.0, lim], "damped_T_agreement",
+            fin["errors"]["T"] <= lim and ref_t < lim))
         if "damped_energy_balance" in th:  # an engine's own bound (float32)
             lim = th["damped_energy_balance"]["value"]
             eb = fin["errors"]["energy_balance"]

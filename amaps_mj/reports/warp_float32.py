@@ -5,8 +5,9 @@ Case K, the ``full`` model (bus on a ball joint, paper inertia), damped. For eac
 (an integer divisor dt = sample_dt / k of the default sampling interval, so that every
 run samples on the analytic engine's time grid) the Warp engine (float32) and the C engine
 (float64, same model, same integrator, same step) run side by side; the analytic engine
-(``full`` model, DOP853 at rtol 1e-12) is the reference. The C engine's error at the same
-step is the integrator's truncation error; what Warp adds beyond it is float32.
+(``full`` model, DOP853 at the engine's default rtol, 1e-14) is the reference. The C
+engine's error at the same step is the integrator's truncation error; what Warp adds
+beyond it is float32.
 
 Measured at each checkpoint time t (running maxima over [0, t]):
 
@@ -109,13 +110,15 @@ def engine_pair(integrator: str, k: int, t_end_s: float) -> dict:
 
 
 def analytic_reference(t_end_s: float) -> dict:
-    """The analytic ``full`` model at rtol 1e-12 on the default sampling grid."""
+    """The analytic ``full`` model at the engine's default rtol on the default sampling
+    grid."""
     from amaps_mj.engines import get_engine
     from analytic.config import case_config
 
-    r = get_engine("analytic").run(case_config(CASE), MODEL, t_end_s=t_end_s, rtol=1e-12)
+    r = get_engine("analytic").run(case_config(CASE), MODEL, t_end_s=t_end_s)
     keys = ("t_s", "T_J", "e_diss_J", "h_mag_kg_m2_s", "theta_rad")
     return {"columns": {c: r.columns[c] for c in keys}, "wall_s": r.wall_s,
+            "rtol": r.options["rtol"],
             "separatrix_time_s": r.summary()["separatrix_time_s"]}
 
 
@@ -247,6 +250,7 @@ def run_study(quick: bool = False, workers: int | None = None,
             "c_fit_s": fit_length(c["columns"], ref),
         })
     return {"mode": "quick" if quick else "full", "case": CASE, "model": MODEL,
+            "analytic_rtol": res["analytic"]["rtol"],
             "command": " ".join(["python -m amaps_mj.reports.warp_float32", *sys.argv[1:]]),
             "date": datetime.now(UTC).strftime("%Y-%m-%d"),
             "wall_s": wall, "workers": workers or 0, "versions": _versions(),
@@ -308,9 +312,9 @@ def render(res: dict) -> str:
          "AMAPS problem (case K, the `full` model, damped): the Warp engine (`--engine "
          "warp`, float32) and the C engine (`--engine mujoco`, float64) at the same "
          "integrator and step, both against the analytic `full` model (DOP853, rtol "
-         "1e-12) on the same sample times. The C engine's error is the integrator's "
-         "truncation; what Warp adds beyond it is float32 rounding. Errors are running "
-         "maxima over [0, t].", "",
+         f"{res.get('analytic_rtol', 1e-12):g}) on the same sample times. The C engine's "
+         "error is the integrator's truncation; what Warp adds beyond it is float32 "
+         "rounding. Errors are running maxima over [0, t].", "",
          f"Mode **{res['mode']}**, {res['date']}, device `{res['runs'][0]['device']}`; "
          f"mujoco-warp {res['versions'].get('mujoco-warp')}, warp-lang "
          f"{res['versions'].get('warp-lang')}, MuJoCo {res['versions']['mujoco']}.", "",
