@@ -21,10 +21,15 @@ def test_demo_writes_the_three_runs_and_the_recording(capsys, tmp_path, monkeypa
     assert sorted(p.name for p in tmp_path.iterdir()) == ["demo"]
     assert (out / "mujoco_full_K.rrd").read_bytes()[:4] == b"RRF2"  # Rerun's file magic
     an, mj = (read_series(out / f"{e}_full_K.parquet") for e in ("analytic", "mujoco"))
-    assert an["t_s"][-1] == 60.0 and 60.0 <= mj["t_s"][-1] < 60.0 + 0.01
-    # The same model on both engines: the energy at the end agrees to 1e-5 of T0 (MuJoCo
-    # stops at the first step at or after 60 s, up to 0.006 s later, over which the slug
-    # dissipates about 0.03 T0 / 60 s * 0.006 s = 3e-6 T0; measured 2.5e-9).
-    assert abs(mj["T_J"][-1] - an["T_J"][-1]) < 1e-5 * an["T_J"][0]
-    # Energy only decreases (1e-9 T0: far above the integration noise at rtol 1e-12).
+    # Both engines sample the same times, the last at the requested end.
+    np.testing.assert_array_equal(mj["t_s"], an["t_s"])
+    assert an["t_s"][-1] == 60.0
+    # The same model on both engines: the energy at the end agrees to 1e-9 of T0 (MuJoCo's
+    # RK4 at its default step errs by ~1e-12 T0 in 600 s, the reference by ~1e-10 T0:
+    # docs/model.md §12.3; 1e-9 leaves a margin for a shorter, noisier window).
+    assert abs(mj["T_J"][-1] - an["T_J"][-1]) < 1e-9 * an["T_J"][0]
+    # The comparison line states the reference's own error, below the digits it prints.
+    assert "its own error bound (a run at rtol 1e-15)" in text
+    assert "(below the digits shown)" in text
+    # Energy only decreases (1e-9 T0: far above the integration noise at rtol 1e-14).
     assert np.all(np.diff(an["T_J"]) <= 1e-9 * an["T_J"][0])

@@ -370,24 +370,34 @@ def prepare(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
 def run_loop(p: MjxModel, t_end_s: float, sample_every: int,
              chunk_s: float = DEFAULT_CHUNK_S,
              on_chunk: Callable[[dict], bool | None] | None = None,
-             keep: bool = True, streams: tuple = ()) -> dict:
+             keep: bool = True, streams: tuple = (),
+             sample_dt_s: float | None = None) -> dict:
     """Step ``p`` from its initial state (time 0) for t_end_s, sampling every
-    ``sample_every`` steps (module docstring). Returns columns, states (the C engine's
-    state rows), steps, wall_s, compile_s, interrupted.
+    ``sample_every`` steps (module docstring), the last sample at t_end_s after one
+    shorter step, the times those of the grid of ``sample_dt_s`` when the step divides it
+    (:mod:`amaps_mj.engines.step_schedule`, as the C engine). Returns columns, states
+    (the C engine's state rows), steps, wall_s, compile_s, interrupted.
 
     As the C engine's run loop: each of ``streams`` (the streaming summaries) is fed every
     block just before on_chunk gets it; ``keep=False`` keeps only the last block."""
+    from amaps_mj.engines.step_schedule import StepSchedule
+
     jax, jnp, _ = _jax()
     physics = p.physics
     dt = physics.dt
     k_every = max(1, int(sample_every))
-    n_steps_total = max(1, math.ceil(t_end_s / dt * (1.0 - 1e-12)))
+    sched = StepSchedule(t_end_s, dt, k_every, sample_dt_s)
     per_chunk = max(1, round(chunk_s / (k_every * dt)))
-    # Steps per sample for the whole run: k_every, the last one what is left.
-    n_samples = math.ceil(n_steps_total / k_every)
-    counts = np.full(n_samples, k_every, dtype=np.int64)
-    counts[-1] = n_steps_total - k_every * (n_samples - 1)
-    ends = np.cumsum(counts)
+    # Steps per sample for the whole run: k_every, the last the whole steps left; then
+    # the short step to t_end (the model with that step: an argument, no new compile).
+    n_samples = sched.n
+    counts = sched.counts()
+    short = sched.last_step_s
+    mx_short = (p.mx.replace(opt=p.mx.opt.replace(
+        timestep=jnp.asarray(short, dtype=jnp.asarray(p.mx.opt.timestep).dtype)))
+        if short else None)
+    one = np.zeros(BLOCK_SAMPLES, dtype=np.int64)
+    one[0] = 1
 
     kk = jnp.asarray([p.k, p.crossover_rate], dtype=jnp.float64)
     wall0 = time.perf_counter()
@@ -407,10 +417,14 @@ def run_loop(p: MjxModel, t_end_s: float, sample_every: int,
         i0 = done
         try:
             while done < n_samples and done - i0 < per_chunk:
-                n = min(BLOCK_SAMPLES, n_samples - done, per_chunk - (done - i0))
+                # The last sample, when it ends with the short step, in a block of its own.
+                last = n_samples - 1 if short else n_samples
+                n = min(BLOCK_SAMPLES, (last - done) or 1, per_chunk - (done - i0))
                 c = np.zeros(BLOCK_SAMPLES, dtype=np.int64)
                 c[:n] = counts[done:done + n]
                 d, rows = p.block(p.mx, d, kk, jnp.asarray(c))
+                if short and done + n == n_samples:
+                    d, rows = p.block(mx_short, d, kk, jnp.asarray(one))
                 rows = np.asarray(rows)[:n]
                 rows_chunk.append(rows)
                 done += n
@@ -420,14 +434,14 @@ def run_loop(p: MjxModel, t_end_s: float, sample_every: int,
             interrupted = True
         if rows_chunk:
             rows = np.concatenate(rows_chunk)
-            t = ends[i0:i0 + len(rows)] * dt
-            _check_finite(physics, t, rows, float(ends[i0 - 1] * dt) if i0 else 0.0)
+            t = sched.times(i0 + 1, i0 + 1 + len(rows))
+            _check_finite(physics, t, rows, float(sched.times(i0, i0 + 1)[0]))
             stop = blocks.add(rows, physics.columns(t, rows))
         if interrupted or blocks.interrupted:
             break
     wall = time.perf_counter() - wall0
     return {"columns": blocks.columns(), "states": blocks.state_rows(),
-            "steps": int(ends[done - 1]) if done else 0, "wall_s": wall,
+            "steps": sched.steps_before(done) if done else 0, "wall_s": wall,
             "compile_s": compile_s, "interrupted": interrupted or blocks.interrupted}
 
 
@@ -458,7 +472,7 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     streams = () if keep else (StreamingSummary(physics.cfg.energy_final_J),
                                MujocoSideStream(physics_entries(physics)))
     raw = run_loop(p, t_end_s, every, chunk_s=chunk_s, on_chunk=on_chunk, keep=keep,
-                   streams=streams)
+                   streams=streams, sample_dt_s=sample_dt)
     jax, _, _ = _jax()
     extra = mujoco_side_summary(physics, raw["columns"]) if keep else streams[1].result()
     extra.update({"dt": physics.dt,

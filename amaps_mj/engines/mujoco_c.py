@@ -14,9 +14,11 @@ Run loop
 MuJoCo's C loop; after each call the state (time, qpos, qvel, act) is captured with
 ``mj_getState``. Every ``chunk_s`` of motion the captured rows become columns (numpy,
 vectorized; MuJoCo's diagnostics need one mj_forward + mj_subtreeVel per sample on a
-scratch MjData) and go to ``on_chunk``. t_s is the step count times dt (MuJoCo's
-``data.time`` is the same sum, with rounding). The run ends at the first step at or after
-t_end_s. Cost per sample about 6 us beside the steps (7 us per RK4 step for case K):
+scratch MjData) and go to ``on_chunk``. The samples fall on the analytic engine's grid
+(t_s is that grid's time, k * sample_dt; MuJoCo's ``data.time``, the sum of the steps,
+equals it to rounding), the last at t_end_s after one shorter step
+(:mod:`amaps_mj.engines.step_schedule`). Cost per sample about 6 us beside the steps
+(7 us per RK4 step for case K):
 +3 % over bare mj_step at the default step (benchmarks/bench_mujoco.py).
 
 After each chunk the loop checks MuJoCo's warnings (``data.warning[i].number``: a
@@ -247,9 +249,12 @@ class SampleBlocks:
 def run_loop(physics, t_end_s: float, sample_every: int, chunk_s: float = DEFAULT_CHUNK_S,
              on_chunk: Callable[[dict], bool | None] | None = None,
              diagnostics_columns: bool = True, keep: bool = True,
-             streams: tuple = ()) -> SampledRun:
+             streams: tuple = (), sample_dt_s: float | None = None) -> SampledRun:
     """Step ``physics`` (an :class:`amaps_mj.physics.AmapsPhysics`) from its current state
-    (time 0) for t_end_s, sampling every sample_every steps (module docstring).
+    (time 0) for t_end_s, sampling every sample_every steps (module docstring), the last
+    sample at t_end_s after one shorter step (:mod:`amaps_mj.engines.step_schedule`;
+    ``sample_dt_s``: the interval asked for, whose grid the sample times are when the
+    step divides it).
 
     Call inside ``physics.damping()``. on_chunk(columns) gets the t = 0 sample first, then
     each chunk; True stops. KeyboardInterrupt stops too, keeping the samples so far.
@@ -259,48 +264,65 @@ def run_loop(physics, t_end_s: float, sample_every: int, chunk_s: float = DEFAUL
     """
     import mujoco
 
+    from amaps_mj.engines.step_schedule import StepSchedule
     from amaps_mj.physics import STATE_SIG
 
     m, d = physics.model, physics.data
     dt = physics.dt
     k = max(1, int(sample_every))
-    n_steps_total = max(1, math.ceil(t_end_s / dt * (1.0 - 1e-12)))
+    sched = StepSchedule(t_end_s, dt, k, sample_dt_s)
     per_chunk = max(1, round(chunk_s / (k * dt)))
     size = mujoco.mj_stateSize(m, STATE_SIG)
     first = physics.state_vector()[None]
     blocks = SampleBlocks(keep, streams, on_chunk)
     blocks.add_first(first, physics.columns(np.zeros(1), first, diagnostics_columns))
     t_prev = 0.0
-    steps = 0
+    j = 0  # samples taken after t = 0
     interrupted = False
     stop = False
     wall0 = time.perf_counter()
     buf = np.empty((per_chunk, size))
-    while steps < n_steps_total and not stop:
+    while j < sched.n and not stop:
         n = 0
-        idx = []
+        j0 = j
         before = warning_counts(d)
         try:
-            while n < per_chunk and steps < n_steps_total:
-                s = min(k, n_steps_total - steps)
-                mujoco.mj_step(m, d, nstep=s)
-                steps += s
+            while n < per_chunk and j < sched.n:
+                full = sched.full_steps(j + 1)
+                if full:
+                    mujoco.mj_step(m, d, nstep=full)
+                short = sched.short_step_s(j + 1)
+                if short:
+                    _short_step(m, d, short, dt)
+                j += 1
                 mujoco.mj_getState(m, d, buf[n], STATE_SIG)
-                idx.append(steps)
                 n += 1
         except KeyboardInterrupt:
             interrupted = True
         if n:
             rows = buf[:n].copy()
-            t = np.asarray(idx, float) * dt
+            t = sched.times(j0 + 1, j + 1)
             check_chunk(physics, before, t, rows, t_prev)
             t_prev = float(t[-1])
             stop = blocks.add(rows, physics.columns(t, rows, diagnostics_columns))
         if interrupted or blocks.interrupted:
             break
     wall = time.perf_counter() - wall0
-    return SampledRun(columns=blocks.columns(), states=blocks.state_rows(), steps=steps,
+    return SampledRun(columns=blocks.columns(), states=blocks.state_rows(),
+                      steps=sched.steps_before(j) if j else 0,
                       wall_s=wall, interrupted=interrupted or blocks.interrupted)
+
+
+def _short_step(m, d, step_s: float, dt_s: float) -> None:
+    """One MuJoCo step of ``step_s`` (< dt), the model's step put back after it (also when
+    interrupted): the run's last, to end at the requested time."""
+    import mujoco
+
+    m.opt.timestep = step_s
+    try:
+        mujoco.mj_step(m, d)
+    finally:
+        m.opt.timestep = dt_s
 
 
 # -------------------------------------------------------------------------- simulate
@@ -392,7 +414,7 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
                                MujocoSideStream(physics_entries(physics)))
     with physics.damping(native=native):
         raw = run_loop(physics, t_end_s, every, chunk_s=chunk_s, on_chunk=on_chunk,
-                       keep=keep, streams=streams)
+                       keep=keep, streams=streams, sample_dt_s=sample_dt)
     extra = mujoco_side_summary(physics, raw.columns) if keep else streams[1].result()
     extra.update({"dt": physics.dt,  # the step under its first simulate --json name
                   "sample_dt_effective_s": every * physics.dt,

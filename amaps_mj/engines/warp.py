@@ -470,18 +470,23 @@ def _stepper(p: WarpModel) -> tuple[Callable[[], None], float]:
 def run_loop(p: WarpModel, t_end_s: float, sample_every: int,
              chunk_s: float = DEFAULT_CHUNK_S,
              on_chunk: Callable[[dict], bool | None] | None = None,
-             keep: bool = True, streams: tuple = ()) -> dict:
+             keep: bool = True, streams: tuple = (),
+             sample_dt_s: float | None = None) -> dict:
     """Step ``p`` from its initial state (time 0) for t_end_s, sampling every
-    ``sample_every`` steps (module docstring). Returns columns, states (the C engine's
-    state rows, float64), steps, wall_s, compile_s, interrupted.
+    ``sample_every`` steps (module docstring), the last sample at t_end_s after one
+    shorter step, the times those of the grid of ``sample_dt_s`` when the step divides it
+    (:mod:`amaps_mj.engines.step_schedule`, as the C engine). Returns columns, states (the
+    C engine's state rows, float64), steps, wall_s, compile_s, interrupted.
 
     As the C engine's run loop: each of ``streams`` (the streaming summaries) is fed every
     block just before on_chunk gets it; ``keep=False`` keeps only the last block."""
+    from amaps_mj.engines.step_schedule import StepSchedule
+
     wp, _ = _warp()
     physics = p.physics
     dt = physics.dt
     k_every = max(1, int(sample_every))
-    n_steps_total = max(1, math.ceil(t_end_s / dt * (1.0 - 1e-12)))
+    sched = StepSchedule(t_end_s, dt, k_every, sample_dt_s)
     per_chunk = max(1, round(chunk_s / (k_every * dt)))
     step, compile_s = _stepper(p)
 
@@ -489,28 +494,31 @@ def run_loop(p: WarpModel, t_end_s: float, sample_every: int,
     blocks = SampleBlocks(keep, streams, on_chunk)
     blocks.add_first(first, physics.columns(np.zeros(1), first))
     d = p.dw
-    steps = 0
+    j = 0  # samples taken after t = 0
     t_prev = 0.0
     interrupted = stop = False
     wall0 = time.perf_counter()
-    while steps < n_steps_total and not stop:
-        rows, idx = [], []
+    while j < sched.n and not stop:
+        rows = []
+        j0 = j
         try:
             with wp.ScopedDevice(p.device):
-                while len(rows) < per_chunk and steps < n_steps_total:
-                    for _ in range(min(k_every, n_steps_total - steps)):
+                while len(rows) < per_chunk and j < sched.n:
+                    for _ in range(sched.full_steps(j + 1)):
                         step()
-                    steps += min(k_every, n_steps_total - steps)
+                    short = sched.short_step_s(j + 1)
+                    if short:
+                        _short_step(p, step, short)
+                    j += 1
                     rows.append(np.concatenate([[0.0], d.qpos.numpy()[0], d.qvel.numpy()[0],
                                                 d.act.numpy()[0]]))
-                    idx.append(steps)
                     if not np.isfinite(rows[-1]).all():
                         break
         except KeyboardInterrupt:
             interrupted = True
         if rows:
             rows = np.asarray(rows, dtype=np.float64)
-            t = np.asarray(idx, dtype=np.float64) * dt
+            t = sched.times(j0 + 1, j0 + 1 + len(rows))
             rows[:, 0] = t
             _check_finite(physics, t, rows, t_prev)
             t_prev = float(t[-1])
@@ -518,9 +526,24 @@ def run_loop(p: WarpModel, t_end_s: float, sample_every: int,
         if interrupted or blocks.interrupted:
             break
     wall = time.perf_counter() - wall0
-    return {"columns": blocks.columns(), "states": blocks.state_rows(), "steps": steps,
+    return {"columns": blocks.columns(), "states": blocks.state_rows(),
+            "steps": sched.steps_before(j) if j else 0,
             "wall_s": wall, "compile_s": compile_s,
             "interrupted": interrupted or blocks.interrupted}
+
+
+def _short_step(p: WarpModel, step: Callable[[], None], step_s: float) -> None:
+    """One step of ``step_s`` (< dt): the run's last, to end at the requested time. The
+    model's timestep array is overwritten in place (a captured CUDA graph reads it from
+    the device) and put back after the step."""
+    wp, _ = _warp()
+    ts = p.mw.opt.timestep
+    saved = wp.clone(ts)
+    try:
+        ts.fill_(step_s)
+        step()
+    finally:
+        wp.copy(ts, saved)
 
 
 def _check_finite(physics, t: np.ndarray, rows: np.ndarray, t_prev: float) -> None:
@@ -553,7 +576,7 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     streams = () if keep else (StreamingSummary(physics.cfg.energy_final_J),
                                MujocoSideStream(physics_entries(physics)))
     raw = run_loop(p, t_end_s, every, chunk_s=chunk_s, on_chunk=on_chunk, keep=keep,
-                   streams=streams)
+                   streams=streams, sample_dt_s=sample_dt)
     extra = mujoco_side_summary(physics, raw["columns"]) if keep else streams[1].result()
     extra.update({"dt": physics.dt,
                   "sample_dt_effective_s": every * physics.dt,
