@@ -293,7 +293,10 @@ def test_the_releases_table_has_a_row_per_release_and_each_moved_metric(tmp_path
          "installed": {"mujoco": "9.0.0", "mujoco-mjx": "9.1.0"}, "command": "x",
          "exit_status": 0, "wall_s": 2.0, "summary": summary, "error": None,
          "verdict_line": None}))
+    (recs / "earlier.md").write_text("| 8.0.0 | 0 | kept as it was |\n")
     md = releases.table(recs)
+    assert md.rstrip().endswith("## Earlier runs without records\n\n| 8.0.0 | 0 | kept as "
+                                "it was |")
     rows = [ln for ln in md.splitlines() if ln.startswith("| mujoco")]
     # C releases first, newest first, then the port, with the MuJoCo it ran beside
     assert [r.split(" | ")[:3] for r in rows] == [["| mujoco", "9.1.0", "9.1.0"],

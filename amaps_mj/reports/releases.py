@@ -34,6 +34,9 @@ from pathlib import Path
 PACKAGES = {"mujoco": None, "mujoco-mjx": "mjx", "mujoco-warp": "warp"}
 """Package (distribution) -> the ``--engine`` it is validated as (None: every engine the
 environment has, which is the C engine's alone in a session of the C package)."""
+EARLIER = "earlier.md"
+"""A part of the table kept from runs whose records were not kept (rendered last, as it
+is), until their sessions run again."""
 FAMILY = ("mujoco", "mujoco-mjx", "mujoco-warp", "warp-lang", "jax")
 """Distributions whose installed versions a record keeps."""
 
@@ -230,6 +233,10 @@ def table(folder: Path) -> str:
                     L.append(f"| `{m['metric']}` | {f(m['baseline'])} | {f(m['now'])} | "
                              f"{m['change']} | {'yes' if m['regression'] else 'no'} |")
         L.append("")
+    earlier = folder / EARLIER
+    if earlier.is_file():
+        L += ["## Earlier runs without records", "",
+              earlier.read_text(encoding="utf-8").rstrip(), ""]
     return "\n".join(L)
 
 
