@@ -9,15 +9,17 @@ each grid time after every = s / dt steps; to reach t_end it takes the whole ste
 fit after the last grid time and then **one shorter step** r = t_end - (steps so far) dt,
 0 < r < dt (none when t_end is a whole number of steps). So the two engines' summaries
 compare at one time: asked for 600 s of case K, MuJoCo at its default step (5.8 ms)
-ended at 600.0035 s before (the first whole step at or after the end), 7e-3 J of energy
-lost that is not physics.
+ended at 600.0035 s before (the first whole step at or after the end), and its summary
+lost 7.4e-3 J more than the analytic one's, none of it physics (now 1.3e-8 J:
+docs/model.md §12.4).
 
 Why a shorter last step rather than a step dividing t_end too: dt must already divide
 s, and s (1/20 of the spin period) and t_end share no common divisor in general. One
 step of r < dt keeps every claim about the integrator's order: its local error is
 O(r^(p+1)) <= O(dt^(p+1)), one step among t_end / dt, so the global error stays
-O(dt^p) with the same constant to first order; the measured orders of ``amaps-mj
-validate`` are of runs whose windows are whole numbers of steps (no short step there).
+O(dt^p). In ``amaps-mj validate`` the damped windows (300 s) are whole numbers of every
+step of the grid (no short step); the rigid runs (20 nutation periods) end with one, and
+their maximum errors over the samples then include the exact end.
 
 The times given to the columns are the grid's (``SampleGrid.times``: bitwise those of
 the analytic engine when the interval is the one asked for), not the sum of the steps.
