@@ -322,3 +322,38 @@ def test_releases_newest_reads_the_version_from_pips_report(tmp_path):
     assert releases.newest("mujoco-warp", python=str(fake)) == "9.2.1"
     with pytest.raises(RuntimeError, match="no release of mujoco-mjx"):
         releases.newest("mujoco-mjx", python=str(fake))
+
+
+def test_validate_newest_pairs_a_ports_newest_release_with_mujocos_newest():
+    """The nox session of `make releases-newest` on a stand-in session: it asks
+    releases.py for the newest release of the port and of MuJoCo, installs the project with
+    the port's extra, then both wheels, and records the port's release."""
+    pytest.importorskip("nox")
+    import importlib.util
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("noxfile_under_test", root / "noxfile.py")
+    noxfile = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(noxfile)
+    newest = {"mujoco": "9.3.0", "mujoco-warp": "9.2.1"}
+
+    class Session:
+        def __init__(self):
+            self.installs, self.runs = [], []
+
+        def run(self, *args, silent=False):
+            self.runs.append(args)
+            return newest[args[-1]] + "\n" if args[2] == "newest" else None
+
+        def install(self, *args):
+            self.installs.append(args)
+
+        def log(self, *args):
+            pass
+
+    s = Session()
+    noxfile.validate_newest.func(s, package="mujoco-warp")
+    assert s.installs == [("-e", ".[warp]"), ("mujoco==9.3.0", "mujoco-warp==9.2.1")]
+    assert s.runs[-1] == ("python", noxfile.SCRIPT, "run", "--package", "mujoco-warp",
+                          "--version", "9.2.1", "--out", noxfile.OUT, "--baseline",
+                          noxfile.BASELINE)
