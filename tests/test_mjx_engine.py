@@ -54,7 +54,7 @@ def test_the_jax_blasius_kernel_is_the_c_callbacks_bitwise(rng):
 
 # ---------------------------------------------------------------- facts and refusal
 def test_put_model_refuses_the_energy_flag_and_implicit():
-    # The facts the engine is built on (mujoco-mjx 4.1.0): if a release accepts them,
+    # The facts the engine is built on (mujoco-mjx 4.1.0 and 4.2.0): if a release accepts them,
     # the copy with the flag cleared and the refusal of implicit can be reconsidered.
     import copy
 

@@ -9,9 +9,10 @@ Same models (``full``: ball joint, ``free``: free joint, ``rigid``: no slug), in
 
 Precision: ``jax_enable_x64`` is switched on before the first array is made (for the
 whole process: JAX has one setting). Integrators: RK4 and Euler. ``mjx.put_model``
-refuses the ``implicit`` integrator and the energy flag (mujoco-mjx 4.1.0); the flag is
-cleared on a copy of the model (it only makes MuJoCo fill ``data.energy``; the energies
-are computed from the state by the project's formulas); ``implicitfast`` is not offered
+refuses the ``implicit`` integrator and the energy flag (mujoco-mjx 4.1.0 and 4.2.0);
+the flag is cleared on a copy of the model (it only makes MuJoCo fill ``data.energy``;
+the energies are computed from the state by the project's formulas); ``implicitfast`` is
+not offered
 (on this model it equals Euler, :mod:`amaps_mj.step_size`).
 
 The slug friction, stage by stage
@@ -34,9 +35,10 @@ passive forces are zero), P into ``ctrl[energy]``. The step is then MuJoCo's own
 
 Private MJX functions used (all here, in :func:`_mjx_private`): ``_integrate_pos`` and
 ``_rk_correct_vel`` of ``mujoco.mjx._src.forward`` (the quaternion integration and the
-RKMK correction; MJX has no public form of them). pyproject pins the mujoco-mjx range
-they were checked for; tests/test_mjx_engine.py checks that undamped MJX equals the C
-engine, which fails if they change.
+RKMK correction; MJX has no public form of them). Checked with 4.1.0 and 4.2.0 (in 4.2.0
+both take (joint types, positions or velocities, velocity increment, dt) as called here).
+pyproject pins the mujoco-mjx range they were checked for; tests/test_mjx_engine.py
+checks that undamped MJX equals the C engine, which fails if they change.
 
 The friction laws in JAX: :func:`blasius_law_jax` is the arithmetic of the C callback's
 kernel :func:`analytic.slug.blasius_law_roots` (square roots only, correctly rounded, so
