@@ -117,7 +117,7 @@ def test_a_run_without_a_list_keeps_the_one_ring_code_path_bitwise():
     from analytic.integrate import _tolerances
 
     cfg = case_config("A")
-    run = integrate(cfg, "paper", t_end_s=120.0, chunk_s=60.0, sample_dt_s=1.0)
+    run = integrate(cfg, "paper", t_end_s=120.0, chunk_s=60.0, sample_dt_s=1.0, rtol=1e-12)
     p = dm.params_vector(cfg, "paper")
     y = dm.initial_state(cfg, "paper")
     rt, at = _tolerances(cfg, y, p, 1e-12)

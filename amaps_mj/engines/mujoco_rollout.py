@@ -32,13 +32,13 @@ warnings on the thread data, finite values, no reset).
 from __future__ import annotations
 
 import contextlib
-import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
 
 from amaps_mj.engines.mujoco_c import DEFAULT_CHUNK_S, MODEL_JOINTS, warning_counts
+from amaps_mj.engines.step_schedule import StepSchedule
 
 ACTIVE_MAX = 64
 """Runs stepped at once: enough to keep the threads busy and the per-call overhead
@@ -57,7 +57,14 @@ class BatchRun:
     on_chunk: Callable[[dict], bool | None]
     state: np.ndarray
     sig_size: int
+    sched: object = None
+    """The run's :class:`amaps_mj.engines.step_schedule.StepSchedule` (the single run's)."""
     steps: int = 0
+    short_pending: bool = False
+    """The whole steps are done and the short last step to t_end is still to take."""
+    held: tuple | None = None
+    """(t, rows) of the last chunk, held until the short step adds the end sample (so the
+    chunk is the single run's)."""
 
 
 INITIAL_FIELDS = ("theta0_rad", "tilt_direction_rad", "alpha0_rad", "alpha_dot0_rad_s")
@@ -156,9 +163,10 @@ def run_batch(jobs: Iterable[tuple[object, object, Callable[[dict], bool | None]
         ph, st = models.physics_for(cfg)
         every = max(1, round(sample_dt_s / ph.dt))
         per_chunk = max(1, round(chunk_s / (every * ph.dt)))
-        r = BatchRun(key, ph, every, max(1, math.ceil(t_end_s / ph.dt * (1.0 - 1e-12))),
+        sched = StepSchedule(t_end_s, ph.dt, every, sample_dt_s)
+        r = BatchRun(key, ph, every, sched.total_full_steps,
                      per_chunk * every, on_chunk, st,
-                     mujoco.mj_stateSize(ph.model, STATE_SIG))
+                     mujoco.mj_stateSize(ph.model, STATE_SIG), sched)
         if r.on_chunk(ph.columns(np.zeros(1), st[None, :r.sig_size], with_mujoco=False)):
             finish(r)
             return True
@@ -182,8 +190,9 @@ def run_batch(jobs: Iterable[tuple[object, object, Callable[[dict], bool | None]
                 # One call per group of runs with the same number of steps to take.
                 groups: dict[int, list[BatchRun]] = {}
                 for r in active:
-                    groups.setdefault(min(r.per_chunk_steps, r.n_total - r.steps),
-                                      []).append(r)
+                    if not r.short_pending:
+                        groups.setdefault(min(r.per_chunk_steps, r.n_total - r.steps),
+                                          []).append(r)
                 done: list[BatchRun] = []
                 for nstep, runs in groups.items():
                     before = _warnings(datas)
@@ -192,19 +201,62 @@ def run_batch(jobs: Iterable[tuple[object, object, Callable[[dict], bool | None]
                                  np.stack([r.state for r in runs]), nstep=nstep, state=out)
                     after = _warnings(datas)
                     for j, r in enumerate(runs):
-                        ph = r.physics
-                        idx = np.arange(r.every, nstep + 1, r.every)
-                        if idx.size == 0 or idx[-1] != nstep:
-                            idx = np.append(idx, nstep)
+                        ph, sc = r.physics, r.sched
+                        # The samples of the single run's loop: every grid time, and the
+                        # end after its whole steps when no short step follows.
+                        g = r.steps + np.arange(1, nstep + 1)
+                        on = (g % r.every == 0) & (g <= sc.every * (sc.grid.n_grid - 1))
+                        at_end = r.steps + nstep == r.n_total
+                        if at_end and sc.grid.appended and not sc.last_step_s:
+                            on[-1] = True
+                        idx = np.nonzero(on)[0] + 1
                         rows = out[j, idx - 1, :r.sig_size]  # STATE_SIG leads FULLPHYSICS
-                        t = (r.steps + idx).astype(float) * ph.dt
-                        t_prev = r.steps * ph.dt
+                        j0 = r.steps // r.every  # samples before this call
+                        t = sc.times(j0 + 1, j0 + 1 + idx.size)
+                        t_prev = float(sc.times(j0, j0 + 1)[0])
                         r.steps += nstep
                         r.state = out[j, -1].copy()
-                        check_chunk(_Probe(ph, after), before, t, rows, t_prev)
-                        stop = r.on_chunk(ph.columns(t, rows, with_mujoco=False))
+                        stop = False
+                        if idx.size:
+                            check_chunk(_Probe(ph, after), before, t, rows, t_prev)
+                        if r.steps >= r.n_total and sc.last_step_s:
+                            r.short_pending, r.held = True, (t, rows)
+                            continue
+                        if idx.size:
+                            stop = r.on_chunk(ph.columns(t, rows, with_mujoco=False))
                         if stop or r.steps >= r.n_total:
                             done.append(r)
+                # The short last step to t_end, one call per model (its length the same
+                # for the runs that share a model: the same dt and t_end).
+                shorts: dict[int, list[BatchRun]] = {}
+                for r in active:
+                    if r.short_pending and r not in done:
+                        shorts.setdefault(id(r.physics.model), []).append(r)
+                for runs in shorts.values():
+                    m, sc = runs[0].physics.model, runs[0].sched
+                    before = _warnings(datas)
+                    out = np.empty((len(runs), 1, runs[0].state.size))
+                    m.opt.timestep = sc.last_step_s
+                    try:
+                        pool.rollout([m] * len(runs), datas,
+                                     np.stack([r.state for r in runs]), nstep=1, state=out)
+                    finally:
+                        m.opt.timestep = sc.dt_s
+                    after = _warnings(datas)
+                    for j, r in enumerate(runs):
+                        ph = r.physics
+                        rows = out[j, :, :r.sig_size]
+                        t = sc.times(sc.n, sc.n + 1)
+                        check_chunk(_Probe(ph, after), before, t, rows,
+                                    float(sc.times(sc.n - 1, sc.n)[0]))
+                        r.steps += 1
+                        r.state = out[j, -1].copy()
+                        r.short_pending = False
+                        t0, rows0 = r.held
+                        r.on_chunk(ph.columns(np.concatenate([t0, t]),
+                                              np.concatenate([rows0, rows]),
+                                              with_mujoco=False))
+                        done.append(r)
                 for r in done:
                     active.remove(r)
                     finish(r)
