@@ -88,6 +88,9 @@ class Slot:
     counts: np.ndarray
     """Steps per sample (the single run's schedule, :func:`schedule`)."""
     per_chunk: int
+    sched: object = None
+    """The single run's :class:`amaps_mj.engines.step_schedule.StepSchedule` (sample times,
+    the short last step)."""
     done: int = 0
     """Samples stepped."""
     fed: int = 0
@@ -137,19 +140,26 @@ class SlotStepper(Protocol):
         block_samples, state size) float64 (the C engine's rows; column 0 unused)."""
         ...
 
+    def short_step(self, steps_s: np.ndarray) -> np.ndarray:
+        """One step of steps_s[j] seconds for each slot j with steps_s[j] > 0 (the run's
+        short last step to t_end; the others stand still); return the state rows after
+        it, (width, state size) float64."""
+        ...
+
     def put(self, j: int, p) -> None:
         """Write run ``p``'s initial state (and its step) into slot j."""
         ...
 
 
-def schedule(t_end_s: float, dt: float, every: int, chunk_s: float):
-    """The single run's steps per sample (its run loop): ``every`` each, the last what is
-    left to reach t_end_s; and its samples per chunk."""
-    n_steps_total = max(1, math.ceil(t_end_s / dt * (1.0 - 1e-12)))
-    n_samples = math.ceil(n_steps_total / every)
-    counts = np.full(n_samples, every, dtype=np.int64)
-    counts[-1] = n_steps_total - every * (n_samples - 1)
-    return counts, max(1, round(chunk_s / (every * dt)))
+def schedule(t_end_s: float, dt: float, every: int, chunk_s: float,
+             sample_dt_s: float | None = None):
+    """The single run's schedule (its run loop, :mod:`amaps_mj.engines.step_schedule`):
+    whole steps per sample (``every`` each, the last the whole steps left), the schedule
+    itself (sample times, the short last step to t_end) and its samples per chunk."""
+    from amaps_mj.engines.step_schedule import StepSchedule
+
+    sched = StepSchedule(t_end_s, dt, every, sample_dt_s)
+    return sched.counts(), sched, max(1, round(chunk_s / (every * dt)))
 
 
 def run_slots(cfgs: list[AmapsConfig], prepare: Callable[[AmapsConfig], object],
@@ -172,8 +182,9 @@ def run_slots(cfgs: list[AmapsConfig], prepare: Callable[[AmapsConfig], object],
     def start(i: int) -> Slot:
         p = prepare(cfgs[i])
         every = max(1, round(sample_dt_s / p.physics.dt))
-        counts, per_chunk = schedule(t_end_s, p.physics.dt, every, chunk_s)
-        s = Slot(i=i, p=p, counts=counts, per_chunk=per_chunk)
+        counts, sched, per_chunk = schedule(t_end_s, p.physics.dt, every, chunk_s,
+                                            sample_dt_s)
+        s = Slot(i=i, p=p, counts=counts, per_chunk=per_chunk, sched=sched)
         first = p.physics.state_vector()[None]
         if on_chunk is not None:
             s.stopped = bool(on_chunk(i, p.physics.columns(np.zeros(1), first, False)))
@@ -184,8 +195,8 @@ def run_slots(cfgs: list[AmapsConfig], prepare: Callable[[AmapsConfig], object],
 
     def end(s: Slot) -> None:
         ph = s.p.physics
-        last = s.ends[s.fed - 1] if s.fed else 0
-        res = {"i": s.i, "steps": int(last), "t_end_s": float(last * ph.dt),
+        res = {"i": s.i, "steps": int(s.sched.steps_before(s.fed)) if s.fed else 0,
+               "t_end_s": float(s.sched.times(s.fed, s.fed + 1)[0]),
                "stopped": s.stopped, "wall_s": s.wall_s, "dt_s": ph.dt}
         results[s.i] = res
         if on_end is not None:
@@ -223,6 +234,18 @@ def run_slots(cfgs: list[AmapsConfig], prepare: Callable[[AmapsConfig], object],
             counts[j, :len(c)] = c
         wall0 = time.perf_counter()
         rows = stepper.block(counts)
+        # The short last step to t_end of the runs whose last sample was in this block:
+        # one more call, its row replacing that sample's.
+        short = np.zeros(nw)
+        for j in live:
+            sj = slots[j]
+            if sj.done + block_samples >= len(sj.counts) and sj.sched.last_step_s:
+                short[j] = sj.sched.last_step_s
+        if short.any():
+            rows = np.array(rows)  # writable (a device array's view may not be)
+            end_rows = stepper.short_step(short)
+            for j in np.nonzero(short)[0]:
+                rows[j, len(slots[j].counts) - slots[j].done - 1] = end_rows[j]
         share = (time.perf_counter() - wall0) / len(live)
         for j in live:
             s = slots[j]
@@ -256,8 +279,8 @@ def _feed(s: Slot, on_chunk, check_finite) -> None:
         take = min(s.per_chunk, have)
         chunk = rows[:take]
         s.pending = [rows[take:]] if have > take else []
-        t = s.ends[s.fed:s.fed + take] * ph.dt
-        check_finite(ph, t, chunk, float(s.ends[s.fed - 1] * ph.dt) if s.fed else 0.0)
+        t = s.sched.times(s.fed + 1, s.fed + 1 + take)
+        check_finite(ph, t, chunk, float(s.sched.times(s.fed, s.fed + 1)[0]))
         s.fed += take
         if on_chunk is not None:
             s.stopped = bool(on_chunk(s.i, ph.columns(t, chunk, False)))

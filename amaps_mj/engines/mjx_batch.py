@@ -134,6 +134,15 @@ class _Stepper:
                                     jnp.asarray(counts))
         return np.asarray(rows)
 
+    def short_step(self, steps_s: np.ndarray) -> np.ndarray:
+        jnp = self._jnp
+        counts = np.zeros((len(steps_s), BLOCK_SAMPLES), dtype=np.int64)
+        counts[:, 0] = steps_s > 0
+        dts = np.where(steps_s > 0, steps_s, self._dts)
+        self._d, rows = self._block(self._mx, self._d, jnp.asarray(dts), self._kk,
+                                    jnp.asarray(counts))
+        return np.asarray(rows)[:, 0]
+
     def put(self, j: int, p) -> None:
         self._d = self._set_slot(self._d, p.dx, j)
         self._dts[j] = p.physics.dt

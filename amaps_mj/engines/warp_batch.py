@@ -134,6 +134,23 @@ class _Stepper:
         self._dts[j] = ph.dt
         self.p.mw.opt.timestep.assign(self._dts)
 
+    def short_step(self, steps_s: np.ndarray) -> np.ndarray:
+        wp, d = self._wp, self.p.dw
+        move = steps_s > 0
+        with wp.ScopedDevice(self.p.device):
+            self.p.mw.opt.timestep.assign(np.where(move, steps_s, self._dts))
+            try:
+                if move.all():
+                    self._step()
+                else:
+                    self._step_some(move)
+            finally:
+                self.p.mw.opt.timestep.assign(self._dts)
+            rows = np.zeros((len(steps_s), self.p.physics.state_vector().size))
+            rows[:, 1:] = np.concatenate([d.qpos.numpy(), d.qvel.numpy(), d.act.numpy()],
+                                         axis=1)
+        return rows
+
     def _step_some(self, move: np.ndarray) -> None:
         """One step of the worlds where ``move`` is True; the others stand still."""
         wp, d = self._wp, self.p.dw
@@ -154,10 +171,13 @@ class _Stepper:
             for s in range(n_samples):
                 c = counts[:, s]
                 n_max = int(c.max())
-                if n_max == 0:  # every world past its run's end (counts are 0 only there)
+                if n_max == 0:  # every world past its run's last sample
                     break
                 for k in range(n_max):
-                    stand = (c > 0) & (c <= k)  # live worlds that took their steps
+                    # Worlds that took their steps stand still, and so do worlds past
+                    # their run's last sample (count 0): a run's short last step to t_end
+                    # (short_step) starts from its last sample's state.
+                    stand = c <= k
                     if stand.any():
                         self._step_some(~stand)
                     else:
