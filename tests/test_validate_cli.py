@@ -505,7 +505,8 @@ def test_the_mjx_rigid_model_matches_the_c_engine_through_the_seam():
 def test_the_releases_table_has_a_row_per_release_and_each_moved_metric(tmp_path, stub,
                                                                          capsys):
     """Records as releases.py writes them: one from a real (stubbed) validate summary
-    with a doctored baseline, one of a release that does not import."""
+    with a doctored baseline, one of a release that does not import (in the earlier form,
+    ``mujoco`` only), one of a port beside its MuJoCo release."""
     from amaps_mj.reports import releases
 
     base = committed()
@@ -519,9 +520,72 @@ def test_the_releases_table_has_a_row_per_release_and_each_moved_metric(tmp_path
         (recs / f"mujoco-{v}.json").write_text(json.dumps(
             {"mujoco": v, "command": "x", "exit_status": code, "wall_s": 1.0, "summary": s,
              "error": err, "verdict_line": "amaps-mj: validate: 3 regression(s)"}))
+    (recs / "mujoco-mjx-9.1.0.json").write_text(json.dumps(
+        {"package": "mujoco-mjx", "version": "9.1.0", "mujoco": "9.0.0",
+         "installed": {"mujoco": "9.0.0", "mujoco-mjx": "9.1.0"}, "command": "x",
+         "exit_status": 0, "wall_s": 2.0, "summary": summary, "error": None,
+         "verdict_line": None}))
+    (recs / "earlier.md").write_text("| 8.0.0 | 0 | kept as it was |\n")
     md = releases.table(recs)
-    rows = [ln for ln in md.splitlines() if ln.startswith("| 9.")]
-    assert [r.split(" | ")[0] for r in rows] == ["| 9.1.0", "| 9.0.0"]  # newest first
+    assert md.rstrip().endswith("## Earlier runs without records\n\n| 8.0.0 | 0 | kept as "
+                                "it was |")
+    rows = [ln for ln in md.splitlines() if ln.startswith("| mujoco")]
+    # C releases first, newest first, then the port, with the MuJoCo it ran beside
+    assert [r.split(" | ")[:3] for r in rows] == [["| mujoco", "9.1.0", "9.1.0"],
+                                                  ["| mujoco", "9.0.0", "9.0.0"],
+                                                  ["| mujoco-mjx", "9.1.0", "9.0.0"]]
     assert "does not run: `ImportError: no mj_fancy`" in rows[1]
     assert "| `mujoco/rigid/RK4/0.1/attitude` |" in md and "| yes |" in md
+    assert "## mujoco-mjx 9.1.0" in md and "Installed: mujoco 9.0.0, mujoco-mjx 9.1.0" in md
     assert releases.main(["table", str(tmp_path / "none"), str(tmp_path / "r.md")]) == 2
+
+
+def test_releases_newest_reads_the_version_from_pips_report(tmp_path):
+    """``newest`` takes the version pip's dry-run report names for the package (a stand-in
+    for pip prints a report as pip 23+ writes it), and a report without it is one error."""
+    import sys
+
+    from amaps_mj.reports import releases
+
+    report = {"install": [{"metadata": {"name": "mujoco-warp", "version": "9.2.1"}}]}
+    fake = tmp_path / "fakepy"
+    fake.write_text(f"#!{sys.executable}\nimport sys\nprint({json.dumps(json.dumps(report))})\n")
+    fake.chmod(0o755)
+    assert releases.newest("mujoco-warp", python=str(fake)) == "9.2.1"
+    with pytest.raises(RuntimeError, match="no release of mujoco-mjx"):
+        releases.newest("mujoco-mjx", python=str(fake))
+
+
+def test_validate_newest_pairs_a_ports_newest_release_with_mujocos_newest():
+    """The nox session of `make releases-newest` on a stand-in session: it asks
+    releases.py for the newest release of the port and of MuJoCo, installs the project with
+    the port's extra, then both wheels, and records the port's release."""
+    pytest.importorskip("nox")
+    import importlib.util
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("noxfile_under_test", root / "noxfile.py")
+    noxfile = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(noxfile)
+    newest = {"mujoco": "9.3.0", "mujoco-warp": "9.2.1"}
+
+    class Session:
+        def __init__(self):
+            self.installs, self.runs = [], []
+
+        def run(self, *args, silent=False):
+            self.runs.append(args)
+            return newest[args[-1]] + "\n" if args[2] == "newest" else None
+
+        def install(self, *args):
+            self.installs.append(args)
+
+        def log(self, *args):
+            pass
+
+    s = Session()
+    noxfile.validate_newest.func(s, package="mujoco-warp")
+    assert s.installs == [("-e", ".[warp]"), ("mujoco==9.3.0", "mujoco-warp==9.2.1")]
+    assert s.runs[-1] == ("python", noxfile.SCRIPT, "run", "--package", "mujoco-warp",
+                          "--version", "9.2.1", "--out", noxfile.OUT, "--baseline",
+                          noxfile.BASELINE)
