@@ -111,10 +111,12 @@ DOMAINS: dict[str, Domain] = {
                           "sample (where interrupts are looked at) at least every chunk "
                           "bound; at most 1e9 samples a run (amaps_mj.simulation.MAX_SAMPLES)",
                           lo_open=True),
-    "rtol": _range(1e-14, 1e-2, "", "DOP853's relative tolerance: 1e-14 (45 eps) is the "
-                   "finest the references use; below it the local error estimate is "
-                   "rounding and the step shrinks without end; at 1e-2 and above the "
-                   "result is not accurate to the first digit", hi_open=True),
+    "rtol": _range(1e-15, 1e-2, "", "DOP853's relative tolerance: 1e-15 (4.5 eps) is the "
+                   "finest the references use (the default 1e-14 checks its own error by a "
+                   "run at rtol/10; case K, 600 s, at 1e-15 costs 1.9 times 1e-12 and its "
+                   "energy lost still moves toward the finer results); below it the local "
+                   "error estimate is rounding and the step shrinks without end; at 1e-2 and "
+                   "above the result is not accurate to the first digit", hi_open=True),
     "chunk_s": _range(1e-3, 600.0, "s", "seconds of motion between two interrupt checks "
                       "(the README's promise: at most 600 s); a chunk of 1 ms keeps the "
                       "chunk count of the longest run below 2^53"),

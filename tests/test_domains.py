@@ -218,17 +218,17 @@ def cli_rows():
         (["stability", "--config", c % "fast"], "spin_rate_rad_s must lie"),
         (["simulate", "--config", "/dev/zero", "--no-progress"], "over 1024 KiB"),
         (["inertia", "--geometry", "/dev/zero"], "geometry file /dev/zero is over 1024 KiB"),
-        ([*SIM, "--rtol", "1e-300"], r"rtol \(--rtol\) must lie in \[1e-14, 0.01\)"),
+        ([*SIM, "--rtol", "1e-300"], r"rtol \(--rtol\) must lie in \[1e-15, 0.01\)"),
         ([*SIM, "-O", "chunk_s=1e-300"], r"chunk_s must lie in \[0.001, 600\] s"),
         ([*SIM, "-O", "chunk_s=1e300"], r"chunk_s must lie in \[0.001, 600\] s"),
         ([*SIM, "--rtol", "1e-10", "-O", "rtol=1e-11"], "--rtol and -O rtol= both set rtol"),
         ([*SIM, "-O", "chunk_s=60", "-O", "chunk_s=30"], "-O chunk_s is given twice"),
         ([*SIM, "--rrd", "x.txt"], r"--rrd x.txt must end in .rrd"),
-        ([*SIM, "--out", "x" * 250 + ".csv"], "the file name is 254 bytes"),
+        ([*SIM, "--out", "x" * 250 + ".csv"], "a file name of 254 bytes"),
         (["cases", "--case", "K", "--config", c % "k"], "either --case or --config"),
         (["cases", "--case", "K", "--toml", "--json"], "either --toml or --json"),
         (["replay", c % "rrd", "--screenshot", "s.txt"], "must end in .png"),
-        (["validate", "--quick", "--out", c % "k"], "is a file; give a folder"),
+        (["validate", "--quick", "--out", c % "k"], "is a file, not a folder"),
         (["validate", "--quick", "--baseline", c % "latin1"], "not UTF-8 text"),
         # the sweeps: checked before the results folder or store file is made
         (["ambiguity", "--case", "K", "--n", "2", "--vary", "theta0=170:200", "--out", "o",
@@ -297,7 +297,7 @@ def test_once_aborting_configurations_in_a_real_process(key, configs, tmp_path):
 
 # ------------------------------------------------------------------ the Python API
 def test_api_run_names_the_python_argument():
-    with pytest.raises(AmapsError, match=r"^rtol \(--rtol\) must lie in \[1e-14, 0.01\)"):
+    with pytest.raises(AmapsError, match=r"^rtol \(--rtol\) must lie in \[1e-15, 0.01\)"):
         amaps_mj.run("K", minutes=0.1, rtol=1e-300)
     with pytest.raises(AmapsError, match=r"^chunk_s must lie in"):
         amaps_mj.run("K", minutes=0.1, chunk_s=1e-300)
@@ -423,7 +423,7 @@ def test_a_solver_failure_is_one_line_naming_the_interval(monkeypatch):
 
     monkeypatch.setattr(cyrk, "solve_segment", failing)
     with pytest.raises(IntegrationError) as exc:
-        integrate(case_config("K"), "full", t_end_s=30.0, chunk_s=10.0)
+        integrate(case_config("K"), "full", t_end_s=30.0, chunk_s=10.0, rtol=1e-12)
     # the first chunk ends on its last sample (9.74 s: case K samples every 0.314 s)
     _one_line(exc.value, r"between t = 0 and 9.7\d* s", "rtol 1e-12 too tight or too loose")
     assert isinstance(exc.value, AmapsError)  # the CLI prints it in one line, exit 2
