@@ -85,9 +85,11 @@ def test_every_engine_declares_what_validate_may_run():
         assert {p.integrator_option, p.step_option} <= fields, e.name
         for m in (p.rigid_model, p.damped_model):
             assert m is None or m in e.models, (e.name, m)
-        # RK4 and a first-order integrator, by the engine's own names (Drake's Euler is
-        # semi_explicit_euler)
-        assert p.order("RK4") == 4 and 1 in dict(p.integrators).values(), e.name
+        # RK4 always; any other integrator of an order validate's grid has steps for (the
+        # first-order ones by the engine's own names: Drake's Euler is semi_explicit_euler;
+        # Pinocchio declares RK4 alone, its DOP853 has no step grid)
+        assert p.order("RK4") == 4, e.name
+        assert set(dict(p.integrators).values()) <= set(va.FULL["rigid_steps"]), e.name
 
 
 def test_the_quick_grid_is_the_finest_part_of_the_full_grid():
