@@ -83,7 +83,7 @@ class Problem:
     tolerance: float
     tolerance_reason: str
     steps: Mapping[int, tuple[float, ...]] = field(default_factory=dict)
-    rtols: tuple[float, ...] = (1e-10, 1e-11, 1e-12, 1e-13)
+    rtols: tuple[float, ...] = (1e-11, 1e-12, 1e-13, 1e-14)
     absolute: bool = False
     floor: Callable[[], float] | None = None
     """The measurement's own error on exact data (relative; absolute problems: in the
@@ -426,8 +426,9 @@ def eigenvector_start(cfg: AmapsConfig, law: str, eps: float = GROWTH_AMPLITUDE,
     return start, lam
 
 
-FLOOR_RTOL = 1e-14
-"""The tolerance of the growth problems' floor run (DOP853, the analytic model): its
+FLOOR_RTOL = 1e-15
+"""The tolerance of the growth problems' floor run (DOP853, the analytic model): the
+finest the domain allows, a decade below the analytic engine's default, so that its
 integration error lies below the O(eps^2) nonlinearity it measures."""
 
 
