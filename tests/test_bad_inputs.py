@@ -20,7 +20,7 @@ MJ = [*SIM, "--engine", "mujoco"]
 # The messages of the stated domains (analytic/domain.py): Python name, then the flag.
 SDT = r"sample_dt_s \(--sample-dt\) must be positive"
 UN = r"until_nutation_deg \(--until-nutation\) must lie in \(0, 180\)"
-RTOL = r"rtol \(--rtol\) must (be finite|lie in \[1e-14, 0.01\))"
+RTOL = r"rtol \(--rtol\) must (be finite|lie in \[1e-15, 0.01\))"
 DT = r"dt_s \(--dt\) must (be finite|lie in \(0, 10000\] s)"
 ODT = r"omega_dt_rad \(--omega-dt\) must (be finite|lie in \(0, 1\] rad)"
 
