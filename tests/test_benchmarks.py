@@ -173,7 +173,7 @@ def test_mujoco_rk4_holds_the_polhode_period():
     # radian; the period to the problem's tolerance (1e-7) with that margin.
     p = bm.polhode_period("minor")
     out = rb.measure_task([p], "mujoco", {"integrator": "RK4", "dt_s": 0.025},
-                          rb._sample_for(p, "dt_s", 0.025))[p.name]
+                          rb._sample_for(p, "step", 0.025))[p.name]
     assert out["error"] < p.tolerance
 
 

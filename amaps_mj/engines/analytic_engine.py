@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from types import MappingProxyType
 
 from amaps_mj.engines.base import (
+    AdaptiveIntegrator,
     OnChunk,
     check_model,
     make_options,
@@ -43,6 +44,8 @@ class AnalyticEngine:
     options = AnalyticOptions
     validation = None
     """The reference of validate's damped check, not an engine under test."""
+    adaptive = AdaptiveIntegrator("rtol")
+    """DOP853 with the tolerance ``rtol`` (its only integrator)."""
     install_hint = "pip install 'numba>=0.60' 'CyRK>=0.20,<0.21'"
     spread_options = ({"rtol": 1e-13}, {"rtol": 1e-14}, {"rtol": 1e-15})
     """Option sets whose runs bracket the integration error (amaps_mj/reports/spreads.py):

@@ -5,7 +5,8 @@ dataclass of its options (each with a default and a command-line flag), an avail
 check with an install hint, the optional column groups it adds (:mod:`analytic.run`) and
 ``run(cfg, model, *, t_end_s, sample_dt_s, on_chunk, keep=True, **options) -> Run``,
 and ``validation``: what ``amaps-mj validate`` may run on it (:class:`ValidationPlan`, None
-for an engine that is a reference rather than an engine under test).
+for an engine that is a reference rather than an engine under test). Optional:
+``adaptive`` (:class:`AdaptiveIntegrator`), the engine's error-controlled integrator.
 
 Batch path (optional): an engine that can step several initial states of one model
 together offers ``run_batch(cfgs, model, *, t_end_s, sample_dt_s, on_chunk, on_end,
@@ -141,6 +142,18 @@ class ValidationPlan:
     def order(self, integrator: str) -> int:
         """The nominal order of an integrator."""
         return dict(self.integrators)[integrator]
+
+
+@dataclasses.dataclass(frozen=True)
+class AdaptiveIntegrator:
+    """An engine's error-controlled integrator, declared as data (``Engine.adaptive``):
+    the option that takes its tolerance and the options that select it. Studies that
+    sweep a tolerance (``amaps-mj benchmarks``) read it instead of an engine's name."""
+
+    tolerance_option: str = "rtol"
+    """The options field of the relative tolerance."""
+    select: tuple[tuple[str, str], ...] = ()
+    """(options field, value) pairs that select the integrator (empty: it is the only one)."""
 
 
 @runtime_checkable

@@ -61,6 +61,7 @@ from types import MappingProxyType
 import numpy as np
 
 from amaps_mj.engines.base import (
+    AdaptiveIntegrator,
     EngineError,
     OnChunk,
     ValidationPlan,
@@ -125,6 +126,8 @@ class PinocchioEngine:
     models = MODELS
     options = PinocchioOptions
     install_hint = "pip install 'amaps-mj[pinocchio]' (the pin package, 4.1.0 or later)"
+    adaptive = AdaptiveIntegrator("rtol", (("integrator", "DOP853"),))
+    """scipy's DOP853, selected by ``integrator``, with the tolerance ``rtol``."""
     validation = ValidationPlan(
         integrators=(("RK4", 4),), short_grid=True, cost_factor=6.0,
         note="RK4 only: DOP853 is error-controlled (no step grid); its agreement is tested "

@@ -2,11 +2,11 @@
 
 The problems are :mod:`analytic.benchmarks` (docs/model.md §17). Each engine runs each
 problem whose model it declares (``Engine.models``), over ladders read from its declared
-options: the ``rtol`` ladder of an adaptive engine, and for a fixed-step engine each
-integrator of its validation plan whose nominal order has steps in the problem; plus one
-run at the engine's own defaults (what a user gets by default). A problem the engine
-cannot run (no such model, a friction law or option it refuses) is listed with the
-engine's own one-line reason.
+facts: a tolerance ladder for its error-controlled integrator (``Engine.adaptive``), and
+for each integrator of its validation plan whose nominal order has steps in the problem a
+step ladder; plus one run at the engine's own defaults (what a user gets by default). A
+problem the engine cannot run (no such model, a friction law or option it refuses) is
+listed with the engine's own one-line reason.
 
 Each ladder is classified (:func:`classify`):
 
@@ -27,7 +27,6 @@ MuJoCo C engines' two finest steps.
 
 from __future__ import annotations
 
-import dataclasses
 import datetime as _dt
 import itertools
 import math
@@ -115,15 +114,19 @@ def _rounding_floor(engine) -> float:
 
 
 def ladders(engine, problem, quick: bool) -> list[dict]:
-    """The engine's ladders on the problem, from its declared options and plan: ``rtol``
-    (nominal order 1 in the tolerance) and each plan integrator with steps of its order;
+    """The engine's ladders on the problem, from its declared facts: its error-controlled
+    integrator (``Engine.adaptive``: a tolerance ladder, nominal order 1 in the tolerance)
+    and each validation-plan integrator with steps of its order;
     ``quick``: the two finest rungs, and one integrator per nominal order."""
-    fields = {f.name for f in dataclasses.fields(engine.options)}
     out = []
-    if "rtol" in fields:
+    adaptive = getattr(engine, "adaptive", None)
+    if adaptive is not None:
         values = problem.rtols[-2:] if quick else problem.rtols
-        out.append({"label": "rtol", "order": 1, "option": "rtol", "values": list(values),
-                    "fixed": {}})
+        select = dict(adaptive.select)
+        label = "/".join([*select.values(), adaptive.tolerance_option])
+        out.append({"label": label, "kind": "tolerance", "order": 1,
+                    "option": adaptive.tolerance_option, "values": list(values),
+                    "fixed": select})
     plan = engine.validation
     if plan is not None:
         seen = set()
@@ -136,7 +139,8 @@ def ladders(engine, problem, quick: bool) -> list[dict]:
             values = steps[-2:] if quick else steps
             cost = {v: problem.t_end_s / v * C_STEP_S * plan.cost_factor for v in values}
             kept = [v for v in values if cost[v] <= budget]
-            out.append({"label": integ, "order": order, "option": plan.step_option,
+            out.append({"label": integ, "kind": "step", "order": order,
+                        "option": plan.step_option,
                         "values": kept, "fixed": {plan.integrator_option: integ},
                         "over_budget": {repr(v): cost[v] for v in values if v not in kept}})
     return out
@@ -153,9 +157,10 @@ def default_run_cost_s(engine, problem) -> float:
     return problem.t_end_s / finest * C_STEP_S * plan.cost_factor
 
 
-def _sample_for(problem, option: str, value: float) -> float:
-    """The sampling interval of a run: a whole number of fixed steps near the problem's."""
-    if option == "rtol":
+def _sample_for(problem, kind: str, value: float) -> float:
+    """The sampling interval of a run: the problem's for a tolerance ladder, a whole number
+    of fixed steps near it for a step ladder."""
+    if kind == "tolerance":
         return problem.sample_dt_s
     every = max(1, round(problem.sample_dt_s / value))
     return every * value
@@ -192,12 +197,12 @@ def plan(quick: bool, engines: list[str] | None = None):
             for lad in ladders(eng, p, quick):
                 for v in lad["values"]:
                     opts = {**lad["fixed"], lad["option"]: v}
-                    cost = (p.t_end_s * 2e-4 if lad["option"] == "rtol"
+                    cost = (p.t_end_s * 2e-4 if lad["kind"] == "tolerance"
                             else p.t_end_s / v * 2e-5)
                     tasks.append(Task(f"run/{p.name}/{name}/{lad['label']}/{v!r}",
                                       measure_task,
                                       {"problems": group, "engine": name, "options": opts,
-                                       "sample_dt_s": _sample_for(p, lad["option"], v)},
+                                       "sample_dt_s": _sample_for(p, lad["kind"], v)},
                                       cost))
     run_of = {q.name: g[0].name for g in groups.values() for q in g}
     return problems, names, tasks, run_of
