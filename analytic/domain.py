@@ -117,6 +117,15 @@ DOMAINS: dict[str, Domain] = {
                    "energy lost still moves toward the finer results); below it the local "
                    "error estimate is rounding and the step shrinks without end; at 1e-2 and "
                    "above the result is not accurate to the first digit", hi_open=True),
+    "accuracy": _range(1e-15, 0.1, "", "an error-controlled Drake integrator's target "
+                       "accuracy (-O accuracy): as rtol, 1e-15 the finest (runge_kutta5 at "
+                       "1e-15 runs; at 1e-300 Drake's step falls below its minimum); above "
+                       "0.1 not one digit"),
+    "hub_mass_kg": _range(1.0, 1e24, "kg", "the heavy-hub model's bus mass (-O hub_mass_kg): "
+                          "the pinned limit converges as 1/mass and reaches float64 rounding "
+                          "near 1e17 kg (measured on Drake's, 5.7e-15 from 1e17 to 1e24 kg); "
+                          "beyond 1e24 nothing changes but the hub's moments near overflow "
+                          "in products"),
     "chunk_s": _range(1e-3, 600.0, "s", "seconds of motion between two interrupt checks "
                       "(the README's promise: at most 600 s); a chunk of 1 ms keeps the "
                       "chunk count of the longest run below 2^53"),

@@ -427,3 +427,22 @@ def test_a_solver_failure_is_one_line_naming_the_interval(monkeypatch):
     # the first chunk ends on its last sample (9.74 s: case K samples every 0.314 s)
     _one_line(exc.value, r"between t = 0 and 9.7\d* s", "rtol 1e-12 too tight or too loose")
     assert isinstance(exc.value, AmapsError)  # the CLI prints it in one line, exit 2
+
+
+@pytest.mark.parametrize(("engine", "option", "value", "pattern"), [
+    ("drake", "accuracy", 1e-300, r"accuracy must lie in \[1e-15, 0.1\]"),
+    ("drake", "accuracy", 0.5, r"accuracy must lie in \[1e-15, 0.1\]"),
+    ("drake", "hub_mass_kg", 1e300, r"hub_mass_kg must lie in \[1, 1e\+24\] kg"),
+    ("basilisk", "hub_mass_kg", 1e300, r"hub_mass_kg must lie in \[1, 1e\+24\] kg"),
+    ("basilisk", "hub_mass_kg", 0.0, r"hub_mass_kg must lie in \[1, 1e\+24\] kg"),
+])
+def test_engine_specific_numeric_options_have_their_domain(engine, option, value, pattern):
+    # The options dataclass alone (no engine install needed): make_options checks the
+    # stated domain of every option it knows (Drake's accuracy at 1e-300 made its
+    # integrator raise from deep inside; a hub of 1e300 kg ran).
+    from amaps_mj.engines import EngineError, make_options, registry
+
+    with pytest.raises(EngineError, match=pattern):
+        make_options(registry[engine], **{option: value})
+    assert make_options(registry[engine], **{option: 1e-12 if option == "accuracy"
+                                             else 1e12})

@@ -498,8 +498,15 @@ class _DrakeSimulator:
         return int(self.integ.get_num_steps_taken())
 
     def advance(self, n: int) -> None:
+        t0 = self.target_steps * self.dt
         self.target_steps += n
-        self.sim.AdvanceTo(self.target_steps * self.dt)
+        try:
+            self.sim.AdvanceTo(self.target_steps * self.dt)
+        except RuntimeError as exc:  # Drake's integrator gave up: one line, the interval
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else repr(exc)
+            raise DrakeEngineError(
+                f"Drake's integrator failed between t = {t0:g} and "
+                f"{self.target_steps * self.dt:g} s: {first}") from None
 
     def derivative_evaluations(self) -> int:
         return int(self.integ.get_num_derivative_evaluations())
