@@ -194,6 +194,32 @@ def test_bad_options_are_refused():
         mujoco_c.simulate(CFG, "full", t_end_s=-1.0)
     with pytest.raises(AmapsError):
         mujoco_c.simulate(CFG, "full", inertia="cad", t_end_s=1.0)
+    with pytest.raises(AmapsError, match="-O friction of the mujoco engine"):
+        mujoco_c.ENGINE.run(CFG, "full", t_end_s=1.0, friction="viscous")
+
+
+def test_a_batch_path_refuses_the_frictionless_option():
+    # The MJX and Warp batch paths run damped only: friction=none is refused, not ignored.
+    o = mujoco_c.MujocoOptions(friction="none")
+    with pytest.raises(AmapsError, match="batch path"):
+        mujoco_c.check_friction(mujoco_c.ENGINE, o, batch=True)
+    mujoco_c.check_friction(mujoco_c.ENGINE, o)  # one run at a time: accepted
+
+
+@pytest.mark.parametrize("model", ["full", "free"])
+def test_friction_none_leaves_the_slug_frictionless(model):
+    # Without friction the model is conservative: T stays at T0 to RK4's truncation error
+    # (about 1e-13 of T0 over 600 s at Omega dt 0.01 rad, amaps_mj/step_size.py; 1e-11 over
+    # 20 s at 5 ms is loose) and no energy is dissipated, while the damped run loses some.
+    e = mujoco_c.ENGINE
+    none = e.run(CFG, model, t_end_s=20.0, sample_dt_s=1.0, dt_s=0.005, friction="none")
+    damped = e.run(CFG, model, t_end_s=20.0, sample_dt_s=1.0, dt_s=0.005)
+    T = none.columns["T_J"]
+    assert np.max(np.abs(T - T[0])) < 1e-11 * T[0]
+    assert np.all(none.columns["e_diss_J"] == 0.0)
+    assert none.extra_summary["damped"] is False
+    assert damped.columns["e_diss_J"][-1] > 1.0  # case K loses about 19 J in 20 s
+    assert np.max(np.abs(none.columns["alpha_dot_rad_s"])) > 0.0  # the slug still moves
 
 
 # ---------------------------------------------------------------------------- the run

@@ -8,6 +8,7 @@ from types import MappingProxyType
 
 from amaps_mj.engines.base import (
     OnChunk,
+    PeerRuns,
     check_model,
     make_options,
     modules_available,
@@ -43,6 +44,10 @@ class AnalyticEngine:
     options = AnalyticOptions
     validation = None
     """The reference of validate's damped check, not an engine under test."""
+    peers = PeerRuns(pinned_model="full", tighter=({"rtol": 1e-13}, {"rtol": 1e-14}))
+    """The pinned ``full`` model only, with the configuration's friction law; DOP853 is
+    error-controlled (no fixed step); rtol a decade and two below the default show the
+    default's own error."""
     install_hint = "pip install 'numba>=0.60' 'CyRK>=0.20,<0.21'"
     spread_options = ({"rtol": 1e-11}, {"rtol": 1e-12}, {"rtol": 1e-13})
     """Option sets whose runs bracket the integration error (amaps_mj/reports/spreads.py):

@@ -132,6 +132,43 @@ class ValidationPlan:
         return dict(self.integrators)[integrator]
 
 
+@dataclasses.dataclass(frozen=True)
+class PeerRuns:
+    """What the cross-engine table (:mod:`amaps_mj.reports.cross_engine`) may run on an
+    engine: which of its models is which system, and which options select what.
+
+    The table runs every engine through :meth:`Engine.run` on the same configurations and
+    decides by these facts only (the engines' model and option names differ).
+    """
+
+    free_model: str | None = None
+    """The model with the bus in free flight about the system mass centre (MuJoCo's
+    ``free``); None: the engine has none."""
+    pinned_model: str | None = None
+    """The model with the bus pinned at the ring centre (the analytic ``full``), or the
+    engine's nearest form of it (``pinned_limit``); None: none."""
+    pinned_limit: str = ""
+    """Empty when ``pinned_model`` is the pinned system itself; otherwise what it is
+    instead and how it approaches it (e.g. a heavy hub, the gap falling as 1 / mass)."""
+    frictionless: Mapping | None = None
+    """Options that leave the slug frictionless (e.g. ``{"friction": "none"}``); None:
+    the engine has no such option (the damped runs use its default, the configuration's
+    friction law)."""
+    fixed_step: Mapping | None = None
+    """Options that select the engine's classical fixed-step RK4, its step given by
+    ``step_option``; None: the engine has no fixed-step RK4 (error-controlled only)."""
+    step_option: str = "dt_s"
+    """The option that takes the fixed step, s."""
+    precision: str = "float64"
+    """The arithmetic of the engine's state: ``float64`` or ``float32``."""
+    friction_every_stage: bool = True
+    """True when the friction torque is evaluated at every derivative evaluation; False
+    when it is held over each step (first order in the step whatever the integrator)."""
+    tighter: tuple[Mapping, ...] = ()
+    """Option sets of increasing accuracy beside the default (e.g. tighter tolerances),
+    run to show the default's own error."""
+
+
 @runtime_checkable
 class Engine(Protocol):
     """What the registry holds (one object per engine module)."""
@@ -148,6 +185,8 @@ class Engine(Protocol):
     """What to install when :meth:`available` is False."""
     validation: ValidationPlan | None
     """What ``amaps-mj validate`` may run on the engine; None: validate skips it."""
+    peers: PeerRuns
+    """What the cross-engine table may run on the engine (:class:`PeerRuns`)."""
 
     def available(self) -> bool:
         """True when the engine's dependencies import (checked without importing them)."""

@@ -71,6 +71,7 @@ from amaps_mj import step_size
 from amaps_mj.engines.base import (
     EngineError,
     OnChunk,
+    PeerRuns,
     ValidationPlan,
     check_model,
     make_options,
@@ -133,6 +134,12 @@ class BasiliskEngine:
     models = MODELS
     options = BasiliskOptions
     install_hint = "pip install 'amaps-mj[basilisk]' (the bsk package, 2.12.1 or later)"
+    peers = PeerRuns(
+        free_model="free", pinned_model="heavy-hub",
+        pinned_limit=f"a free hub of {DEFAULT_HEAVY_HUB_MASS_KG:g} kg: the pinned model's "
+                     "limit, the gap falling as 1 / mass",
+        frictionless={"friction": "none"}, fixed_step={"integrator": "RK4"},
+        friction_every_stage=False)
     validation = ValidationPlan(
         integrators=(("RK4", 4), ("Euler", 1)), rigid_model="rigid", damped_model=None,
         energy_balance=False, short_grid=True,

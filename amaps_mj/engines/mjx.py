@@ -90,6 +90,7 @@ from amaps_mj.engines.mujoco_c import (
     MujocoOptions,
     SampleBlocks,
     check_finite_rows,
+    check_friction,
     mujoco_side_summary,
     physics_entries,
 )
@@ -156,6 +157,7 @@ class MjxEngine(MujocoEngine):
 
         check_model(self, model)
         o = make_options(self, **options)
+        check_friction(self, o, batch=True)
         return mjx_batch.run_batch(cfgs, model, o.integrator, o.dt_s, o.inertia,
                                    t_end_s=t_end_s, sample_dt_s=sample_dt_s,
                                    on_chunk=on_chunk, on_end=on_end, width=width,

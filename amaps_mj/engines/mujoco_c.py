@@ -39,7 +39,9 @@ import numpy as np
 
 from amaps_mj import step_size
 from amaps_mj.engines.base import (
+    EngineError,
     OnChunk,
+    PeerRuns,
     ValidationPlan,
     check_model,
     make_options,
@@ -88,6 +90,23 @@ class MujocoOptions:
         "to an integer divisor of the sampling interval; instead of --dt")
     inertia: str = _option("paper", "--inertia",
                            "bus inertia: paper (A, B, C set) or geometry")
+    friction: str = _option("config", None, "slug friction: config (the configuration's "
+                            "friction law, at every integrator stage) or none (frictionless)")
+
+
+FRICTIONS = ("config", "none")
+"""The values of the ``friction`` option (the Pinocchio engine's names)."""
+
+
+def check_friction(engine, o, batch: bool = False) -> None:
+    """Refuse a ``friction`` value the engine does not have (a batch path runs damped
+    only), in one line."""
+    if o.friction not in FRICTIONS:
+        raise EngineError(f"-O friction of the {engine.name} engine must be one of "
+                          f"{', '.join(FRICTIONS)}, got {o.friction!r}")
+    if batch and o.friction != "config":
+        raise EngineError(f"the {engine.name} engine's batch path runs with the "
+                          "configuration's friction only; run friction=none one at a time")
 
 
 class MujocoEngine:
@@ -101,6 +120,10 @@ class MujocoEngine:
     validation = ValidationPlan(
         integrators=(("RK4", 4), ("Euler", 1), ("implicit", 1), ("implicitfast", 1)))
     install_hint = "pip install 'mujoco>=4.0.0,<5'"
+    peers = PeerRuns(free_model="free", pinned_model="full", frictionless={"friction": "none"},
+                     fixed_step={"integrator": "RK4"})
+    """Free and pinned (ball) models; ``friction=none`` leaves the slug frictionless;
+    MuJoCo's RK4 at ``dt_s``. MJX inherits this."""
     spread_options = ({"integrator": "RK4", "omega_dt_rad": 0.1},
                       {"integrator": "RK4", "omega_dt_rad": 0.05})
     """Option sets whose runs bracket the integration error (amaps_mj/reports/spreads.py):
@@ -121,9 +144,11 @@ class MujocoEngine:
             keep: bool = True, **options) -> Run:
         check_model(self, model)
         o = make_options(self, **options)
+        check_friction(self, o)
         return self.simulate_fn()(cfg, model, o.integrator, o.dt_s, o.inertia,
                                   t_end_s=t_end_s, sample_dt_s=sample_dt_s,
-                                  on_chunk=on_chunk, omega_dt_rad=o.omega_dt_rad, keep=keep)
+                                  on_chunk=on_chunk, omega_dt_rad=o.omega_dt_rad, keep=keep,
+                                  damped=o.friction == "config")
 
     def simulate_fn(self):
         """The run function of this implementation of the MuJoCo model (:func:`simulate`);
@@ -349,7 +374,7 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
              on_chunk: Callable[[dict], bool | None] | None = None,
              chunk_s: float = DEFAULT_CHUNK_S, free_initial: str = "momentum",
              native: bool = True, omega_dt_rad: float | None = None,
-             keep: bool = True) -> Run:
+             keep: bool = True, damped: bool = True) -> Run:
     """Run the MuJoCo model ``full`` (ball) or ``free`` from the analytic initial state.
 
     Samples every round(sample_dt_s / dt) steps (default sample_dt: 1/20 of the spin
@@ -362,7 +387,10 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     streams (:class:`analytic.streaming.StreamingSummary`,
     :class:`amaps_mj.mujoco_side_stream.MujocoSideStream`, fed exactly the blocks given
     to on_chunk) and the Run holds the last block only (``Run.kept`` False).
+    ``damped=False``: no slug friction (no callback installed; E stays 0).
     """
+    import contextlib
+
     from amaps_mj.mujoco_side_stream import MujocoSideStream
     from amaps_mj.physics import MujocoEngineError, make_physics
     from analytic.integrate import default_sample_dt
@@ -390,13 +418,13 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
     every = max(1, round(sample_dt / physics.dt))
     streams = () if keep else (StreamingSummary(physics.cfg.energy_final_J),
                                MujocoSideStream(physics_entries(physics)))
-    with physics.damping(native=native):
+    with physics.damping(native=native) if damped else contextlib.nullcontext():
         raw = run_loop(physics, t_end_s, every, chunk_s=chunk_s, on_chunk=on_chunk,
                        keep=keep, streams=streams)
     extra = mujoco_side_summary(physics, raw.columns) if keep else streams[1].result()
     extra.update({"dt": physics.dt,  # the step under its first simulate --json name
                   "sample_dt_effective_s": every * physics.dt,
-                  "native_callback": bool(native),
+                  "native_callback": bool(native), "damped": bool(damped),
                   "steps_per_wall_s": raw.steps / raw.wall_s if raw.wall_s > 0 else None,
                   "initial_state_mujoco": _initial_note(physics)})
     return Run(engine=ENGINE.name, model=model, cfg=physics.cfg, columns=raw.columns,

@@ -63,6 +63,7 @@ import numpy as np
 from amaps_mj.engines.base import (
     EngineError,
     OnChunk,
+    PeerRuns,
     ValidationPlan,
     check_model,
     make_options,
@@ -125,6 +126,8 @@ class PinocchioEngine:
     models = MODELS
     options = PinocchioOptions
     install_hint = "pip install 'amaps-mj[pinocchio]' (the pin package, 4.1.0 or later)"
+    peers = PeerRuns(free_model="free", pinned_model="full", frictionless={"friction": "none"},
+                     fixed_step={"integrator": "RK4"})
     validation = ValidationPlan(
         integrators=(("RK4", 4),), short_grid=True, cost_factor=6.0,
         note="RK4 only: DOP853 is error-controlled (no step grid); its agreement is tested "

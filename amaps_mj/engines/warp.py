@@ -83,6 +83,7 @@ import numpy as np
 
 from amaps_mj.engines.base import (
     EngineError,
+    PeerRuns,
     Threshold,
     ValidationPlan,
     check_model,
@@ -98,6 +99,7 @@ from amaps_mj.engines.mujoco_c import (
     MujocoOptions,
     SampleBlocks,
     check_finite_rows,
+    check_friction,
     mujoco_side_summary,
     physics_entries,
 )
@@ -186,6 +188,8 @@ class WarpEngine(MujocoEngine):
     description = ("the MuJoCo engine's model stepped by MuJoCo Warp, float32, on a CUDA "
                    "GPU or the CPU, the slug friction at every integrator stage")
     options = WarpOptions
+    peers = PeerRuns(free_model="free", pinned_model="full", frictionless={"friction": "none"},
+                     fixed_step={"integrator": "RK4"}, precision="float32")
     validation = ValidationPlan(
         integrators=(("RK4", 4), ("Euler", 1)),
         full_grid=VALIDATION_GRID, quick_grid=VALIDATION_GRID,
@@ -237,9 +241,11 @@ class WarpEngine(MujocoEngine):
             **options) -> Run:
         check_model(self, model)
         o = make_options(self, **options)
+        check_friction(self, o)
         return simulate(cfg, model, o.integrator, o.dt_s, o.inertia, t_end_s=t_end_s,
                         sample_dt_s=sample_dt_s, on_chunk=on_chunk,
-                        omega_dt_rad=o.omega_dt_rad, keep=keep, device=o.device)
+                        omega_dt_rad=o.omega_dt_rad, keep=keep, device=o.device,
+                        damped=o.friction == "config")
 
     def simulate_fn(self):
         return simulate
@@ -254,6 +260,7 @@ class WarpEngine(MujocoEngine):
 
         check_model(self, model)
         o = make_options(self, **options)
+        check_friction(self, o, batch=True)
         return warp_batch.run_batch(cfgs, model, o.integrator, o.dt_s, o.inertia,
                                     t_end_s=t_end_s, sample_dt_s=sample_dt_s,
                                     on_chunk=on_chunk, on_end=on_end, width=width,
