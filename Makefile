@@ -43,6 +43,14 @@ report-basilisk: $(STAMP)
 	$(BIN)/pip install --quiet -e ".[basilisk]"
 	$(BIN)/python -m amaps_mj.reports.basilisk
 
+# Every installed engine on the same runs (reports/validation/cross-engine.md): the
+# extras that install quickly, then the table (one run of each; about 15-25 min on 2
+# shared cores at a load average of 20).
+.PHONY: report-cross-engine
+report-cross-engine: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[basilisk,pinocchio]"
+	$(BIN)/python -m amaps_mj.reports.cross_engine
+
 # The Pinocchio engine's tests (amaps_mj/engines/pinocchio.py): the pinocchio extra (pin,
 # 383 MB; 47 to 69 s to install on a clean clone), then the tests that need it (~2 min).
 .PHONY: test-pinocchio
