@@ -44,8 +44,8 @@ report-basilisk: $(STAMP)
 	$(BIN)/python -m amaps_mj.reports.basilisk
 
 # Every installed engine on the same runs (reports/validation/cross-engine.md): the
-# extras that install quickly, then the table (one run of each; about 15-25 min on 2
-# shared cores at a load average of 20).
+# extras that install quickly, then the table (86 runs on 2 workers: 12 min on 2 shared
+# cores at a load average of 5 with analytic, mujoco, mjx, basilisk, pinocchio).
 .PHONY: report-cross-engine
 report-cross-engine: $(STAMP)
 	$(BIN)/pip install --quiet -e ".[basilisk,pinocchio]"
