@@ -9,6 +9,7 @@ from types import MappingProxyType
 from amaps_mj.engines.base import (
     AdaptiveIntegrator,
     OnChunk,
+    PeerRuns,
     check_model,
     make_options,
     modules_available,
@@ -46,6 +47,10 @@ class AnalyticEngine:
     """The reference of validate's damped check, not an engine under test."""
     adaptive = AdaptiveIntegrator("rtol")
     """DOP853 with the tolerance ``rtol`` (its only integrator)."""
+    peers = PeerRuns(pinned_model="full", tighter=({"rtol": 1e-15},))
+    """The pinned ``full`` model only, with the configuration's friction law; DOP853 is
+    error-controlled (no fixed step); rtol a decade below the default (1e-14) shows the
+    default's own error."""
     install_hint = "pip install 'numba>=0.60' 'CyRK>=0.20,<0.21'"
     spread_options = ({"rtol": 1e-13}, {"rtol": 1e-14}, {"rtol": 1e-15})
     """Option sets whose runs bracket the integration error (amaps_mj/reports/spreads.py):

@@ -94,6 +94,7 @@ from amaps_mj.engines.base import (
     Band,
     EngineError,
     OnChunk,
+    PeerRuns,
     ValidationPlan,
     check_model,
     make_options,
@@ -187,6 +188,12 @@ class DrakeEngine:
     options = DrakeOptions
     install_hint = ("pip install 'amaps-mj[drake]' (drake 1.51.1 or later; about 220 MB "
                     "with Mosek)")
+    peers = PeerRuns(free_model="free", pinned_model="heavy-hub",
+                     pinned_limit="a floating bus of 1e18 kg: the pinned model's limit, the "
+                                  "gap falling as 1 / mass",
+                     frictionless={"friction": "none"}, fixed_step={"integrator": "RK4"})
+    """The cross-engine table's runs: free flight, the heavy hub for the pinned bus, the
+    classic RK4 over Drake's derivatives."""
     validation = ValidationPlan(
         integrators=(("RK4", 4), ("semi_explicit_euler", 1)), rigid_model="rigid",
         damped_model="heavy-hub", energy_balance=True, cost_factor=15.0,

@@ -64,6 +64,7 @@ from amaps_mj.engines.base import (
     AdaptiveIntegrator,
     EngineError,
     OnChunk,
+    PeerRuns,
     ValidationPlan,
     check_model,
     make_options,
@@ -128,6 +129,8 @@ class PinocchioEngine:
     install_hint = "pip install 'amaps-mj[pinocchio]' (the pin package, 4.1.0 or later)"
     adaptive = AdaptiveIntegrator("rtol", (("integrator", "DOP853"),))
     """scipy's DOP853, selected by ``integrator``, with the tolerance ``rtol``."""
+    peers = PeerRuns(free_model="free", pinned_model="full", frictionless={"friction": "none"},
+                     fixed_step={"integrator": "RK4"})
     validation = ValidationPlan(
         integrators=(("RK4", 4),), short_grid=True, cost_factor=6.0,
         note="RK4 only: DOP853 is error-controlled (no step grid); its agreement is tested "
