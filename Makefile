@@ -49,7 +49,7 @@ report-basilisk: $(STAMP)
 # cores at a load average of 5 with analytic, mujoco, mjx, basilisk, pinocchio).
 .PHONY: report-cross-engine
 report-cross-engine: $(STAMP)
-	$(BIN)/pip install --quiet -e ".[basilisk,pinocchio]"
+	$(BIN)/pip install --quiet -e ".[basilisk,pinocchio,drake,mjx]"
 	$(BIN)/python -m amaps_mj.reports.cross_engine
 
 # The Pinocchio engine's tests (amaps_mj/engines/pinocchio.py): the pinocchio extra (pin,
