@@ -50,7 +50,7 @@ report-basilisk: $(STAMP)
 .PHONY: report-cross-engine
 report-cross-engine: $(STAMP)
 	$(BIN)/pip install --quiet -e ".[basilisk,pinocchio,drake,mjx]"
-	$(BIN)/python -m amaps_mj.reports.cross_engine
+	$(BIN)/python -m amaps_mj.reports.cross_engine --force
 
 # The Pinocchio engine's tests (amaps_mj/engines/pinocchio.py): the pinocchio extra (pin,
 # 383 MB; 47 to 69 s to install on a clean clone), then the tests that need it (~2 min).

@@ -149,3 +149,18 @@ def test_an_unknown_engine_is_refused_in_one_line():
 def test_the_command_refuses_bad_input(capsys):
     assert xe.main(["--quick", "--workers", "0"]) == 2
     assert "--workers" in capsys.readouterr().err
+
+
+def test_the_table_is_replaced_only_with_force_and_beside_other_reports(tmp_path, capsys):
+    # reports/validation holds validate's README.md and results.json: the table's own
+    # files decide (a folder holding only another report is no refusal), and its own
+    # table is replaced only with --force, refused before any run.
+    from amaps_mj.reports.common import report_out_dir
+
+    (tmp_path / "README.md").write_text("validate's report\n")
+    assert report_out_dir(tmp_path, False, "reports/validation", [], False,
+                          xe.STEMS) == tmp_path
+    (tmp_path / xe.STEMS[1]).write_text("{}\n")
+    assert xe.main(["--out", str(tmp_path), "--engines", "analytic"]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert (tmp_path / xe.STEMS[1]).read_text() == "{}\n"

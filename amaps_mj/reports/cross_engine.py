@@ -42,7 +42,6 @@ Regenerate: ``python -m amaps_mj.reports.cross_engine`` (``make report-cross-eng
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -56,11 +55,12 @@ from amaps_mj.reports.common import (
     Task,
     clean_json,
     fmt,
+    json_and_render,
     md_table,
     report_out_dir,
     run_tasks,
     versions,
-    write_json,
+    write_text,
 )
 from analytic.errors import AmapsError
 
@@ -449,16 +449,13 @@ def render(res: dict) -> str:
 
 
 def write_report(res: dict, out_dir: Path) -> dict:
-    """cross-engine.json and cross-engine.md (rendered from the JSON as written)."""
+    """cross-engine.json and cross-engine.md (rendered from the JSON text), each written
+    whole; both made in memory first, so that a render that fails writes neither."""
+    text, md_text = json_and_render(res, render)
     out_dir.mkdir(parents=True, exist_ok=True)
     js, md = out_dir / STEMS[1], out_dir / STEMS[0]
-    tmp = js.with_suffix(".json.tmp")
-    write_json(tmp, res)
-    tmp.replace(js)
-    loaded = json.loads(js.read_text(encoding="utf-8"))
-    tmp = md.with_suffix(".md.tmp")
-    tmp.write_text(render(loaded), encoding="utf-8")
-    tmp.replace(md)
+    write_text(js, text)
+    write_text(md, md_text)
     return {"markdown": md, "json": js}
 
 
@@ -471,13 +468,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--engines", default=None,
                     help="comma-separated engine names (default: every installed engine)")
     ap.add_argument("--workers", type=int, default=None, help="worker processes (default 2)")
+    ap.add_argument("--force", action="store_true",
+                    help="replace the table an --out folder already holds (refused otherwise)")
     a = ap.parse_args(argv)
     if a.workers is not None and a.workers < 1:
         print("amaps-mj: error: --workers must be 1 or more", file=sys.stderr)
         return 2
     names = [n.strip() for n in a.engines.split(",") if n.strip()] if a.engines else None
     try:
-        out = report_out_dir(a.out, a.quick, str(DEFAULT_OUT), [str(DEFAULT_OUT)])
+        out = report_out_dir(a.out, a.quick, str(DEFAULT_OUT), [str(DEFAULT_OUT)], a.force,
+                             STEMS)
         res = compute(quick=a.quick, engines=names, workers=a.workers)
     except AmapsError as exc:
         print(f"amaps-mj: error: {exc}", file=sys.stderr)
