@@ -26,7 +26,6 @@ import json
 import subprocess
 import sys
 import time
-from importlib import metadata
 from pathlib import Path
 
 PACKAGES = {"mujoco": None, "mujoco-mjx": "mjx", "mujoco-warp": "warp"}
@@ -46,16 +45,6 @@ def _last_error(text: str) -> str:
         if ln.startswith("amaps-mj: ") or "Error" in ln.split(":")[0]:
             return ln
     return lines[-1] if lines else ""
-
-
-def _installed() -> dict[str, str]:
-    out = {}
-    for d in FAMILY:
-        try:
-            out[d] = metadata.version(d)
-        except metadata.PackageNotFoundError:
-            pass
-    return out
 
 
 def _code_version() -> str | None:
@@ -95,7 +84,9 @@ def run(version: str, out: Path, baseline: Path, amaps_mj: str = "amaps-mj",
         summary = json.loads(p.stdout) if p.stdout.strip() else None
     except ValueError:
         summary = None
-    inst = _installed()
+    from amaps_mj.engines.base import package_versions
+
+    inst = package_versions(*FAMILY)
     rec = {"package": package, "version": version, "mujoco": inst.get("mujoco"),
            "installed": inst, "engine": engine or "all available", "code": _code_version(),
            "finished_utc": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
