@@ -193,6 +193,16 @@ def test_analytic_engine_holds_the_growth_rate_and_refuses_the_rigid_model():
     assert der["counts"]["unsupported"] == 1
 
 
+def test_a_run_that_compared_nothing_fails():
+    # Every engine refused every problem: no ladder reached a verdict, and that is a
+    # failure, not a pass with no findings.
+    counts = {"truncation": 0, "floor": 0, "disagrees": 0, "unsupported": 5, "not run": 0}
+    assert rb.failures({"derived": {"counts": counts, "findings": []}}) == [
+        "nothing compared (no engine ran a ladder on any problem)"]
+    counts["floor"] = 1
+    assert rb.failures({"derived": {"counts": counts, "findings": []}}) == []
+
+
 def test_slug_spin_down_is_exponential_at_the_closed_form_rate():
     # The decay is exact (docs/model.md §17): the analytic engine at rtol 1e-12 holds the
     # rate to its tolerance (measured 1.6e-12), far inside the problem's 1e-8.

@@ -562,8 +562,14 @@ def key_results(res: dict) -> dict:
 
 
 def failures(res: dict) -> list[str]:
-    """The ladders that disagree with their closed form (the command exits 1 on any)."""
-    return [f"{f['problem']}/{f['engine']}/{f['ladder']}" for f in res["derived"]["findings"]]
+    """The ladders that disagree with their closed form, or ``nothing compared`` when no
+    ladder reached a verdict (every engine refused every problem): the command exits 1 on
+    any."""
+    der = res["derived"]
+    c = der["counts"]
+    if c["truncation"] + c["floor"] + c["disagrees"] == 0:
+        return ["nothing compared (no engine ran a ladder on any problem)"]
+    return [f"{f['problem']}/{f['engine']}/{f['ladder']}" for f in der["findings"]]
 
 
 __all__ = ["classify", "compute", "derive", "failures", "key_results", "ladders",
