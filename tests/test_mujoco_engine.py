@@ -445,3 +445,20 @@ def test_simulate_command_refuses_a_large_step(capsys, tmp_path, monkeypatch):
                  "--dt", "0.7", "--json", "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert "too large for this spin" in err and "Omega dt <= 1 rad" in err
+
+
+def test_more_steps_between_two_samples_than_a_chunk_is_refused_before_any_step():
+    # A held interrupt is acted on after a whole sample: 1e7 steps between two samples
+    # (dt 1e-7 s, 1 s samples) would keep a Ctrl-C waiting about a minute; at most
+    # MAX_CHUNK_STEPS (1e6, about 10 s) are accepted: 1.1e6 is refused too, before a step.
+    from amaps_mj.engines import get_engine
+    from amaps_mj.engines.mujoco_c import MAX_CHUNK_STEPS
+    from amaps_mj.physics import MujocoEngineError
+    from analytic.config import case_config
+
+    eng = get_engine("mujoco")
+    with pytest.raises(MujocoEngineError, match=r"MuJoCo steps between two samples"):
+        eng.run(case_config("K"), "full", t_end_s=60.0, sample_dt_s=1.0, dt_s=1e-7)
+    with pytest.raises(MujocoEngineError, match=r"1\.1e\+06 MuJoCo steps"):
+        eng.run(case_config("K"), "full", t_end_s=2.0, sample_dt_s=1.0,
+                dt_s=1.0 / (1.1 * MAX_CHUNK_STEPS))

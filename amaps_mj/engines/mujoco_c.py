@@ -447,6 +447,13 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
             f"{physics.dt:.3g} s); at most {MAX_STEPS:.0e} (about 2 h of wall time): "
             "shorten the run or lengthen the step")
     every = max(1, round(sample_dt / physics.dt))
+    if every > MAX_CHUNK_STEPS:
+        # A held interrupt is acted on after a whole sample (amaps_mj.interrupts): more
+        # steps than a chunk between two samples would make it wait longer than the bound.
+        raise MujocoEngineError(
+            f"{every:.3g} MuJoCo steps between two samples ({sample_dt:.3g} s at dt = "
+            f"{physics.dt:.3g} s); at most {MAX_CHUNK_STEPS:.0e}, so that an interrupt is "
+            "acted on within about 10 s: sample more often or lengthen the step")
     streams = () if keep else (StreamingSummary(physics.cfg.energy_final_J),
                                MujocoSideStream(physics_entries(physics)))
     with physics.damping(native=native) if damped else contextlib.nullcontext():
