@@ -450,9 +450,9 @@ def test_simulate_command_refuses_a_large_step(capsys, tmp_path, monkeypatch):
 def test_more_steps_between_two_samples_than_a_chunk_is_refused_before_any_step():
     # A held interrupt is acted on after a whole sample: 1e7 steps between two samples
     # (dt 1e-7 s, 1 s samples) would keep a Ctrl-C waiting about a minute; at most
-    # MAX_CHUNK_STEPS (1e6, about 10 s) are accepted: 1.1e6 is refused too, before a step.
+    # MAX_STEPS_PER_SAMPLE (1e6, about 10 s) are accepted: 1.1e6 is refused too, before a step.
     from amaps_mj.engines import get_engine
-    from amaps_mj.engines.mujoco_c import MAX_CHUNK_STEPS
+    from amaps_mj.engines.mujoco_c import MAX_STEPS_PER_SAMPLE
     from amaps_mj.physics import MujocoEngineError
     from analytic.config import case_config
 
@@ -461,4 +461,4 @@ def test_more_steps_between_two_samples_than_a_chunk_is_refused_before_any_step(
         eng.run(case_config("K"), "full", t_end_s=60.0, sample_dt_s=1.0, dt_s=1e-7)
     with pytest.raises(MujocoEngineError, match=r"1\.1e\+06 MuJoCo steps"):
         eng.run(case_config("K"), "full", t_end_s=2.0, sample_dt_s=1.0,
-                dt_s=1.0 / (1.1 * MAX_CHUNK_STEPS))
+                dt_s=1.0 / (1.1 * MAX_STEPS_PER_SAMPLE))

@@ -73,6 +73,9 @@ MAX_CHUNK_STEPS = 10**6
 """The most steps of one chunk (about 7 s of wall time at 7 us a step): the bound on the
 time an interrupt waits, however short the step (a chunk of 120 s at the default step of
 case K is 2e4 steps)."""
+MAX_STEPS_PER_SAMPLE = 10**6
+"""The most steps between two samples: a held interrupt is acted on after a whole sample
+(:mod:`amaps_mj.interrupts`), so this bounds its wait as MAX_CHUNK_STEPS bounds a chunk's."""
 
 _WARNING_TEXT = {
     "mjWARN_INERTIA": "a body inertia is not physical",
@@ -447,12 +450,12 @@ def simulate(cfg: AmapsConfig, model: str = "full", integrator: str = "RK4",
             f"{physics.dt:.3g} s); at most {MAX_STEPS:.0e} (about 2 h of wall time): "
             "shorten the run or lengthen the step")
     every = max(1, round(sample_dt / physics.dt))
-    if every > MAX_CHUNK_STEPS:
+    if every > MAX_STEPS_PER_SAMPLE:
         # A held interrupt is acted on after a whole sample (amaps_mj.interrupts): more
         # steps than a chunk between two samples would make it wait longer than the bound.
         raise MujocoEngineError(
             f"{every:.3g} MuJoCo steps between two samples ({sample_dt:.3g} s at dt = "
-            f"{physics.dt:.3g} s); at most {MAX_CHUNK_STEPS:.0e}, so that an interrupt is "
+            f"{physics.dt:.3g} s); at most {MAX_STEPS_PER_SAMPLE:.0e}, so that an interrupt is "
             "acted on within about 10 s: sample more often or lengthen the step")
     streams = () if keep else (StreamingSummary(physics.cfg.energy_final_J),
                                MujocoSideStream(physics_entries(physics)))
