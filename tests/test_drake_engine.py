@@ -287,7 +287,7 @@ def test_drakes_runge_kutta5_agrees_with_rk4_and_caps_its_step():
     ("free", {"accuracy": 1e-9}, CFG, "no error estimate"),
     ("free", {"integrator": "explicit_euler", "accuracy": 1e-9}, CFG, "no error estimate"),
     ("free", {"hub_mass_kg": 1e9}, CFG, "heavy-hub model only"),
-    ("heavy-hub", {"hub_mass_kg": -1.0}, CFG, "must be positive"),
+    ("heavy-hub", {"hub_mass_kg": -1.0}, CFG, r"hub_mass_kg must lie in \[1, 1e\+24\] kg"),
     ("free", {"friction": "viscous"}, CFG, "friction must be one of"),
     ("free", {"dt_s": 5.0}, CFG, "too large"),
     ("free", {}, CFG.replace(dampers=(CFG.rings[0],)), "one ring only"),
