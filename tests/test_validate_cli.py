@@ -110,17 +110,7 @@ def test_the_committed_results_pass_in_quick_mode_on_the_quick_grid():
     restricted to it, all pass: the coarse damped first-order pair that failed before is
     not in it. Every order is assessed, except on an engine with float32 floors (Warp:
     RK4's damped orders lie at its floor)."""
-    res = committed()
-    keep = {}
-    for k, r in res["runs"].items():
-        parts = va.run_key(k).split("/")
-        if len(parts) == 4:
-            order = 4 if parts[2] == "RK4" else 1
-            if r["dt_s"] not in va.grid(True, parts[0])[f"{parts[1]}_steps"][order]:
-                continue
-        keep[k] = r
-    res["runs"] = keep
-    d = va.derive(res)
+    d = _quick_subset(committed())["derived"]  # derive does not read the mode
     assert d["n_fail"] == 0 and d["n_pass"] > 40
     for name, e in d["engines"].items():
         assert e["n_na"] == 0 or registry[name].validation.error_floors, name
