@@ -167,9 +167,9 @@ def _sample_for(problem, kind: str, value: float) -> float:
 
 
 def plan(quick: bool, engines: list[str] | None = None):
-    """(problems, engine names, tasks) of a run: one task per engine, rung and group of
+    """(problems, engine names, tasks, run_of) of a run: one task per engine, rung and group of
     problems that share their run (:func:`_shared_run`), keyed by the group's first
-    problem (:func:`run_key`)."""
+    problem (``run_of`` maps each problem to that key's problem)."""
     from amaps_mj.engines import available_engines, registry
     from analytic import benchmarks as bm
 
@@ -294,7 +294,7 @@ def derive(res: dict) -> dict:
                 elif any(e is None for e in errors):
                     cls = {"regime": "disagrees", "orders": [], "finest_error": None,
                            "normalized": None, "within_tolerance": False,
-                           "failed": next(r.get("failed", r.get("unsupported", ""))
+                           "failed": next(r.get("failed", "")
                                           for r in rows if r.get("error") is None)}
                 else:
                     floor = max(rounding, method_floor or 0.0)
